@@ -1,0 +1,67 @@
+//! The command line: `xsect info|run|export|preview`.
+//!
+//! Exit codes (documented in README.md):
+//! * 0 — done;
+//! * 1 — error (bad input, I/O, refused resume, …);
+//! * 2 — usage error (bad flags; clap's own code);
+//! * 3 — the run finished but some slices failed (see `summary.json`).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code: the run finished, but some slices failed.
+pub const EXIT_FAILED_SLICES: u8 = 3;
+
+/// What a subcommand reports back to `main`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Everything done.
+    Done,
+    /// Finished, but some slices failed.
+    FailedSlices,
+}
+
+/// xsect: point clouds to CAD cross-section curves.
+#[derive(Debug, Parser)]
+#[command(name = "xsect", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Describe a point-cloud file: format, counts, bounds, spacing.
+    Info(crate::source::info::InfoArgs),
+    /// Slice a cloud and write cross-section curves.
+    Run(crate::pipeline::run::RunArgs),
+    /// Convert an existing curves.jsonl to CAD / visual formats.
+    Export(crate::output::export::ExportArgs),
+    /// Render one slice to SVG without running the whole job.
+    Preview(crate::output::preview::PreviewArgs),
+}
+
+/// Parses the command line, runs the subcommand and maps the outcome to an exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info(a) => crate::source::info::main(&a),
+        Command::Run(a) => crate::pipeline::run::main(&a),
+        Command::Export(a) => crate::output::export::main(&a),
+        Command::Preview(a) => crate::output::preview::main(&a),
+    };
+    match result {
+        Ok(Outcome::Done) => ExitCode::SUCCESS,
+        Ok(Outcome::FailedSlices) => ExitCode::from(EXIT_FAILED_SLICES),
+        Err(e) => {
+            eprintln!("xsect: error: {e}");
+            match e {
+                crate::Error::Usage { .. } => ExitCode::from(2),
+                _ => ExitCode::from(1),
+            }
+        }
+    }
+}
