@@ -3,25 +3,143 @@
 //! All writers implement [`CurveSink`]: the pipeline pushes finished slice
 //! records into it in slice order, one at a time, so memory does not grow with
 //! the number of slices. After each record the pipeline may ask for a
-//! [`CurveSink::checkpoint`], the byte offset up to which the output is final;
-//! a resumed run truncates the file there and goes on, which makes resumed
-//! outputs byte-identical to uninterrupted ones.
+//! [`CurveSink::checkpoint`]: the byte length up to which the file is final,
+//! plus whatever small opaque state the writer needs to go on (entity
+//! counters, …). A resumed run reopens each writer with [`create`] and that
+//! state; the writer truncates its file to the recorded length and continues,
+//! which makes resumed outputs byte-identical to uninterrupted ones.
+
+pub mod export;
+pub mod jsonl;
+pub mod preview;
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
 
 use crate::record::SliceRecord;
 use crate::Result;
 
-/// A destination for finished slices, fed in slice order.
-pub trait CurveSink {
-    /// Writes one slice's record.
-    fn write_slice(&mut self, record: &SliceRecord) -> Result<()>;
+/// What a writer needs to resume: its file length and opaque state.
+#[derive(
+    Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize, bincode::Encode, bincode::Decode,
+)]
+pub struct SinkState {
+    /// Bytes of the output file that are final.
+    pub bytes: u64,
+    /// Writer-specific state (counters), opaque to the pipeline.
+    pub state: Vec<u8>,
+}
 
-    /// Flushes and returns the byte offset up to which the output is complete.
-    fn checkpoint(&mut self) -> Result<u64>;
+/// A destination for finished slices, fed in slice order.
+pub trait CurveSink: Send {
+    /// The main file this sink writes (for messages and the summary).
+    fn path(&self) -> &Path;
+
+    /// Writes one slice's record. `preview_points` is a bounded subsample of
+    /// the slice's points in plane coordinates (may be empty); visual formats
+    /// draw it, CAD formats ignore it.
+    fn write_slice(&mut self, record: &SliceRecord, preview_points: &[DVec2]) -> Result<()>;
+
+    /// Flushes and returns what is needed to resume after this slice.
+    fn checkpoint(&mut self) -> Result<SinkState>;
 
     /// Writes any trailer and flushes; called once after the last slice.
-    fn finish(&mut self) -> Result<()> {
-        self.checkpoint().map(|_| ())
+    fn finish(&mut self) -> Result<()>;
+
+    /// True when this sink draws preview points (so the pipeline keeps them).
+    fn wants_points(&self) -> bool {
+        false
     }
 }
-pub mod export;
-pub mod preview;
+
+/// The output formats.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+    bincode::Encode,
+    bincode::Decode,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum OutputFormat {
+    /// `curves.jsonl`: the native record, one JSON line per slice.
+    Jsonl,
+}
+
+impl OutputFormat {
+    /// The file (or directory) name the format writes inside the output directory.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            OutputFormat::Jsonl => "curves.jsonl",
+        }
+    }
+}
+
+/// Options shared by the writers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OutputOptions {
+    /// Length unit name of the input coordinates (e.g. "mm", "m").
+    pub units: String,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        OutputOptions {
+            units: "mm".to_string(),
+        }
+    }
+}
+
+/// Opens the writer for `format` inside `dir`: a new file, or, with `resume`,
+/// the existing one truncated to its checkpoint.
+pub fn create(
+    format: OutputFormat,
+    dir: &Path,
+    options: &OutputOptions,
+    resume: Option<&SinkState>,
+) -> Result<Box<dyn CurveSink>> {
+    let path: PathBuf = dir.join(format.file_name());
+    let _ = options;
+    match format {
+        OutputFormat::Jsonl => Ok(Box::new(jsonl::JsonlSink::open(&path, resume)?)),
+    }
+}
+
+/// Opens `path` for writing: created fresh, or (with `resume`) truncated to
+/// `resume.bytes` and positioned at its end. Shared by the file writers.
+pub fn open_output_file(path: &Path, resume: Option<&SinkState>) -> Result<std::fs::File> {
+    use std::io::{Seek, SeekFrom};
+    let err = |e| crate::Error::io(path, e);
+    match resume {
+        None => std::fs::File::create(path).map_err(err),
+        Some(state) => {
+            let mut f = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(path)
+                .map_err(err)?;
+            let len = f.metadata().map_err(err)?.len();
+            if len < state.bytes {
+                return Err(crate::Error::Resume {
+                    what: format!(
+                        "{} is shorter ({len} bytes) than its checkpoint ({} bytes)",
+                        path.display(),
+                        state.bytes
+                    ),
+                    hint: "the output was modified after the run stopped; rerun with --force to start over".into(),
+                });
+            }
+            f.set_len(state.bytes).map_err(err)?;
+            f.seek(SeekFrom::Start(state.bytes)).map_err(err)?;
+            Ok(f)
+        }
+    }
+}
