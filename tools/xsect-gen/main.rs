@@ -132,7 +132,7 @@ struct CloudArgs {
     #[arg(long, default_value_t = 1.0)]
     line: f64,
     /// Translate the cloud, e.g. 500000,4000000,100 (UTM-like coordinates).
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     translate: Option<Vec<f64>>,
     /// PLY encoding.
     #[arg(long, value_enum, default_value = "binary-little-endian")]
@@ -216,7 +216,7 @@ fn check_args(a: &CloudArgs) -> Result<()> {
         );
     }
     if let Some(t) = &a.translate {
-        if t.iter().any(|v| !v.is_finite()) {
+        if t.len() != 3 || t.iter().any(|v| !v.is_finite()) {
             return bad(
                 format!("--translate {t:?} is not finite"),
                 "use three numbers, e.g. 500000,4000000,0",

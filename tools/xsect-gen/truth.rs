@@ -5,8 +5,11 @@
 //! irrational fraction of a step so grid nodes never sit on a face. Every
 //! vertex is then bisected onto the exact boundary (to ~1e-12 units), and
 //! runs of collinear vertices are merged, so straight edges are exact and
-//! arcs are sampled at about `resolution`. Only convex/concave corners are cut
-//! by at most one grid step (area error per corner < resolution² / 2).
+//! arcs are sampled at about `resolution`. Corners between two straight
+//! edges, which marching squares cuts, are restored exactly: the two edge
+//! lines are intersected and the intersection is kept when it lies on the
+//! exact boundary (|sdf| < 1e-7). Area errors are then those of the arc
+//! polygons only (relative ~ resolution² / (12 r²)).
 //!
 //! Frames (right-handed, u × v = normal): z → (x, y), x → (y, z), y → (z, x).
 //! Outer loops run counterclockwise in (u, v), holes clockwise.
@@ -86,6 +89,58 @@ fn merge_collinear(pts: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
         out.remove(0);
     }
     out
+}
+
+/// Replaces each short run of vertices between two long straight edges (a
+/// corner cut by marching squares) by the edges' intersection, when that lies
+/// on the boundary (`on_boundary`) within `3 h` of the run.
+fn restore_corners(
+    pts: Vec<[f64; 2]>,
+    h: f64,
+    on_boundary: impl Fn([f64; 2]) -> bool,
+) -> Vec<[f64; 2]> {
+    let n = pts.len();
+    if n < 4 {
+        return pts;
+    }
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let long: Vec<usize> = (0..n)
+        .filter(|&i| dist(pts[i], pts[(i + 1) % n]) > 2.5 * h)
+        .collect();
+    if long.len() < 2 {
+        return pts;
+    }
+    let mut out = Vec::with_capacity(n);
+    for k in 0..long.len() {
+        let (i, j) = (long[k], long[(k + 1) % long.len()]);
+        // the run: vertices i+1 ..= j (cyclic)
+        let len = (j + n - i) % n;
+        let run: Vec<[f64; 2]> = (1..=len).map(|m| pts[(i + m) % n]).collect();
+        let mut replaced = false;
+        if (2..=4).contains(&run.len()) {
+            let (p1, d1) = (pts[i], sub(pts[(i + 1) % n], pts[i]));
+            let (p2, d2) = (pts[j], sub(pts[(j + 1) % n], pts[j]));
+            let den = d1[0] * d2[1] - d1[1] * d2[0];
+            if den.abs() > 1e-12 * (d1[0].hypot(d1[1]) * d2[0].hypot(d2[1])) {
+                let w = sub(p2, p1);
+                let t = (w[0] * d2[1] - w[1] * d2[0]) / den;
+                let x = [p1[0] + t * d1[0], p1[1] + t * d1[1]];
+                let near = dist(x, run[0]) < 3.0 * h && dist(x, run[run.len() - 1]) < 3.0 * h;
+                if near && on_boundary(x) {
+                    out.push(x);
+                    replaced = true;
+                }
+            }
+        }
+        if !replaced {
+            out.extend_from_slice(&run);
+        }
+    }
+    out
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
 }
 
 /// Computes the section of `kind` by the plane `x_axis = at`.
@@ -211,6 +266,8 @@ pub fn section(kind: ShapeKind, axis: usize, at: f64, resolution: f64) -> Sectio
                     None => break,
                 }
             }
+            let pts = merge_collinear(pts);
+            let pts = restore_corners(pts, h, |x| f(x[0], x[1]).abs() < 1e-7);
             let pts = merge_collinear(pts);
             if pts.len() >= 3 {
                 let area = shoelace(&pts);

@@ -167,22 +167,34 @@ impl LasWriter {
     }
 
     fn quantize(&self, p: &GenPoint) -> Result<[i32; 3]> {
-        let mut q = [0i32; 3];
-        for (i, qi) in q.iter_mut().enumerate() {
-            let v = ((p.pos[i] - self.offset[i]) / self.scale[i]).round();
-            if !(v >= f64::from(i32::MIN) && v <= f64::from(i32::MAX)) {
-                return Err(Error::usage(
-                    format!(
-                        "coordinate {} does not fit LAS integers with scale {} and offset {}",
-                        p.pos[i], self.scale[i], self.offset[i]
-                    ),
-                    "use a larger --scale (e.g. 0.001) or a smaller --translate",
-                ));
-            }
-            *qi = v as i32;
-        }
-        Ok(q)
+        quantize(p, self.scale, self.offset)
     }
+}
+
+/// LAS integer coordinates of `p` (round half away from zero), or a clear
+/// error when they do not fit an i32.
+pub fn quantize(p: &GenPoint, scale: [f64; 3], offset: [f64; 3]) -> Result<[i32; 3]> {
+    let mut q = [0i32; 3];
+    for (i, qi) in q.iter_mut().enumerate() {
+        let v = (p.pos[i] - offset[i]) / scale[i];
+        // casts saturate (no libm call); inputs are finite
+        let r = if v >= 0.0 {
+            (v + 0.5) as i64
+        } else {
+            (v - 0.5) as i64
+        };
+        if r < i64::from(i32::MIN) || r > i64::from(i32::MAX) {
+            return Err(Error::usage(
+                format!(
+                    "coordinate {} does not fit LAS integers with scale {} and offset {}",
+                    p.pos[i], scale[i], offset[i]
+                ),
+                "use a larger --scale (e.g. 0.001) or a smaller --translate",
+            ));
+        }
+        *qi = r as i32;
+    }
+    Ok(q)
 }
 
 impl PointWriter for LasWriter {

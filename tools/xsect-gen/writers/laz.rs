@@ -9,7 +9,7 @@ use las::point::Format;
 use las::{Builder, Point, Transform, Vector};
 use xsect::{Error, Result};
 
-use super::las::version_for;
+use super::las::{quantize, version_for};
 use super::{classification, color8, create, gps_time, intensity, source_id, PointWriter};
 use crate::sampling::GenPoint;
 
@@ -18,6 +18,8 @@ pub struct LazWriter {
     path: PathBuf,
     writer: las::Writer<BufWriter<std::fs::File>>,
     pf: u8,
+    scale: [f64; 3],
+    offset: [f64; 3],
 }
 
 fn las_err(path: &Path, e: las::Error) -> Error {
@@ -60,6 +62,8 @@ impl LazWriter {
             path: path.to_path_buf(),
             writer,
             pf,
+            scale,
+            offset,
         })
     }
 }
@@ -69,10 +73,13 @@ impl PointWriter for LazWriter {
         let pf = self.pf;
         for (k, p) in points.iter().enumerate() {
             let c = color8(p);
+            // pre-quantized, so the crate's header bounds are those of the stored points
+            let q = quantize(p, self.scale, self.offset)?;
+            let w = |i: usize| self.offset[i] + self.scale[i] * f64::from(q[i]);
             let point = Point {
-                x: p.pos[0],
-                y: p.pos[1],
-                z: p.pos[2],
+                x: w(0),
+                y: w(1),
+                z: w(2),
                 intensity: intensity(p),
                 return_number: 1,
                 number_of_returns: 1,

@@ -1,0 +1,164 @@
+//! The generator's LAS/LAZ output: header fields, counts, bounds, determinism.
+
+mod gen_common;
+
+use gen_common::*;
+
+const RECORD_LEN: [u16; 11] = [20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67];
+
+#[test]
+fn header_fields_are_right_for_every_point_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 5000u64;
+    for pf in 0u8..=10 {
+        let path = dir.path().join(format!("pf{pf}.las"));
+        let pfs = pf.to_string();
+        cloud(
+            &path,
+            "tube",
+            n,
+            &[
+                "--point-format",
+                &pfs,
+                "--noise",
+                "0.05",
+                "--outliers",
+                "0.01",
+            ],
+        );
+        let b = std::fs::read(&path).unwrap();
+        assert_eq!(&b[0..4], b"LASF");
+        let (major, minor) = (b[24], b[25]);
+        let want_minor = match pf {
+            0..=3 => 2,
+            4 | 5 => 3,
+            _ => 4,
+        };
+        assert_eq!((major, minor), (1, want_minor), "pf {pf}");
+        let header_size = u16_at(&b, 94);
+        assert_eq!(
+            header_size,
+            [0, 0, 227, 235, 375][minor as usize],
+            "pf {pf}"
+        );
+        let offset = u32_at(&b, 96) as usize;
+        assert_eq!(offset, header_size as usize);
+        assert_eq!(b[104], pf);
+        let rec = u16_at(&b, 105);
+        assert_eq!(rec, RECORD_LEN[pf as usize]);
+        assert_eq!(b.len(), offset + n as usize * rec as usize, "pf {pf}");
+        let legacy = u32_at(&b, 107);
+        let legacy_r1 = u32_at(&b, 111);
+        if pf <= 5 {
+            assert_eq!(u64::from(legacy), n);
+            assert_eq!(u64::from(legacy_r1), n);
+        } else {
+            // LAS 1.4: legacy counts are zero for formats 6-10, 64-bit counts hold n
+            assert_eq!((legacy, legacy_r1), (0, 0));
+            assert_eq!(u64_at(&b, 247), n);
+            assert_eq!(u64_at(&b, 255), n);
+            assert_eq!(u16_at(&b, 6) & (1 << 4), 1 << 4, "WKT bit for pf {pf}");
+        }
+        let scale = [f64_at(&b, 131), f64_at(&b, 139), f64_at(&b, 147)];
+        assert_eq!(scale, [0.0001; 3]);
+        let off = [f64_at(&b, 155), f64_at(&b, 163), f64_at(&b, 171)];
+        // offset = floor of the outlier box (tube bbox grown 10 %)
+        assert_eq!(off, [-48.0, -48.0, -10.0]);
+        let maxs = [f64_at(&b, 179), f64_at(&b, 195), f64_at(&b, 211)];
+        let mins = [f64_at(&b, 187), f64_at(&b, 203), f64_at(&b, 219)];
+
+        // an independent reader agrees, and the header bounds are the scanned bounds
+        let (h, pts) = read_las(&path);
+        assert_eq!(h.number_of_points(), n);
+        assert_eq!(pts.len() as u64, n);
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in &pts {
+            for i in 0..3 {
+                lo[i] = lo[i].min(p.xyz[i]);
+                hi[i] = hi[i].max(p.xyz[i]);
+            }
+        }
+        for i in 0..3 {
+            assert!((lo[i] - mins[i]).abs() < 1e-9, "pf {pf} min {i}");
+            assert!((hi[i] - maxs[i]).abs() < 1e-9, "pf {pf} max {i}");
+        }
+        // 1 % outliers, exactly
+        let outliers = pts.iter().filter(|p| p.class == 7).count();
+        assert_eq!(outliers, 50, "pf {pf}");
+    }
+}
+
+#[test]
+fn same_seed_same_bytes_other_seed_other_points() {
+    let dir = tempfile::tempdir().unwrap();
+    for order in ["shuffled", "sorted-z", "tiles", "scanlines"] {
+        let a = dir.path().join("a.las");
+        let b = dir.path().join("b.las");
+        let c = dir.path().join("c.las");
+        let args = |seed: &'static str| {
+            vec![
+                "--noise",
+                "0.05",
+                "--outliers",
+                "0.002",
+                "--order",
+                order,
+                "--seed",
+                seed,
+            ]
+        };
+        cloud(&a, "plate_holes", 20_000, &args("7"));
+        cloud(&b, "plate_holes", 20_000, &args("7"));
+        cloud(&c, "plate_holes", 20_000, &args("8"));
+        let (ba, bb, bc) = (
+            std::fs::read(&a).unwrap(),
+            std::fs::read(&b).unwrap(),
+            std::fs::read(&c).unwrap(),
+        );
+        assert_eq!(ba, bb, "{order}: same seed must give identical files");
+        assert_eq!(ba.len(), bc.len());
+        assert_ne!(
+            ba[227..],
+            bc[227..],
+            "{order}: another seed must change the points"
+        );
+    }
+}
+
+#[test]
+fn laz_holds_the_same_points_as_las() {
+    let dir = tempfile::tempdir().unwrap();
+    for pf in ["1", "3", "6", "7"] {
+        let las = dir.path().join("x.las");
+        let laz = dir.path().join("x.laz");
+        let args = ["--point-format", pf, "--noise", "0.05", "--seed", "3"];
+        cloud(&las, "two_posts", 30_000, &args);
+        cloud(&laz, "two_posts", 30_000, &args);
+        let (h1, p1) = read_las(&las);
+        let (h2, p2) = read_las(&laz);
+        assert!(h2.point_format().is_compressed);
+        assert_eq!(
+            h1.point_format().to_u8().unwrap(),
+            h2.point_format().to_u8().unwrap()
+        );
+        assert_eq!(p1.len(), p2.len());
+        for (a, b) in p1.iter().zip(&p2) {
+            assert_eq!(a.xyz, b.xyz);
+            assert_eq!((a.class, a.source), (b.class, b.source));
+        }
+        let (b1, b2) = (h1.bounds(), h2.bounds());
+        assert_eq!((b1.min.x, b1.max.z), (b2.min.x, b2.max.z));
+        assert!(std::fs::metadata(&laz).unwrap().len() < std::fs::metadata(&las).unwrap().len());
+    }
+}
+
+#[test]
+fn empty_cloud_is_a_valid_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("e.las");
+    cloud(&p, "sphere", 0, &[]);
+    let (h, pts) = read_las(&p);
+    assert_eq!(h.number_of_points(), 0);
+    assert!(pts.is_empty());
+}
