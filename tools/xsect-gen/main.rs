@@ -108,13 +108,13 @@ struct CloudArgs {
     #[arg(long, default_value_t = 1)]
     point_format: u8,
     /// LAS/LAZ coordinate scale (all three axes).
-    #[arg(long, default_value_t = 0.0001)]
+    #[arg(long, default_value_t = 0.0001, allow_hyphen_values = true)]
     scale: f64,
     /// Gaussian noise sigma per axis, absolute model units.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     noise: f64,
     /// Fraction of the points that are outliers (uniform in the bbox grown 10 % per side).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     outliers: f64,
     /// Point order.
     #[arg(long, value_enum, default_value = "shuffled")]
@@ -123,13 +123,13 @@ struct CloudArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Ordered modes: cells are at most this many units across.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     cell: f64,
     /// `tiles` order: tile edge length.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     tile: f64,
     /// `scanlines` order: line spacing along z.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     line: f64,
     /// Translate the cloud, e.g. 500000,4000000,100 (UTM-like coordinates).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
@@ -300,18 +300,33 @@ fn cloud(a: CloudArgs) -> Result<()> {
         )?),
         OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(&a.output, a.decimals)?),
     };
-    let mut chunk = Vec::with_capacity(1 << 16);
-    let mut index = 0u64;
-    loop {
-        chunk.clear();
-        let n = gen.fill(&mut chunk, 1 << 16);
-        if n == 0 {
-            break;
+    let written = (|| {
+        let mut chunk = Vec::with_capacity(1 << 16);
+        let mut index = 0u64;
+        loop {
+            chunk.clear();
+            let n = gen.fill(&mut chunk, 1 << 16);
+            if n == 0 {
+                break;
+            }
+            writer.write(&chunk, index)?;
+            index += n as u64;
         }
-        writer.write(&chunk, index)?;
-        index += n as u64;
-    }
-    let bytes = writer.finish()?;
+        Ok::<_, Error>((index, writer.finish()?))
+    })();
+    let (index, bytes) = match written {
+        Ok(v) => v,
+        Err(e) => {
+            // an incomplete regular file is worse than none (never touch devices)
+            if std::fs::metadata(&a.output)
+                .map(|m| m.is_file())
+                .unwrap_or(false)
+            {
+                let _ = std::fs::remove_file(&a.output);
+            }
+            return Err(e);
+        }
+    };
     let secs = t0.elapsed().as_secs_f64();
     if !a.quiet {
         eprintln!(

@@ -16,15 +16,28 @@ use crate::sampling::GenPoint;
 /// Streams a LAZ file.
 pub struct LazWriter {
     path: PathBuf,
-    writer: las::Writer<BufWriter<std::fs::File>>,
+    /// `None` once closed. The crate's writer panics when dropped unclosed
+    /// after an I/O error, so on error paths it is forgotten instead (see Drop).
+    writer: Option<las::Writer<BufWriter<std::fs::File>>>,
     pf: u8,
     scale: [f64; 3],
     offset: [f64; 3],
 }
 
 fn las_err(path: &Path, e: las::Error) -> Error {
+    let msg = e.to_string();
+    if let las::Error::Io(io) = e {
+        return Error::io(path, io);
+    }
+    if msg.contains("os error") || msg.contains("IoError") {
+        return Error::Io {
+            path: path.to_path_buf(),
+            source: std::io::Error::other(msg),
+            hint: "check that the disk has space and the path is writable".into(),
+        };
+    }
     Error::usage(
-        format!("{}: LAZ writer: {e}", path.display()),
+        format!("{}: LAZ writer: {msg}", path.display()),
         "check the point format (LAZ supports 0..10 here) and that the disk is writable",
     )
 }
@@ -60,7 +73,7 @@ impl LazWriter {
             las::Writer::new(BufWriter::new(file), header).map_err(|e| las_err(path, e))?;
         Ok(LazWriter {
             path: path.to_path_buf(),
-            writer,
+            writer: Some(writer),
             pf,
             scale,
             offset,
@@ -96,17 +109,33 @@ impl PointWriter for LazWriter {
                 waveform: matches!(pf, 4 | 5 | 9 | 10).then(las::raw::point::Waveform::default),
                 ..Default::default()
             };
-            self.writer
-                .write_point(point)
-                .map_err(|e| las_err(&self.path, e))?;
+            if let Some(w) = self.writer.as_mut() {
+                w.write_point(point).map_err(|e| las_err(&self.path, e))?;
+            }
         }
         Ok(())
     }
 
     fn finish(mut self: Box<Self>) -> Result<u64> {
-        self.writer.close().map_err(|e| las_err(&self.path, e))?;
+        if let Some(mut w) = self.writer.take() {
+            let closed = w.close();
+            if closed.is_err() {
+                std::mem::forget(w); // dropping an unclosed writer panics
+            }
+            closed.map_err(|e| las_err(&self.path, e))?;
+        }
         std::fs::metadata(&self.path)
             .map(|m| m.len())
             .map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+impl Drop for LazWriter {
+    fn drop(&mut self) {
+        // reached with Some only on an error path: the file is incomplete
+        // anyway, and closing could fail again inside the crate's Drop (panic)
+        if let Some(w) = self.writer.take() {
+            std::mem::forget(w);
+        }
     }
 }
