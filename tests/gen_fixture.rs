@@ -12,8 +12,18 @@ fn bundled_sample_regenerates_byte_for_byte() {
     let p = dir.path().join("sample.las");
     // the same arguments as tools/make-fixtures.sh
     let args = [
-        "--format", "las", "--point-format", "1", "--noise", "0.05", "--outliers", "0", "--order",
-        "shuffled", "--seed", "1",
+        "--format",
+        "las",
+        "--point-format",
+        "1",
+        "--noise",
+        "0.05",
+        "--outliers",
+        "0",
+        "--order",
+        "shuffled",
+        "--seed",
+        "1",
     ];
     cloud(&p, "plate_holes", 100_000, &args);
     let got = std::fs::read(&p).unwrap();
