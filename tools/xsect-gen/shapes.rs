@@ -301,18 +301,30 @@ impl Patch {
                 self.eval(rho, rng.range(t0, t1))
             }
             Patch::Cylinder { .. } => self.eval(rng.range(s0, s1), rng.range(t0, t1)),
-            Patch::Sphere { .. } => {
+            Patch::Sphere { c, r } => {
                 // Archimedes: uniform in cos(polar) is uniform in area
-                let c = rng.range(s1.cos(), s0.cos()).clamp(-1.0, 1.0);
-                self.eval(c.acos(), rng.range(t0, t1))
-            }
-            Patch::Torus { big_r, r, .. } => {
-                // density of the tube angle is proportional to big_r + r cos(s)
-                let mut s = rng.range(s0, s1);
-                while rng.f64() * (big_r + r) > big_r + r * s.cos() {
-                    s = rng.range(s0, s1);
+                let ca = rng.range(s1.cos(), s0.cos()).clamp(-1.0, 1.0);
+                let sa = (1.0 - ca * ca).sqrt();
+                let (sp, cp) = rng.range(t0, t1).sin_cos();
+                let n = [sa * cp, sa * sp, ca];
+                Surf {
+                    pos: [c[0] + r * n[0], c[1] + r * n[1], c[2] + r * n[2]],
+                    normal: n,
                 }
-                self.eval(s, rng.range(t0, t1))
+            }
+            Patch::Torus { k, c, big_r, r } => {
+                // density of the tube angle is proportional to big_r + r cos(s)
+                let (mut st, mut ct) = rng.range(s0, s1).sin_cos();
+                while rng.f64() * (big_r + r) > big_r + r * ct {
+                    (st, ct) = rng.range(s0, s1).sin_cos();
+                }
+                let (sp, cp) = rng.range(t0, t1).sin_cos();
+                let rho = big_r + r * ct;
+                let off = place(*k, r * st, rho * cp, rho * sp);
+                Surf {
+                    pos: [c[0] + off[0], c[1] + off[1], c[2] + off[2]],
+                    normal: place(*k, st, ct * cp, ct * sp),
+                }
             }
         }
     }

@@ -253,7 +253,18 @@ impl PointWriter for LasWriter {
                     rec[36..38].copy_from_slice(&inten.to_le_bytes()); // NIR
                 }
             }
-            self.buf.extend_from_slice(&rec[..self.rec_len]);
+            // constant-length copies (one arm per record length) inline to a
+            // few moves instead of a memmove call per point
+            match self.rec_len {
+                20 => self.buf.extend_from_slice(&rec[..20]),
+                26 => self.buf.extend_from_slice(&rec[..26]),
+                28 => self.buf.extend_from_slice(&rec[..28]),
+                30 => self.buf.extend_from_slice(&rec[..30]),
+                34 => self.buf.extend_from_slice(&rec[..34]),
+                36 => self.buf.extend_from_slice(&rec[..36]),
+                38 => self.buf.extend_from_slice(&rec[..38]),
+                n => self.buf.extend_from_slice(&rec[..n]),
+            }
             self.count += 1;
             if self.buf.len() >= BUF_POINTS * self.rec_len {
                 self.flush_buf()?;
