@@ -162,3 +162,64 @@ fn empty_cloud_is_a_valid_file() {
     assert_eq!(h.number_of_points(), 0);
     assert!(pts.is_empty());
 }
+
+#[test]
+fn laspy_reads_every_point_format() {
+    let python = std::env::var("XSECT_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = std::process::Command::new(&python)
+        .args(["-c", "import laspy, lazrs, numpy"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !ok {
+        println!("SKIP: {python} lacks laspy/lazrs/numpy (set XSECT_PYTHON)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for pf in 0u8..=10 {
+        for ext in ["las", "laz"] {
+            let path = dir.path().join(format!("pf{pf}.{ext}"));
+            let pfs = pf.to_string();
+            let args = [
+                "--point-format",
+                &pfs,
+                "--noise",
+                "0.05",
+                "--outliers",
+                "0.01",
+            ];
+            cloud(&path, "torus", 4000, &args);
+            let script = format!(
+                "import laspy, numpy as np, warnings\n\
+                 warnings.simplefilter('error')\n\
+                 l = laspy.read({:?}); h = l.header\n\
+                 x = np.asarray(l.x)\n\
+                 print(h.point_format.id, h.point_count, repr(float(x.sum())), \
+                 int((np.asarray(l.classification) == 7).sum()), \
+                 bool(np.isclose(x.min(), h.mins[0]) and np.isclose(x.max(), h.maxs[0])))",
+                path.to_string_lossy()
+            );
+            let out = std::process::Command::new(&python)
+                .args(["-c", &script])
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "laspy on pf {pf} {ext}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let s = String::from_utf8(out.stdout).unwrap();
+            let w: Vec<&str> = s.split_whitespace().collect();
+            let (_, pts) = read_las(&path);
+            let sum_x: f64 = pts.iter().map(|p| p.xyz[0]).sum();
+            assert_eq!(w[0], pfs);
+            assert_eq!(w[1], "4000");
+            assert!(
+                (w[2].parse::<f64>().unwrap() - sum_x).abs() < 1e-6,
+                "pf {pf} {ext}"
+            );
+            assert_eq!(w[3], "40");
+            assert_eq!(w[4], "True", "pf {pf} {ext}: laspy bounds");
+        }
+    }
+}
