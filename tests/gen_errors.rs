@@ -36,6 +36,26 @@ fn bad_arguments_are_usage_errors() {
     fails(&base(&["--noise", "-1"]), 2, "--noise");
     fails(&base(&["--point-format", "11"]), 2, "point-format 11");
     fails(&base(&["--cell", "0"]), 2, "--cell");
+    // tables that would not fit in memory are refused, not allocated
+    fails(
+        &base(&["--order", "sorted-z", "--cell", "0.01"]),
+        2,
+        "larger --cell",
+    );
+    fails(&base(&["--order", "tiles", "--tile", "0.05"]), 2, "--tile");
+    fails(
+        &[
+            "truth",
+            "--shape",
+            "tube",
+            "--at",
+            "1",
+            "--resolution",
+            "0.002",
+        ],
+        2,
+        "coarser",
+    );
     fails(&base(&["--translate", "1,2"]), 2, "--translate");
     fails(&base(&["--order", "spiral"]), 2, "invalid value");
     fails(

@@ -275,7 +275,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
         a.seed
     );
     let t0 = Instant::now();
-    let mut gen = Generator::new(shape, params);
+    let mut gen = Generator::new(shape, params)?;
     let mut writer: Box<dyn PointWriter> = match format {
         OutFormat::Las => Box::new(writers::las::LasWriter::create(
             &a.output,
@@ -406,6 +406,13 @@ fn run(cli: Cli) -> Result<()> {
                 AxisArg::Y => 1,
                 AxisArg::Z => 2,
             };
+            let nodes = truth::grid_nodes(kind, axis, resolution);
+            if nodes > 4e8 {
+                return Err(Error::usage(
+                    format!("--resolution {resolution} needs a grid of {nodes:.0} nodes"),
+                    "use a coarser --resolution (0.05 samples arcs densely; straight edges are exact anyway)",
+                ));
+            }
             let section = truth::section(kind, axis, at, resolution);
             let mut out = std::io::stdout().lock();
             writeln!(out, "{}", section.to_json(kind))

@@ -172,8 +172,25 @@ fn allocate(cells: &mut [&mut Cell], n: u64, u: f64) {
 }
 
 impl Generator {
-    /// Prepares the generator (builds the cell table for ordered modes).
-    pub fn new(shape: Shape, params: GenParams) -> Generator {
+    /// Prepares the generator (builds the cell table for ordered modes);
+    /// refuses cell tables above [`MAX_CELLS`].
+    pub fn new(shape: Shape, params: GenParams) -> xsect::Result<Generator> {
+        let cells = cell_estimate(&shape, &params);
+        if cells > MAX_CELLS {
+            return Err(xsect::Error::usage(
+                format!(
+                    "--order {:?} with --cell {} / --tile {} / --line {} needs {:.0} cells \
+                     (~{:.0} MB), more than the limit of {MAX_CELLS:.0}",
+                    params.order,
+                    params.cell,
+                    params.tile,
+                    params.line,
+                    cells,
+                    cells * 100.0 / 1e6
+                ),
+                "use a larger --cell (default 0.5) or --tile (default 10)",
+            ));
+        }
         let mut rng = Rng::new(params.seed, 0);
         let obox = outlier_box(&shape);
         let n_out = ((params.outliers * params.points as f64).round() as u64).min(params.points);
@@ -196,14 +213,14 @@ impl Generator {
                 left_in_cell: 0,
             }
         };
-        Generator {
+        Ok(Generator {
             shape,
             params,
             rng,
             emitted: 0,
             obox,
             mode,
-        }
+        })
     }
 
     /// Points still to come.
@@ -307,6 +324,41 @@ impl Generator {
     }
 }
 
+/// How the outlier box is split into volume cells for an order.
+fn volume_splits(params: &GenParams, obox: ([f64; 3], [f64; 3])) -> [usize; 3] {
+    let (lo, hi) = obox;
+    let n = |i: usize, step: f64| (((hi[i] - lo[i]) / step).ceil() as usize).max(1);
+    match params.order {
+        Order::Shuffled => [1, 1, 1],
+        Order::SortedX => [n(0, params.cell), 1, 1],
+        Order::SortedY => [1, n(1, params.cell), 1],
+        Order::SortedZ => [1, 1, n(2, params.cell)],
+        Order::Scanlines => [1, 1, n(2, params.line)],
+        Order::Tiles => [n(0, params.tile), n(1, params.tile), n(2, params.tile)],
+    }
+}
+
+/// Most cells an ordered cloud may use (about 100 bytes each while the table
+/// is built).
+pub const MAX_CELLS: f64 = 5e6;
+
+/// The number of cells the order table would have (before empty cells are dropped).
+pub fn cell_estimate(shape: &Shape, params: &GenParams) -> f64 {
+    if params.order == Order::Shuffled {
+        return 0.0;
+    }
+    let surface: f64 = shape
+        .patches
+        .iter()
+        .map(|p| {
+            let (a, b) = p.splits(params.cell);
+            a as f64 * b as f64
+        })
+        .sum();
+    let v = volume_splits(params, outlier_box(shape));
+    surface + v.iter().map(|&k| k as f64).product::<f64>()
+}
+
 fn build_cells(
     shape: &Shape,
     params: &GenParams,
@@ -348,18 +400,7 @@ fn build_cells(
     // outlier volume cells: thin along the order's leading axis
     let (lo, hi) = obox;
     let size = |i: usize| hi[i] - lo[i];
-    let splits: [usize; 3] = match params.order {
-        Order::Shuffled => [1, 1, 1],
-        Order::SortedX => [(size(0) / params.cell).ceil() as usize, 1, 1],
-        Order::SortedY => [1, (size(1) / params.cell).ceil() as usize, 1],
-        Order::SortedZ => [1, 1, (size(2) / params.cell).ceil() as usize],
-        Order::Scanlines => [1, 1, (size(2) / params.line).ceil() as usize],
-        Order::Tiles => [
-            (size(0) / params.tile).ceil() as usize,
-            (size(1) / params.tile).ceil() as usize,
-            (size(2) / params.tile).ceil() as usize,
-        ],
-    };
+    let splits = volume_splits(params, obox);
     let edges = |i: usize, k: usize| {
         let n = splits[i].max(1);
         (

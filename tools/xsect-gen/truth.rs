@@ -143,6 +143,13 @@ fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     [a[0] - b[0], a[1] - b[1]]
 }
 
+/// Number of grid nodes [`section`] evaluates for this axis and resolution.
+pub fn grid_nodes(kind: ShapeKind, axis: usize, resolution: f64) -> f64 {
+    let (lo, hi) = kind.bbox();
+    let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
+    ((hi[ua] - lo[ua] + 2.0) / resolution + 3.0) * ((hi[va] - lo[va] + 2.0) / resolution + 3.0)
+}
+
 /// Computes the section of `kind` by the plane `x_axis = at`.
 pub fn section(kind: ShapeKind, axis: usize, at: f64, resolution: f64) -> Section {
     let (lo, hi) = kind.bbox();
