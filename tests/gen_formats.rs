@@ -155,6 +155,17 @@ fn ply_encodings_and_xyz_agree() {
         .lines()
         .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
         .collect();
+    // comma-separated with a header line: the same numbers
+    let csv = dir.path().join("c.csv");
+    let mut args = common.to_vec();
+    args.extend(["--xyz-comma", "--xyz-header"]);
+    cloud(&csv, "l_bracket", n, &args);
+    let text_csv = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text_csv.lines();
+    assert_eq!(lines.next(), Some("x,y,z"));
+    let rc: Vec<String> = lines.map(|l| l.replace(',', " ")).collect();
+    let rt: Vec<&str> = text.lines().collect();
+    assert_eq!(rc, rt);
     let las = dir.path().join("c.las");
     cloud(&las, "l_bracket", n, &common);
     let (_, rl) = read_las(&las);

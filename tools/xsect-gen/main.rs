@@ -146,6 +146,12 @@ struct CloudArgs {
     /// XYZ: digits after the decimal point.
     #[arg(long, default_value_t = 6)]
     decimals: usize,
+    /// XYZ: separate values with commas instead of spaces.
+    #[arg(long)]
+    xyz_comma: bool,
+    /// XYZ: start with an `x y z` header line.
+    #[arg(long)]
+    xyz_header: bool,
     /// Output file.
     #[arg(short, long)]
     output: PathBuf,
@@ -173,7 +179,7 @@ fn format_from_path(path: &Path) -> Result<OutFormat> {
         Some("las") => Ok(OutFormat::Las),
         Some("laz") => Ok(OutFormat::Laz),
         Some("ply") => Ok(OutFormat::Ply),
-        Some("xyz" | "txt" | "pts") => Ok(OutFormat::Xyz),
+        Some("xyz" | "txt" | "pts" | "csv") => Ok(OutFormat::Xyz),
         _ => Err(Error::usage(
             format!("cannot tell the output format from '{}'", path.display()),
             "name the file .las/.laz/.ply/.xyz or pass --format",
@@ -298,7 +304,12 @@ fn cloud(a: CloudArgs) -> Result<()> {
             a.points,
             &comment,
         )?),
-        OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(&a.output, a.decimals)?),
+        OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(
+            &a.output,
+            a.decimals,
+            if a.xyz_comma { ',' } else { ' ' },
+            a.xyz_header,
+        )?),
     };
     let written = (|| {
         let mut chunk = Vec::with_capacity(1 << 16);

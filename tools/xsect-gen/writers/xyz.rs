@@ -1,4 +1,5 @@
-//! XYZ text writer: one `x y z` line per point, fixed decimals.
+//! XYZ text writer: one `x y z` line per point (space- or comma-separated),
+//! fixed decimals, optional header line.
 
 use std::fs::File;
 use std::io::Write;
@@ -15,26 +16,33 @@ pub struct XyzWriter {
     file: File,
     buf: Vec<u8>,
     decimals: usize,
+    sep: char,
 }
 
 impl XyzWriter {
-    /// Creates `path`; coordinates get `decimals` digits after the point.
-    pub fn create(path: &Path, decimals: usize) -> Result<XyzWriter> {
+    /// Creates `path`; coordinates get `decimals` digits after the point and
+    /// are separated by `sep`; `header` writes an `x y z` line first.
+    pub fn create(path: &Path, decimals: usize, sep: char, header: bool) -> Result<XyzWriter> {
+        let mut buf = Vec::with_capacity(1 << 20);
+        if header {
+            let _ = writeln!(buf, "x{sep}y{sep}z");
+        }
         Ok(XyzWriter {
             path: path.to_path_buf(),
             file: create(path)?,
-            buf: Vec::with_capacity(1 << 20),
+            buf,
             decimals,
+            sep,
         })
     }
 }
 
 impl PointWriter for XyzWriter {
     fn write(&mut self, points: &[GenPoint], _first_index: u64) -> Result<()> {
-        let d = self.decimals;
+        let (d, s) = (self.decimals, self.sep);
         for p in points {
             let [x, y, z] = p.pos;
-            let _ = writeln!(self.buf, "{x:.d$} {y:.d$} {z:.d$}");
+            let _ = writeln!(self.buf, "{x:.d$}{s}{y:.d$}{s}{z:.d$}");
             if self.buf.len() >= 1 << 20 {
                 self.file
                     .write_all(&self.buf)
