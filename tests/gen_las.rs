@@ -147,9 +147,64 @@ fn laz_holds_the_same_points_as_las() {
             assert_eq!(a.xyz, b.xyz);
             assert_eq!((a.class, a.source), (b.class, b.source));
         }
-        let (b1, b2) = (h1.bounds(), h2.bounds());
-        assert_eq!((b1.min.x, b1.max.z), (b2.min.x, b2.max.z));
+        // header bounds are exactly the stored points' bounds in both
+        for (h, p) in [(&h1, &p1), (&h2, &p2)] {
+            let b = h.bounds();
+            let min_x = p.iter().map(|q| q.xyz[0]).fold(f64::INFINITY, f64::min);
+            let min_y = p.iter().map(|q| q.xyz[1]).fold(f64::INFINITY, f64::min);
+            let max_z = p.iter().map(|q| q.xyz[2]).fold(f64::NEG_INFINITY, f64::max);
+            assert!(
+                (b.min.x - min_x).abs() < 1e-9,
+                "pf {pf}: {} vs {min_x}",
+                b.min.x
+            );
+            assert!(
+                (b.min.y - min_y).abs() < 1e-9,
+                "pf {pf}: {} vs {min_y}",
+                b.min.y
+            );
+            assert!(
+                (b.max.z - max_z).abs() < 1e-9,
+                "pf {pf}: {} vs {max_z}",
+                b.max.z
+            );
+        }
         assert!(std::fs::metadata(&laz).unwrap().len() < std::fs::metadata(&las).unwrap().len());
+    }
+}
+
+#[test]
+fn point_records_match_the_las_crate_writer() {
+    // the same points written through the `las` crate give byte-identical
+    // point records (headers differ only in date and the crate's bounds rounding)
+    let dir = tempfile::tempdir().unwrap();
+    for pf in 0u8..=10 {
+        let a = dir.path().join("own.las");
+        let b = dir.path().join("crate.las");
+        let pfs = pf.to_string();
+        let args = [
+            "--point-format",
+            &pfs,
+            "--noise",
+            "0.05",
+            "--outliers",
+            "0.01",
+        ];
+        cloud(&a, "l_bracket", 3000, &args);
+        let mut args_crate = args.to_vec();
+        args_crate.push("--las-crate");
+        cloud(&b, "l_bracket", 3000, &args_crate);
+        let (ba, bb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+        let (oa, ob) = (u32_at(&ba, 96) as usize, u32_at(&bb, 96) as usize);
+        assert_eq!(oa, u16_at(&ba, 94) as usize);
+        assert_eq!(
+            ba[104..107],
+            bb[104..107],
+            "pf {pf}: format and record length"
+        );
+        assert!(ba[oa..] == bb[ob..], "pf {pf}: point records differ");
+        // bounds were patched to the exact values in the crate-written file too
+        assert_eq!(ba[179..227], bb[179..227], "pf {pf}: bounds");
     }
 }
 

@@ -155,6 +155,10 @@ struct CloudArgs {
     /// Output file.
     #[arg(short, long)]
     output: PathBuf,
+    /// LAS: write through the `las` crate instead of the built-in writer
+    /// (slower; kept for comparison).
+    #[arg(long, hide = true)]
+    las_crate: bool,
     /// No summary on stderr.
     #[arg(short, long)]
     quiet: bool,
@@ -283,6 +287,13 @@ fn cloud(a: CloudArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut gen = Generator::new(shape, params)?;
     let mut writer: Box<dyn PointWriter> = match format {
+        OutFormat::Las if a.las_crate => Box::new(writers::laz::LazWriter::create(
+            &a.output,
+            a.point_format,
+            scale,
+            offset,
+            false,
+        )?),
         OutFormat::Las => Box::new(writers::las::LasWriter::create(
             &a.output,
             a.point_format,
@@ -295,6 +306,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
             a.point_format,
             scale,
             offset,
+            true,
         )?),
         OutFormat::Ply => Box::new(writers::ply::PlyWriter::create(
             &a.output,

@@ -2,7 +2,7 @@
 //! point attributes as the LAS writer; the crate computes bounds and counts
 //! and rewrites the header on close.
 
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use las::point::Format;
@@ -22,6 +22,9 @@ pub struct LazWriter {
     pf: u8,
     scale: [f64; 3],
     offset: [f64; 3],
+    min: [i32; 3],
+    max: [i32; 3],
+    count: u64,
 }
 
 fn las_err(path: &Path, e: las::Error) -> Error {
@@ -43,15 +46,23 @@ fn las_err(path: &Path, e: las::Error) -> Error {
 }
 
 impl LazWriter {
-    /// Creates `path` as LAZ with point format `pf`.
-    pub fn create(path: &Path, pf: u8, scale: [f64; 3], offset: [f64; 3]) -> Result<LazWriter> {
+    /// Creates `path` with point format `pf`, LAZ-compressed unless
+    /// `compressed` is false (then plain LAS through the crate, kept to
+    /// measure it against the hand-written LAS writer).
+    pub fn create(
+        path: &Path,
+        pf: u8,
+        scale: [f64; 3],
+        offset: [f64; 3],
+        compressed: bool,
+    ) -> Result<LazWriter> {
         let mut format = Format::new(pf).map_err(|e| {
             Error::usage(
                 format!("point format {pf}: {e}"),
                 "use --point-format 0..10",
             )
         })?;
-        format.is_compressed = true;
+        format.is_compressed = compressed;
         let mut b = Builder::from(version_for(pf));
         b.point_format = format;
         b.system_identifier = "xsect-gen synthetic".into();
@@ -77,6 +88,9 @@ impl LazWriter {
             pf,
             scale,
             offset,
+            min: [i32::MAX; 3],
+            max: [i32::MIN; 3],
+            count: 0,
         })
     }
 }
@@ -88,6 +102,11 @@ impl PointWriter for LazWriter {
             let c = color8(p);
             // pre-quantized, so the crate's header bounds are those of the stored points
             let q = quantize(p, self.scale, self.offset)?;
+            for (i, &qi) in q.iter().enumerate() {
+                self.min[i] = self.min[i].min(qi);
+                self.max[i] = self.max[i].max(qi);
+            }
+            self.count += 1;
             let w = |i: usize| self.offset[i] + self.scale[i] * f64::from(q[i]);
             let point = Point {
                 x: w(0),
@@ -123,6 +142,24 @@ impl PointWriter for LazWriter {
                 std::mem::forget(w); // dropping an unclosed writer panics
             }
             closed.map_err(|e| las_err(&self.path, e))?;
+        }
+        if self.count > 0 {
+            // the crate rounds header bounds outward by up to one scale step;
+            // patch in the exact bounds of the stored points (header bytes 179..227)
+            let mut b = Vec::with_capacity(48);
+            for i in 0..3 {
+                let lo = self.offset[i] + self.scale[i] * f64::from(self.min[i]);
+                let hi = self.offset[i] + self.scale[i] * f64::from(self.max[i]);
+                b.extend_from_slice(&hi.to_le_bytes());
+                b.extend_from_slice(&lo.to_le_bytes());
+            }
+            let io = |e| Error::io(&self.path, e);
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&self.path)
+                .map_err(io)?;
+            f.seek(SeekFrom::Start(179)).map_err(io)?;
+            f.write_all(&b).map_err(io)?;
         }
         std::fs::metadata(&self.path)
             .map(|m| m.len())
