@@ -11,9 +11,26 @@ use std::f64::consts::PI;
 use gen_common::*;
 use serde_json::Value;
 
+/// `axis` is x, y, z or an oblique normal "NX,NY,NZ".
 fn truth(shape: &str, axis: &str, at: f64) -> Value {
     let at = at.to_string();
-    let out = run_ok(&["truth", "--shape", shape, "--axis", axis, "--at", &at]);
+    let flag = if axis.contains(',') {
+        "--normal"
+    } else {
+        "--axis"
+    };
+    // 0.1 keeps the debug-build tests quick; arcs stay within 1e-6 relative area
+    let out = run_ok(&[
+        "truth",
+        "--shape",
+        shape,
+        flag,
+        axis,
+        "--at",
+        &at,
+        "--resolution",
+        "0.1",
+    ]);
     serde_json::from_slice(&out.stdout).expect("truth prints JSON")
 }
 
@@ -127,6 +144,57 @@ fn loop_counts_and_areas_match_closed_forms() {
     check("l_bracket", "x", -40.0, 1, 1, 60.0 * 80.0 - PI * 64.0, 1e-5);
     // outside the shape: nothing
     check("sphere", "z", 120.0, 0, 0, 0.0, 0.0);
+
+    // oblique planes (the pipeline's SliceFrame): a sphere gives a circle of
+    // radius sqrt(r^2 - d^2), d the centre's distance to the plane
+    let d = 40.0 - 50.0 / 3f64.sqrt();
+    check("sphere", "1,1,1", 40.0, 1, 0, PI * (2500.0 - d * d), 1e-5);
+    // a tube cut 20 degrees off its axis through its middle: elliptic annulus, area / cos
+    let phi = 20f64.to_radians();
+    let n = format!("{},0,{}", phi.sin(), phi.cos());
+    check(
+        "tube",
+        &n,
+        50.0 * phi.cos(),
+        1,
+        1,
+        PI * 700.0 / phi.cos(),
+        1e-5,
+    );
+}
+
+#[test]
+fn oblique_frame_is_the_pipelines() {
+    let t = truth("torus", "0.3,-0.2,1", 50.0);
+    let f = xsect::slicing::SliceFrame::new(glam::DVec3::new(0.3, -0.2, 1.0), 50.0);
+    let get = |k: &str| -> Vec<f64> {
+        t["frame"][k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    for (k, want) in [
+        ("origin", f.origin),
+        ("normal", f.normal),
+        ("u", f.u),
+        ("v", f.v),
+    ] {
+        let got = get(k);
+        for i in 0..3 {
+            assert!((got[i] - want[i]).abs() < 1e-12, "{k}");
+        }
+    }
+    // the loops' vertices lie on the torus surface
+    for l in t["loops"].as_array().unwrap() {
+        for q in l["points"].as_array().unwrap() {
+            let (u, v) = (q[0].as_f64().unwrap(), q[1].as_f64().unwrap());
+            let p = f.lift(glam::DVec2::new(u, v));
+            let d = sdf::ShapeKind::Torus.sdf(p.to_array());
+            assert!(d.abs() < 1e-9, "vertex {u},{v} is {d} off the surface");
+        }
+    }
 }
 
 /// Area of the torus section at height d above its centre, by the midpoint rule

@@ -23,6 +23,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use glam::DVec3;
 use xsect::{Error, Result};
 
 use crate::sampling::{GenParams, Generator, Order};
@@ -84,7 +85,11 @@ enum Command {
         /// Slice axis.
         #[arg(long, value_enum, default_value = "z")]
         axis: AxisArg,
-        /// Plane position along the axis (model units, before --translate).
+        /// Oblique plane instead of --axis: normal NX,NY,NZ (normalized), the
+        /// pipeline's frame (`SliceFrame::new`).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        normal: Option<Vec<f64>>,
+        /// Plane position along the axis / unit normal (model units, before --translate).
         #[arg(long, allow_hyphen_values = true)]
         at: f64,
         /// Boundary sampling step in model units (straight runs are merged).
@@ -408,6 +413,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Truth {
             shape,
             axis,
+            normal,
             at,
             resolution,
         } => {
@@ -424,19 +430,37 @@ fn run(cli: Cli) -> Result<()> {
                     "use 0.001..5 model units (default 0.05)",
                 ));
             }
-            let axis = match axis {
-                AxisArg::X => 0,
-                AxisArg::Y => 1,
-                AxisArg::Z => 2,
+            let n = match normal {
+                Some(n) => {
+                    let ok = n.len() == 3 && n.iter().all(|v| v.is_finite());
+                    let v = if ok {
+                        DVec3::new(n[0], n[1], n[2])
+                    } else {
+                        DVec3::ZERO
+                    };
+                    if !v.length().is_finite() || v.length() <= 1e-9 {
+                        return Err(Error::usage(
+                            format!("--normal {n:?} is not a direction"),
+                            "give three numbers, not all zero, e.g. --normal 0.3,0,1",
+                        ));
+                    }
+                    v
+                }
+                None => match axis {
+                    AxisArg::X => DVec3::X,
+                    AxisArg::Y => DVec3::Y,
+                    AxisArg::Z => DVec3::Z,
+                },
             };
-            let nodes = truth::grid_nodes(kind, axis, resolution);
+            let frame = xsect::slicing::SliceFrame::new(n, at);
+            let nodes = truth::grid_nodes(kind, &frame, resolution);
             if nodes > 4e8 {
                 return Err(Error::usage(
                     format!("--resolution {resolution} needs a grid of {nodes:.0} nodes"),
                     "use a coarser --resolution (0.05 samples arcs densely; straight edges are exact anyway)",
                 ));
             }
-            let section = truth::section(kind, axis, at, resolution);
+            let section = truth::section(kind, &frame, resolution);
             let mut out = std::io::stdout().lock();
             writeln!(out, "{}", section.to_json(kind))
                 .map_err(|e| Error::io(Path::new("<stdout>"), e))

@@ -11,10 +11,15 @@
 //! exact boundary (|sdf| < 1e-7). Area errors are then those of the arc
 //! polygons only (relative ~ resolution² / (12 r²)).
 //!
-//! Frames (right-handed, u × v = normal): z → (x, y), x → (y, z), y → (z, x).
-//! Outer loops run counterclockwise in (u, v), holes clockwise.
+//! Frames are `xsect::slicing::SliceFrame::new(normal, at)` (right-handed,
+//! u × v = normal): z → (x, y), x → (y, z), y → (z, x); oblique normals get
+//! the same frame the pipeline uses. Outer loops run counterclockwise in
+//! (u, v), holes clockwise.
 
 use std::collections::HashMap;
+
+use glam::{DVec2, DVec3};
+use xsect::slicing::SliceFrame;
 
 use crate::sdf::ShapeKind;
 
@@ -34,12 +39,12 @@ impl TruthLoop {
     }
 }
 
-/// A shape's section by the plane `x_axis = at`.
+/// A shape's section by the plane `p · normal = at`.
 #[derive(Debug, Clone)]
 pub struct Section {
-    /// 0, 1, 2 for x, y, z.
-    pub axis: usize,
-    /// Plane position.
+    /// The slice frame (origin on the plane).
+    pub frame: SliceFrame,
+    /// Plane position along the unit normal.
     pub at: f64,
     /// Boundary sampling step.
     pub resolution: f64,
@@ -47,12 +52,29 @@ pub struct Section {
     pub loops: Vec<TruthLoop>,
 }
 
-fn lift(axis: usize, at: f64, u: f64, v: f64) -> [f64; 3] {
-    let mut p = [0.0; 3];
-    p[axis] = at;
-    p[(axis + 1) % 3] = u;
-    p[(axis + 2) % 3] = v;
-    p
+/// The plane-coordinate box covering the shape's bbox, and the range of
+/// heights of the bbox along the normal.
+fn extent(kind: ShapeKind, frame: &SliceFrame) -> ([f64; 4], [f64; 2]) {
+    let (lo, hi) = kind.bbox();
+    let mut e = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let mut t = [f64::INFINITY, f64::NEG_INFINITY];
+    for c in 0..8 {
+        let p = DVec3::new(
+            if c & 1 == 0 { lo[0] } else { hi[0] },
+            if c & 2 == 0 { lo[1] } else { hi[1] },
+            if c & 4 == 0 { lo[2] } else { hi[2] },
+        );
+        let q = frame.project(p);
+        e = [e[0].min(q.x), e[1].max(q.x), e[2].min(q.y), e[3].max(q.y)];
+        let h = frame.height(p);
+        t = [t[0].min(h), t[1].max(h)];
+    }
+    (e, t)
 }
 
 fn shoelace(p: &[[f64; 2]]) -> f64 {
@@ -143,25 +165,24 @@ fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     [a[0] - b[0], a[1] - b[1]]
 }
 
-/// Number of grid nodes [`section`] evaluates for this axis and resolution.
-pub fn grid_nodes(kind: ShapeKind, axis: usize, resolution: f64) -> f64 {
-    let (lo, hi) = kind.bbox();
-    let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
-    ((hi[ua] - lo[ua] + 2.0) / resolution + 3.0) * ((hi[va] - lo[va] + 2.0) / resolution + 3.0)
+/// Number of grid nodes [`section`] evaluates for this frame and resolution.
+pub fn grid_nodes(kind: ShapeKind, frame: &SliceFrame, resolution: f64) -> f64 {
+    let (e, _) = extent(kind, frame);
+    ((e[1] - e[0] + 2.0) / resolution + 3.0) * ((e[3] - e[2] + 2.0) / resolution + 3.0)
 }
 
-/// Computes the section of `kind` by the plane `x_axis = at`.
-pub fn section(kind: ShapeKind, axis: usize, at: f64, resolution: f64) -> Section {
-    let (lo, hi) = kind.bbox();
-    let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
+/// Computes the section of `kind` by the plane of `frame`.
+pub fn section(kind: ShapeKind, frame: &SliceFrame, resolution: f64) -> Section {
+    let (e, trange) = extent(kind, frame);
+    let at = frame.height(frame.origin);
     let h = resolution;
     let mut loops = Vec::new();
-    if at > lo[axis] && at < hi[axis] {
-        let f = |u: f64, v: f64| kind.sdf(lift(axis, at, u, v));
-        let u0 = lo[ua] - 1.0 - 0.318_29 * h;
-        let v0 = lo[va] - 1.0 - 0.271_33 * h;
-        let nu = ((hi[ua] - lo[ua] + 2.0) / h).ceil() as usize + 2;
-        let nv = ((hi[va] - lo[va] + 2.0) / h).ceil() as usize + 2;
+    if at > trange[0] && at < trange[1] {
+        let f = |u: f64, v: f64| kind.sdf(frame.lift(DVec2::new(u, v)).to_array());
+        let u0 = e[0] - 1.0 - 0.318_29 * h;
+        let v0 = e[2] - 1.0 - 0.271_33 * h;
+        let nu = ((e[1] - e[0] + 2.0) / h).ceil() as usize + 2;
+        let nv = ((e[3] - e[2] + 2.0) / h).ceil() as usize + 2;
         let node = |i: usize, j: usize| (u0 + i as f64 * h, v0 + j as f64 * h);
         // crossing point on the grid edge between two nodes, bisected on the sign
         let cross = |a: (f64, f64), b: (f64, f64)| {
@@ -288,7 +309,7 @@ pub fn section(kind: ShapeKind, axis: usize, at: f64, resolution: f64) -> Sectio
         });
     }
     Section {
-        axis,
+        frame: *frame,
         at,
         resolution,
         loops,
@@ -303,12 +324,16 @@ impl Section {
 
     /// The JSON printed by `xsect-gen truth`.
     pub fn to_json(&self, kind: ShapeKind) -> serde_json::Value {
-        let mut n = [0.0; 3];
-        n[self.axis] = 1.0;
-        let mut u = [0.0; 3];
-        u[(self.axis + 1) % 3] = 1.0;
-        let mut v = [0.0; 3];
-        v[(self.axis + 2) % 3] = 1.0;
+        let f = &self.frame;
+        let axis_name = if f.normal == DVec3::X {
+            serde_json::json!("x")
+        } else if f.normal == DVec3::Y {
+            serde_json::json!("y")
+        } else if f.normal == DVec3::Z {
+            serde_json::json!("z")
+        } else {
+            serde_json::json!(f.normal.to_array())
+        };
         let loops: Vec<serde_json::Value> = self
             .loops
             .iter()
@@ -320,12 +345,16 @@ impl Section {
                 })
             })
             .collect();
-        let axis_name = ["x", "y", "z"][self.axis];
         serde_json::json!({
             "shape": kind.name(),
             "axis": axis_name,
             "at": self.at,
-            "frame": {"normal": n, "u": u, "v": v},
+            "frame": {
+                "origin": f.origin.to_array(),
+                "normal": f.normal.to_array(),
+                "u": f.u.to_array(),
+                "v": f.v.to_array(),
+            },
             "resolution": self.resolution,
             "area": self.area(),
             "outer_loops": self.loops.iter().filter(|l| !l.is_hole()).count(),
