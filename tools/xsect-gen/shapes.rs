@@ -569,3 +569,138 @@ pub fn describe(kind: ShapeKind) -> &'static str {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sdf::ALL_SHAPES;
+
+    #[test]
+    fn disc_rect_area_matches_closed_forms_and_sampling() {
+        let r = 6.0;
+        let full = PI * r * r;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * b.max(1.0);
+        assert!(close(
+            disc_rect_area(1.0, 2.0, r, [-10.0, 10.0, -10.0, 10.0]),
+            full
+        ));
+        assert!(close(
+            disc_rect_area(0.0, 0.0, r, [0.0, 10.0, -10.0, 10.0]),
+            full / 2.0
+        ));
+        assert!(close(
+            disc_rect_area(0.0, 0.0, r, [0.0, 10.0, 0.0, 10.0]),
+            full / 4.0
+        ));
+        assert_eq!(disc_rect_area(0.0, 0.0, r, [7.0, 10.0, 0.0, 10.0]), 0.0);
+        // circular segment: x > 3 holds r^2 acos(d/r) - d sqrt(r^2 - d^2)
+        let d: f64 = 3.0;
+        let seg = r * r * (d / r).acos() - d * (r * r - d * d).sqrt();
+        assert!(close(
+            disc_rect_area(0.0, 0.0, r, [3.0, 10.0, -10.0, 10.0]),
+            seg
+        ));
+        // an arbitrary rectangle against a fine midpoint grid
+        let rect = [-2.3, 4.1, -5.5, 1.7];
+        let n = 2000;
+        let (w, h) = (
+            (rect[1] - rect[0]) / n as f64,
+            (rect[3] - rect[2]) / n as f64,
+        );
+        let mut inside = 0u64;
+        for i in 0..n {
+            for j in 0..n {
+                let x = rect[0] + (i as f64 + 0.5) * w;
+                let y = rect[2] + (j as f64 + 0.5) * h;
+                if (x - 0.5).powi(2) + (y + 1.0).powi(2) < r * r {
+                    inside += 1;
+                }
+            }
+        }
+        let grid = inside as f64 * w * h;
+        let exact = disc_rect_area(0.5, -1.0, r, rect);
+        assert!((grid - exact).abs() < 1e-3 * exact, "{grid} vs {exact}");
+    }
+
+    #[test]
+    fn areas_are_the_closed_forms() {
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * b;
+        let tube = 2.0 * PI * (40.0 + 30.0) * 100.0 + 2.0 * PI * (1600.0 - 900.0);
+        assert!(close(Shape::new(ShapeKind::Tube).area(), tube));
+        assert!(close(
+            Shape::new(ShapeKind::Sphere).area(),
+            4.0 * PI * 2500.0
+        ));
+        assert!(close(
+            Shape::new(ShapeKind::Torus).area(),
+            4.0 * PI * PI * 35.0 * 13.0
+        ));
+        let posts = 2.0 * PI * (15.0 + 12.0) * 100.0 + 2.0 * PI * (225.0 + 144.0);
+        assert!(close(Shape::new(ShapeKind::TwoPosts).area(), posts));
+        // box with pocket: block surface minus the pocket opening plus 4 walls and floor
+        let block = 2.0 * (100.0 * 70.0 + 100.0 * 40.0 + 70.0 * 40.0);
+        let pocket = -2500.0 + 4.0 * 50.0 * 25.0 + 2500.0;
+        assert!(close(
+            Shape::new(ShapeKind::BoxPocket).area(),
+            block + pocket
+        ));
+    }
+
+    #[test]
+    fn cells_tile_every_patch_exactly() {
+        for kind in ALL_SHAPES {
+            let shape = Shape::new(kind);
+            for p in &shape.patches {
+                let d = p.domain();
+                let (ns, nt) = p.splits(0.7);
+                let mut sum = 0.0;
+                for i in 0..ns {
+                    for j in 0..nt {
+                        let s0 = d[0] + (d[1] - d[0]) * i as f64 / ns as f64;
+                        let s1 = d[0] + (d[1] - d[0]) * (i + 1) as f64 / ns as f64;
+                        let t0 = d[2] + (d[3] - d[2]) * j as f64 / nt as f64;
+                        let t1 = d[2] + (d[3] - d[2]) * (j + 1) as f64 / nt as f64;
+                        sum += p.area([s0, s1, t0, t1]);
+                    }
+                }
+                let whole = p.area(d);
+                // only sliver cells (< 1e-4 of their rectangle, next to holes) are dropped
+                assert!(
+                    (sum - whole).abs() < 1e-4 * whole,
+                    "{}: {sum} vs {whole}",
+                    kind.name()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn samples_lie_on_the_surface_with_outward_normals() {
+        let mut rng = Rng::new(1, 9);
+        for kind in ALL_SHAPES {
+            let shape = Shape::new(kind);
+            for p in &shape.patches {
+                let d = p.domain();
+                for _ in 0..2000 {
+                    let s = p.sample(d, &mut rng);
+                    assert!(kind.sdf(s.pos).abs() < 1e-9, "{}: {:?}", kind.name(), s.pos);
+                    let n = s.normal;
+                    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                    assert!((len - 1.0).abs() < 1e-12);
+                    // the normal points outward: a step along it leaves the solid
+                    let out = [
+                        s.pos[0] + 0.01 * n[0],
+                        s.pos[1] + 0.01 * n[1],
+                        s.pos[2] + 0.01 * n[2],
+                    ];
+                    assert!(
+                        kind.sdf(out) > 0.0,
+                        "{}: inward normal at {:?}",
+                        kind.name(),
+                        s.pos
+                    );
+                }
+            }
+        }
+    }
+}
