@@ -36,6 +36,7 @@ fn bad_arguments_are_usage_errors() {
     fails(&base(&["--noise", "-1"]), 2, "--noise");
     fails(&base(&["--point-format", "11"]), 2, "point-format 11");
     fails(&base(&["--cell", "0"]), 2, "--cell");
+    fails(&base(&["--permute"]), 2, "ordered --order");
     // tables that would not fit in memory are refused, not allocated
     fails(
         &base(&["--order", "sorted-z", "--cell", "0.01"]),

@@ -232,3 +232,43 @@ fn translate_moves_the_cloud() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-3, "{worst}");
 }
+
+#[test]
+fn permute_writes_the_same_points_in_random_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 100_000usize;
+    let a = dir.path().join("ordered.las");
+    let b = dir.path().join("permuted.las");
+    let args = [
+        "--order",
+        "sorted-z",
+        "--noise",
+        "0.05",
+        "--outliers",
+        "0.002",
+        "--seed",
+        "6",
+    ];
+    cloud(&a, "tube", n as u64, &args);
+    let mut pargs = args.to_vec();
+    pargs.push("--permute");
+    cloud(&b, "tube", n as u64, &pargs);
+    let (_, pa) = read_las(&a);
+    let (_, pb) = read_las(&b);
+    let key = |p: &Pt| (p.xyz.map(|v| (v * 1e4).round() as i64), p.class, p.source);
+    let mut ka: Vec<_> = pa.iter().map(key).collect();
+    let mut kb: Vec<_> = pb.iter().map(key).collect();
+    assert_ne!(ka, kb, "the order changed");
+    ka.sort_unstable();
+    kb.sort_unstable();
+    assert!(ka == kb, "the same multiset of points");
+    // and the permuted file is as spread as a shuffled one
+    for (count, first, last) in slab_spans(&pb, 0.0, 100) {
+        if count > 300 {
+            assert!(
+                last - first > n * 9 / 10,
+                "permuted slab not spread: {first}..{last}"
+            );
+        }
+    }
+}

@@ -124,6 +124,10 @@ struct CloudArgs {
     /// Point order.
     #[arg(long, value_enum, default_value = "shuffled")]
     order: Order,
+    /// With an ordered --order: write exactly the same points, in a
+    /// pseudo-random order (compare runs on ordered vs shuffled input).
+    #[arg(long)]
+    permute: bool,
     /// Random seed (same seed and options: byte-identical file).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -224,6 +228,12 @@ fn check_args(a: &CloudArgs) -> Result<()> {
             "use 0..10",
         );
     }
+    if a.permute && a.order == Order::Shuffled {
+        return bad(
+            "--permute needs an ordered --order".into(),
+            "use e.g. --order sorted-z --permute (the same points as --order sorted-z, shuffled)",
+        );
+    }
     if a.decimals > 17 {
         return bad(
             format!("--decimals {} is too many", a.decimals),
@@ -271,6 +281,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
         tile: a.tile,
         line: a.line,
         translate,
+        permute: a.permute,
     };
     // LAS offset: floor of the outlier box (which holds all points but noise tails)
     let (olo, _) = sampling::outlier_box(&shape);

@@ -55,6 +55,8 @@ pub struct GenParams {
     pub line: f64,
     /// Translation added to every point (world coordinates).
     pub translate: [f64; 3],
+    /// Ordered modes: write the same points in a pseudo-random order.
+    pub permute: bool,
 }
 
 /// One generated point.
@@ -110,8 +112,11 @@ enum Mode {
     },
     Ordered {
         cells: Vec<Cell>,
+        /// Stream index of each cell's first point.
+        starts: Vec<u64>,
         next: usize,
         left_in_cell: u64,
+        permutation: Option<Permutation>,
     },
 }
 
@@ -207,10 +212,20 @@ impl Generator {
             }
         } else {
             let cells = build_cells(&shape, &params, obox, n_out, &mut rng);
+            let mut starts = Vec::with_capacity(cells.len());
+            let mut acc = 0u64;
+            for c in &cells {
+                starts.push(acc);
+                acc += c.count;
+            }
             Mode::Ordered {
                 cells,
+                starts,
                 next: 0,
                 left_in_cell: 0,
+                permutation: params
+                    .permute
+                    .then(|| Permutation::new(params.points, params.seed)),
             }
         };
         Ok(Generator {
@@ -236,13 +251,18 @@ impl Generator {
         }
     }
 
-    fn finish_point(&mut self, s: crate::shapes::Surf, patch: u16) -> GenPoint {
-        let sigma = self.params.noise;
-        let t = self.params.translate;
+    fn finish_point(
+        params: &GenParams,
+        rng: &mut Rng,
+        s: crate::shapes::Surf,
+        patch: u16,
+    ) -> GenPoint {
+        let sigma = params.noise;
+        let t = params.translate;
         let mut pos = s.pos;
         if sigma > 0.0 {
             for v in pos.iter_mut() {
-                *v += sigma * self.rng.normal();
+                *v += sigma * rng.normal();
             }
         }
         GenPoint {
@@ -252,11 +272,11 @@ impl Generator {
         }
     }
 
-    fn outlier(&mut self, lo: [f64; 3], hi: [f64; 3]) -> GenPoint {
-        let t = self.params.translate;
+    fn outlier(params: &GenParams, rng: &mut Rng, lo: [f64; 3], hi: [f64; 3]) -> GenPoint {
+        let t = params.translate;
         let mut pos = [0.0; 3];
         for i in 0..3 {
-            pos[i] = self.rng.range(lo[i], hi[i]) + t[i];
+            pos[i] = rng.range(lo[i], hi[i]) + t[i];
         }
         GenPoint {
             pos,
@@ -268,12 +288,65 @@ impl Generator {
     /// Appends up to `max` points to `out`; returns how many (0 when done).
     pub fn fill(&mut self, out: &mut Vec<GenPoint>, max: usize) -> usize {
         let n = (self.remaining().min(max as u64)) as usize;
+        if matches!(
+            self.mode,
+            Mode::Ordered {
+                permutation: Some(_),
+                ..
+            }
+        ) {
+            return self.fill_permuted(out, n);
+        }
         for _ in 0..n {
             let p = self.next_point();
             self.emitted += 1;
             out.push(p);
         }
         n
+    }
+
+    /// Permuted output: the batch's ordered indices are sorted so cells are
+    /// visited in order (cache-friendly), then points go back to their slots.
+    fn fill_permuted(&mut self, out: &mut Vec<GenPoint>, n: usize) -> usize {
+        let Mode::Ordered {
+            cells,
+            starts,
+            permutation: Some(p),
+            ..
+        } = &self.mode
+        else {
+            return 0;
+        };
+        let mut idx: Vec<(u64, u32)> = (0..n)
+            .map(|j| (p.apply(self.emitted + j as u64), j as u32))
+            .collect();
+        idx.sort_unstable();
+        let base = out.len();
+        out.resize(base + n, GenPoint::default());
+        let mut ci = 0usize;
+        for (k, slot) in idx {
+            ci += starts[ci..].partition_point(|&s| s <= k) - 1;
+            out[base + slot as usize] = self.point_in(cells[ci], k);
+        }
+        self.emitted += n as u64;
+        n
+    }
+
+    /// Point `k` of the ordered stream, which falls in cell `c`.
+    fn point_in(&self, c: Cell, k: u64) -> GenPoint {
+        let mut rng = Rng::new(self.params.seed, k.wrapping_add(1));
+        match c.kind {
+            CellKind::Surface(i) => {
+                let s = self.shape.patches[i as usize].sample(c.rect, &mut rng);
+                Self::finish_point(&self.params, &mut rng, s, i)
+            }
+            CellKind::Volume => Self::outlier(
+                &self.params,
+                &mut rng,
+                [c.rect[0], c.rect[2], c.z[0]],
+                [c.rect[1], c.rect[3], c.z[1]],
+            ),
+        }
     }
 
     fn next_point(&mut self) -> GenPoint {
@@ -287,7 +360,7 @@ impl Generator {
                 if *outliers_left > 0 && (self.rng.next_u64() % remaining) < *outliers_left {
                     *outliers_left -= 1;
                     let (lo, hi) = self.obox;
-                    return self.outlier(lo, hi);
+                    return Self::outlier(&self.params, &mut self.rng, lo, hi);
                 }
                 let total = patch_cdf.last().copied().unwrap_or(0.0);
                 let x = self.rng.f64() * total;
@@ -296,31 +369,71 @@ impl Generator {
                     .min(patch_cdf.len() - 1);
                 let patch = &self.shape.patches[i];
                 let s = patch.sample(patch.domain(), &mut self.rng);
-                self.finish_point(s, i as u16)
+                Self::finish_point(&self.params, &mut self.rng, s, i as u16)
             }
             Mode::Ordered {
                 cells,
                 next,
                 left_in_cell,
+                ..
             } => {
+                // point k of the ordered stream is a pure function of (seed, k),
+                // so a permuted stream (see `fill_permuted`) holds the same points
+                let k = self.emitted;
                 while *left_in_cell == 0 {
                     *left_in_cell = cells[*next].count;
                     *next += 1;
                 }
                 *left_in_cell -= 1;
                 let c = cells[*next - 1];
-                match c.kind {
-                    CellKind::Surface(i) => {
-                        let s = self.shape.patches[i as usize].sample(c.rect, &mut self.rng);
-                        self.finish_point(s, i)
-                    }
-                    CellKind::Volume => self.outlier(
-                        [c.rect[0], c.rect[2], c.z[0]],
-                        [c.rect[1], c.rect[3], c.z[1]],
-                    ),
-                }
+                self.point_in(c, k)
             }
         }
+    }
+}
+
+/// A pseudo-random bijection of `0..n`: a 4-round Feistel network on the
+/// smallest even-bit-width domain holding `n`, with cycle walking.
+#[derive(Debug, Clone)]
+pub struct Permutation {
+    n: u64,
+    half_bits: u32,
+    keys: [u64; 4],
+}
+
+impl Permutation {
+    /// The permutation of `0..n` for `seed`.
+    pub fn new(n: u64, seed: u64) -> Permutation {
+        let bits = 64 - n.max(2).saturating_sub(1).leading_zeros();
+        let half_bits = bits.div_ceil(2).max(1);
+        let mut sm = seed ^ 0x005E_ED0F_9E2A_7B3C;
+        let keys = [
+            crate::rng::splitmix64(&mut sm),
+            crate::rng::splitmix64(&mut sm),
+            crate::rng::splitmix64(&mut sm),
+            crate::rng::splitmix64(&mut sm),
+        ];
+        Permutation { n, half_bits, keys }
+    }
+
+    fn round(&self, x: u64) -> u64 {
+        let mask = (1u64 << self.half_bits) - 1;
+        let (mut l, mut r) = (x >> self.half_bits, x & mask);
+        for key in self.keys {
+            let mut h = r ^ key;
+            let f = crate::rng::splitmix64(&mut h) & mask;
+            (l, r) = (r, l ^ f);
+        }
+        (l << self.half_bits) | r
+    }
+
+    /// The image of `k` (`k < n`).
+    pub fn apply(&self, k: u64) -> u64 {
+        let mut x = self.round(k);
+        while x >= self.n {
+            x = self.round(x);
+        }
+        x
     }
 }
 
