@@ -11,7 +11,9 @@
 //!   within one point of `points * cell_area / total_area`), and cells are
 //!   emitted in the order's key. So every z-slab's points arrive within the
 //!   stretch of the file covering its cells (`sorted-z`, `scanlines`, `tiles`
-//!   are all z-major).
+//!   are all z-major). Point `k` of an ordered stream uses its own RNG stream
+//!   `(seed, k + 1)`, so `--permute` can emit the same points in the order of
+//!   a pseudo-random bijection of `0..points` ([`Permutation`]).
 
 use crate::rng::Rng;
 use crate::shapes::{Rect, Shape};
