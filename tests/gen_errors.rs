@@ -37,6 +37,7 @@ fn bad_arguments_are_usage_errors() {
     fails(&base(&["--point-format", "11"]), 2, "point-format 11");
     fails(&base(&["--cell", "0"]), 2, "--cell");
     fails(&base(&["--permute"]), 2, "ordered --order");
+    fails(&base(&["--gaps", "1000"]), 2, "too many");
     // tables that would not fit in memory are refused, not allocated
     fails(
         &base(&["--order", "sorted-z", "--cell", "0.01"]),

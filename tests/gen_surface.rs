@@ -272,3 +272,59 @@ fn permute_writes_the_same_points_in_random_order() {
         }
     }
 }
+
+#[test]
+fn gaps_are_empty_and_the_rest_is_sampled_evenly() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 100_000usize;
+    let gaps_json = dir.path().join("gaps.json");
+    let g = gaps_json.to_str().unwrap().to_string();
+    let mut tops = Vec::new();
+    for order in [
+        vec!["--order", "shuffled"],
+        vec!["--order", "sorted-z"],
+        vec!["--order", "tiles", "--permute"],
+    ] {
+        let p = dir.path().join("g.las");
+        let mut args = order.clone();
+        args.extend(["--gaps", "6", "--gaps-out", &g, "--seed", "3"]);
+        cloud(&p, "plate_holes", n as u64, &args);
+        let gaps: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&gaps_json).unwrap()).unwrap();
+        let gaps: Vec<([f64; 3], f64)> = gaps
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|g| {
+                let c = g["centre"].as_array().unwrap();
+                let c = [0, 1, 2].map(|i| c[i].as_f64().unwrap());
+                (c, g["radius"].as_f64().unwrap())
+            })
+            .collect();
+        assert_eq!(gaps.len(), 6);
+        let (_, pts) = read_las(&p);
+        assert_eq!(pts.len(), n, "{order:?}: the point count is kept");
+        for q in &pts {
+            assert!(ShapeKind::PlateHoles.sdf(q.xyz).abs() < 1e-4);
+            for (c, r) in &gaps {
+                let d = (0..3)
+                    .map(|i| (q.xyz[i] - c[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(d > r - 1e-3, "{order:?}: point {:?} inside a gap", q.xyz);
+            }
+        }
+        tops.push(
+            pts.iter()
+                .filter(|p| (p.xyz[2] - 20.0).abs() < 1e-6)
+                .count(),
+        );
+    }
+    // every order samples the uncovered surface alike (5 binomial sigmas)
+    let (a, b, c) = (tops[0] as f64, tops[1] as f64, tops[2] as f64);
+    let sd = (a * (1.0 - a / n as f64)).sqrt();
+    assert!(
+        (a - b).abs() < 5.0 * sd * 1.5 && (a - c).abs() < 5.0 * sd * 1.5,
+        "{tops:?}"
+    );
+}

@@ -128,6 +128,13 @@ struct CloudArgs {
     /// pseudo-random order (compare runs on ordered vs shuffled input).
     #[arg(long)]
     permute: bool,
+    /// Leave K spherical gaps (radius 4..10, centred on the surface) unsampled,
+    /// like occluders; the point count is kept.
+    #[arg(long, default_value_t = 0)]
+    gaps: usize,
+    /// Write the gaps (centre, radius; model coordinates) to this JSON file.
+    #[arg(long)]
+    gaps_out: Option<PathBuf>,
     /// Random seed (same seed and options: byte-identical file).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -271,6 +278,29 @@ fn cloud(a: CloudArgs) -> Result<()> {
         None => [0.0; 3],
     };
     let shape = Shape::new(kind);
+    if a.gaps > 100 {
+        return Err(Error::usage(
+            format!("--gaps {} is too many", a.gaps),
+            "use at most 100 gaps",
+        ));
+    }
+    let gaps = sampling::make_gaps(&shape, a.gaps, a.seed);
+    let uncovered = sampling::uncovered_fraction(&shape, &gaps, a.seed);
+    if uncovered < 0.05 {
+        return Err(Error::usage(
+            format!(
+                "{} gaps cover {:.0} % of the {} surface",
+                a.gaps,
+                100.0 * (1.0 - uncovered),
+                kind.name()
+            ),
+            "use fewer --gaps",
+        ));
+    }
+    if let Some(p) = &a.gaps_out {
+        let text = serde_json::to_string_pretty(&gaps).unwrap_or_default();
+        std::fs::write(p, text + "\n").map_err(|e| Error::io(p, e))?;
+    }
     let params = GenParams {
         points: a.points,
         noise: a.noise,
@@ -282,6 +312,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
         line: a.line,
         translate,
         permute: a.permute,
+        gaps,
     };
     // LAS offset: floor of the outlier box (which holds all points but noise tails)
     let (olo, _) = sampling::outlier_box(&shape);
@@ -292,12 +323,13 @@ fn cloud(a: CloudArgs) -> Result<()> {
     ];
     let scale = [a.scale; 3];
     let comment = format!(
-        "xsect-gen shape={} points={} noise={} outliers={} order={:?} seed={}",
+        "xsect-gen shape={} points={} noise={} outliers={} order={:?} gaps={} seed={}",
         kind.name(),
         a.points,
         a.noise,
         a.outliers,
         a.order,
+        a.gaps,
         a.seed
     );
     let t0 = Instant::now();

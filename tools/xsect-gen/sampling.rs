@@ -16,7 +16,7 @@
 //!   a pseudo-random bijection of `0..points` ([`Permutation`]).
 
 use crate::rng::Rng;
-use crate::shapes::{Rect, Shape};
+use crate::shapes::{Patch, Rect, Shape, Surf};
 
 /// The order points are written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -59,6 +59,95 @@ pub struct GenParams {
     pub translate: [f64; 3],
     /// Ordered modes: write the same points in a pseudo-random order.
     pub permute: bool,
+    /// Spherical regions of the surface left unsampled (occluders).
+    pub gaps: Vec<Gap>,
+}
+
+/// A spherical hole in the sampling (model coordinates): surface points
+/// inside it are never generated; the point count is kept by sampling the
+/// rest of the surface.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Gap {
+    /// Centre (on the surface).
+    pub centre: [f64; 3],
+    /// Radius.
+    pub radius: f64,
+}
+
+impl Gap {
+    fn contains(&self, p: [f64; 3]) -> bool {
+        let d2: f64 = (0..3).map(|i| (p[i] - self.centre[i]).powi(2)).sum();
+        d2 < self.radius * self.radius
+    }
+}
+
+fn in_gaps(gaps: &[Gap], p: [f64; 3]) -> bool {
+    gaps.iter().any(|g| g.contains(p))
+}
+
+/// `k` gaps of radius 4..10 centred on area-uniform surface points (seeded).
+pub fn make_gaps(shape: &Shape, k: usize, seed: u64) -> Vec<Gap> {
+    let mut rng = Rng::new(seed, u64::MAX);
+    let total = shape.area();
+    (0..k)
+        .map(|_| {
+            let mut x = rng.f64() * total;
+            let mut patch = &shape.patches[0];
+            for p in &shape.patches {
+                patch = p;
+                let a = p.area(p.domain());
+                if x < a {
+                    break;
+                }
+                x -= a;
+            }
+            let centre = patch.sample(patch.domain(), &mut rng).pos;
+            Gap {
+                centre,
+                radius: rng.range(4.0, 10.0),
+            }
+        })
+        .collect()
+}
+
+/// Fraction of the surface outside the gaps (Monte Carlo, 200 k samples).
+pub fn uncovered_fraction(shape: &Shape, gaps: &[Gap], seed: u64) -> f64 {
+    if gaps.is_empty() {
+        return 1.0;
+    }
+    let mut rng = Rng::new(seed, u64::MAX - 1);
+    let total = shape.area();
+    let n = 200_000;
+    let mut outside = 0usize;
+    for _ in 0..n {
+        let mut x = rng.f64() * total;
+        let mut patch = &shape.patches[0];
+        for p in &shape.patches {
+            patch = p;
+            let a = p.area(p.domain());
+            if x < a {
+                break;
+            }
+            x -= a;
+        }
+        if !in_gaps(gaps, patch.sample(patch.domain(), &mut rng).pos) {
+            outside += 1;
+        }
+    }
+    outside as f64 / n as f64
+}
+
+/// Samples `rect` of `patch` outside the gaps (rejection; a cell is only used
+/// when some of it is uncovered, so this ends; capped as a safety net).
+fn sample_outside(patch: &Patch, rect: Rect, gaps: &[Gap], rng: &mut Rng) -> Surf {
+    let mut s = patch.sample(rect, rng);
+    for _ in 0..1_000_000 {
+        if !in_gaps(gaps, s.pos) {
+            break;
+        }
+        s = patch.sample(rect, rng);
+    }
+    s
 }
 
 /// One generated point.
@@ -339,7 +428,12 @@ impl Generator {
         let mut rng = Rng::new(self.params.seed, k.wrapping_add(1));
         match c.kind {
             CellKind::Surface(i) => {
-                let s = self.shape.patches[i as usize].sample(c.rect, &mut rng);
+                let patch = &self.shape.patches[i as usize];
+                let s = if self.params.gaps.is_empty() {
+                    patch.sample(c.rect, &mut rng)
+                } else {
+                    sample_outside(patch, c.rect, &self.params.gaps, &mut rng)
+                };
                 Self::finish_point(&self.params, &mut rng, s, i)
             }
             CellKind::Volume => Self::outlier(
@@ -365,13 +459,19 @@ impl Generator {
                     return Self::outlier(&self.params, &mut self.rng, lo, hi);
                 }
                 let total = patch_cdf.last().copied().unwrap_or(0.0);
-                let x = self.rng.f64() * total;
-                let i = patch_cdf
-                    .partition_point(|&c| c <= x)
-                    .min(patch_cdf.len() - 1);
-                let patch = &self.shape.patches[i];
-                let s = patch.sample(patch.domain(), &mut self.rng);
-                Self::finish_point(&self.params, &mut self.rng, s, i as u16)
+                // with gaps, redraw patch and point until outside them: uniform
+                // on the uncovered surface (main checks that >= 5 % is uncovered)
+                loop {
+                    let x = self.rng.f64() * total;
+                    let i = patch_cdf
+                        .partition_point(|&c| c <= x)
+                        .min(patch_cdf.len() - 1);
+                    let patch = &self.shape.patches[i];
+                    let s = patch.sample(patch.domain(), &mut self.rng);
+                    if self.params.gaps.is_empty() || !in_gaps(&self.params.gaps, s.pos) {
+                        return Self::finish_point(&self.params, &mut self.rng, s, i as u16);
+                    }
+                }
             }
             Mode::Ordered {
                 cells,
@@ -439,6 +539,35 @@ impl Permutation {
     }
 }
 
+/// The share of a cell outside the gaps: 1 when no gap comes near it, else
+/// estimated from 64 deterministic samples of the cell (density near gap
+/// edges is therefore uniform only to within that estimate).
+fn uncovered_share(patch: &Patch, rect: Rect, mid: [f64; 3], gaps: &[Gap], id: usize) -> f64 {
+    let [s0, s1, t0, t1] = rect;
+    let reach = [
+        patch.point(s0, t0),
+        patch.point(s1, t0),
+        patch.point(s0, t1),
+        patch.point(s1, t1),
+    ]
+    .iter()
+    .map(|c| (0..3).map(|i| (c[i] - mid[i]).powi(2)).sum::<f64>().sqrt())
+    .fold(0.0, f64::max);
+    let near = gaps.iter().any(|g| {
+        let d2: f64 = (0..3).map(|i| (mid[i] - g.centre[i]).powi(2)).sum();
+        d2.sqrt() < g.radius + reach + 1e-9
+    });
+    if !near {
+        return 1.0;
+    }
+    let mut rng = Rng::new(0x9A95, id as u64);
+    let n = 64;
+    let outside = (0..n)
+        .filter(|_| !in_gaps(gaps, patch.sample(rect, &mut rng).pos))
+        .count();
+    outside as f64 / n as f64
+}
+
 /// How the outlier box is split into volume cells for an order.
 fn volume_splits(params: &GenParams, obox: ([f64; 3], [f64; 3])) -> [usize; 3] {
     let (lo, hi) = obox;
@@ -496,11 +625,17 @@ fn build_cells(
                 let t0 = d[2] + dt * j as f64;
                 let t1 = if j + 1 == nt { d[3] } else { t0 + dt };
                 let rect = [s0, s1, t0, t1];
-                let weight = patch.area(rect);
+                let mut weight = patch.area(rect);
                 if weight <= 0.0 {
                     continue;
                 }
                 let mid = patch.point(0.5 * (s0 + s1), 0.5 * (t0 + t1));
+                if !params.gaps.is_empty() {
+                    weight *= uncovered_share(patch, rect, mid, &params.gaps, cells.len());
+                    if weight <= 0.0 {
+                        continue;
+                    }
+                }
                 cells.push(Cell {
                     kind: CellKind::Surface(pi as u16),
                     rect,
