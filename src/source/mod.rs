@@ -121,6 +121,45 @@ pub struct ReadStats {
 /// A chunk sink: receives successive chunks of points; returning an error stops the read.
 pub type ChunkSink<'a> = dyn FnMut(&[DVec3]) -> Result<()> + 'a;
 
+/// A chunk sink that several reader threads may call at once (chunks arrive
+/// in no particular order).
+pub type ParChunkSink<'a> = dyn Fn(&[DVec3]) -> Result<()> + Sync + 'a;
+
+/// A uniform random sample of a source's finite points.
+#[derive(Debug, Clone, Default)]
+pub struct PointSample {
+    /// The sampled points (at most the requested number).
+    pub points: Vec<DVec3>,
+    /// How many finite points the sample was drawn from (the whole cloud).
+    pub population: u64,
+}
+
+/// A coordinate reference system found in the file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CrsInfo {
+    /// Human-readable name (from the WKT or the GeoTIFF citation).
+    pub name: Option<String>,
+    /// EPSG code, when the GeoTIFF keys (or the WKT authority) give one.
+    pub epsg: Option<u32>,
+    /// The full OGC WKT, when the file carries it.
+    pub wkt: Option<String>,
+    /// Where it came from: `"wkt_vlr"`, `"geotiff_vlr"` (LAS) or `"comment"` (PLY).
+    pub source: String,
+}
+
+/// Facts beyond [`SourceInfo`] that `xsect info` reports.
+#[derive(Debug, Clone, Default)]
+pub struct SourceDetails {
+    /// Non-fatal oddities found while opening (e.g. a VLR count larger than the VLRs present).
+    pub warnings: Vec<String>,
+    /// The CRS in structured form (its summary is in [`SourceInfo::crs`]).
+    pub crs: Option<CrsInfo>,
+    /// Bytes per point record (LAS record length, binary PLY vertex stride).
+    pub record_length: Option<u64>,
+    /// True when points can be read by index (uncompressed LAS, binary PLY).
+    pub random_access: bool,
+}
+
 /// A point-cloud file that can be streamed, any number of times.
 pub trait PointSource: Send + Sync {
     /// The header-level facts about the file.
@@ -134,15 +173,73 @@ pub trait PointSource: Send + Sync {
     fn path(&self) -> &Path {
         &self.info().path
     }
+
+    /// Streams every finite point using up to `threads` threads; chunks reach
+    /// `sink` from several threads at once and in no particular order.
+    ///
+    /// Random-access formats (uncompressed LAS, binary PLY) split the records
+    /// into `threads` ranges; LAZ decompresses chunks in parallel when
+    /// `threads > 1`; the default reads on the calling thread.
+    fn read_parallel(
+        &self,
+        chunk_points: usize,
+        threads: usize,
+        sink: &ParChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        let _ = threads;
+        let mut f = |c: &[DVec3]| sink(c);
+        self.read(chunk_points, &mut f)
+    }
+
+    /// Draws a uniform random sample of at most `max_points` finite points
+    /// (seeded, reproducible). The default streams the whole file once
+    /// (reservoir sampling); random-access formats read only the sampled records.
+    fn sample(&self, max_points: usize, seed: u64) -> Result<PointSample> {
+        let mut reservoir = Reservoir::new(max_points, seed);
+        self.read(1 << 16, &mut |c: &[DVec3]| {
+            for p in c {
+                reservoir.offer(*p);
+            }
+            Ok(())
+        })?;
+        Ok(reservoir.finish())
+    }
+
+    /// Warnings, structured CRS and layout facts for `xsect info`.
+    fn details(&self) -> SourceDetails {
+        SourceDetails::default()
+    }
 }
 
 /// Opens `path`, detecting the format from the file's content.
+///
+/// The file is memory-mapped; the returned source can be read any number of
+/// times. Structural problems (bad magic, truncated point data, counts larger
+/// than the file holds, unsupported versions…) are reported here, before any
+/// point is read.
 pub fn open(path: &Path) -> Result<Box<dyn PointSource>> {
-    Err(crate::Error::bad_input(
-        path,
-        None,
-        "no point readers are built in yet",
-        "this is a development build",
-    ))
+    let bytes = FileBytes::map(path)?;
+    open_bytes(path, bytes)
 }
+
+/// Opens an in-memory file (`path` only names it in messages and picks the
+/// text tie-breaker by extension). Used by tests and fuzz targets.
+pub fn open_bytes(path: &Path, bytes: FileBytes) -> Result<Box<dyn PointSource>> {
+    match detect::detect(path, &bytes)? {
+        detect::Detected::Las => las::open(path, bytes),
+        detect::Detected::Ply => Ok(Box::new(ply::PlySource::open(path, bytes)?)),
+        detect::Detected::Xyz => Ok(Box::new(xyz::XyzSource::open(path, bytes)?)),
+    }
+}
+
+pub mod bytes;
+pub mod detect;
+mod emit;
 pub mod info;
+pub mod las;
+pub mod ply;
+pub mod spacing;
+pub mod xyz;
+
+pub use bytes::FileBytes;
+pub(crate) use emit::{Emitter, Reservoir};

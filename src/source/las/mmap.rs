@@ -1,0 +1,213 @@
+//! Uncompressed LAS: point records hand-parsed straight from the memory
+//! mapping (x, y, z are the first 12 bytes of every point format), converted
+//! to world coordinates as `X * scale + offset` in f64.
+//!
+//! The header checks in [`LasLayout::parse`] guarantee that every declared
+//! record lies inside the file and that every converted coordinate is finite,
+//! so the hot loop has no per-point checks besides the slice bounds.
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use super::LasLayout;
+use crate::source::emit::{merge_stats, SplitMix};
+use crate::source::{
+    Bounds, ChunkSink, FileBytes, ParChunkSink, PointSample, PointSource, ReadStats, SourceDetails,
+    SourceInfo,
+};
+use crate::Result;
+
+/// An uncompressed LAS file.
+#[derive(Debug)]
+pub struct LasSource {
+    info: SourceInfo,
+    layout: LasLayout,
+    bytes: FileBytes,
+}
+
+#[inline(always)]
+fn i32_at(r: &[u8], o: usize) -> i32 {
+    i32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]])
+}
+
+impl LasSource {
+    /// Wraps a validated layout (see [`super::open`]).
+    pub fn new(path: &Path, bytes: FileBytes, layout: LasLayout) -> Self {
+        let info = layout.source_info(path, bytes.len_u64());
+        LasSource {
+            info,
+            layout,
+            bytes,
+        }
+    }
+
+    /// The validated header.
+    pub fn layout(&self) -> &LasLayout {
+        &self.layout
+    }
+
+    /// The bytes of records `first..first + count`.
+    fn records(&self, first: u64, count: u64) -> &[u8] {
+        let rl = self.layout.record_length;
+        let start = (self.layout.point_offset + first * rl) as usize;
+        let end = start + (count * rl) as usize;
+        &self.bytes[start..end]
+    }
+
+    #[inline(always)]
+    fn to_world(&self, x: i32, y: i32, z: i32) -> DVec3 {
+        let s = &self.layout.raw.scale;
+        let o = &self.layout.raw.offset;
+        DVec3::new(
+            f64::from(x) * s[0] + o[0],
+            f64::from(y) * s[1] + o[1],
+            f64::from(z) * s[2] + o[2],
+        )
+    }
+
+    /// Reads records `first..first + count` in chunks to `sink`.
+    pub fn read_range(
+        &self,
+        first: u64,
+        count: u64,
+        chunk_points: usize,
+        sink: &mut dyn FnMut(&[DVec3]) -> Result<()>,
+    ) -> Result<ReadStats> {
+        let rl = self.layout.record_length as usize;
+        let cap = chunk_points.clamp(1, 1 << 24);
+        let data = self.records(first, count);
+        let mut buf: Vec<DVec3> = Vec::with_capacity(cap.min(count as usize));
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        let s = self.layout.raw.scale;
+        let o = self.layout.raw.offset;
+        for block in data.chunks(cap * rl) {
+            buf.clear();
+            for r in block.chunks_exact(rl) {
+                let (x, y, z) = (i32_at(r, 0), i32_at(r, 4), i32_at(r, 8));
+                lo[0] = lo[0].min(x);
+                lo[1] = lo[1].min(y);
+                lo[2] = lo[2].min(z);
+                hi[0] = hi[0].max(x);
+                hi[1] = hi[1].max(y);
+                hi[2] = hi[2].max(z);
+                buf.push(DVec3::new(
+                    f64::from(x) * s[0] + o[0],
+                    f64::from(y) * s[1] + o[1],
+                    f64::from(z) * s[2] + o[2],
+                ));
+            }
+            sink(&buf)?;
+        }
+        let bounds = (count > 0).then(|| {
+            let mut b = Bounds::empty();
+            b.include(self.to_world(lo[0], lo[1], lo[2]));
+            b.include(self.to_world(hi[0], hi[1], hi[2]));
+            b
+        });
+        Ok(ReadStats {
+            points: count,
+            skipped_nonfinite: 0,
+            bytes: data.len() as u64,
+            bounds,
+        })
+    }
+}
+
+/// Splits `0..n` into at most `parts` contiguous ranges of at least `min` items.
+pub(crate) fn split_ranges(n: u64, parts: usize, min: u64) -> Vec<(u64, u64)> {
+    let parts = (parts.max(1) as u64).min(n.div_ceil(min.max(1))).max(1);
+    let per = n.div_ceil(parts);
+    (0..parts)
+        .map(|i| (i * per, (n.min((i + 1) * per)).saturating_sub(i * per)))
+        .filter(|&(_, c)| c > 0 || n == 0)
+        .collect()
+}
+
+impl PointSource for LasSource {
+    fn info(&self) -> &SourceInfo {
+        &self.info
+    }
+
+    fn read(&self, chunk_points: usize, sink: &mut ChunkSink<'_>) -> Result<ReadStats> {
+        self.read_range(0, self.layout.point_count, chunk_points, sink)
+    }
+
+    fn read_parallel(
+        &self,
+        chunk_points: usize,
+        threads: usize,
+        sink: &ParChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        let ranges = split_ranges(self.layout.point_count, threads, 1 << 16);
+        if ranges.len() <= 1 {
+            return self.read(chunk_points, &mut |c: &[DVec3]| sink(c));
+        }
+        let results: Vec<Result<ReadStats>> = std::thread::scope(|s| {
+            let handles: Vec<_> = ranges
+                .iter()
+                .map(|&(first, count)| {
+                    s.spawn(move || self.read_range(first, count, chunk_points, &mut |c| sink(c)))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(crate::Error::bad_input(
+                            self.path(),
+                            None,
+                            "a reader thread panicked",
+                            "this is a bug in xsect; please report it with the file",
+                        ))
+                    })
+                })
+                .collect()
+        });
+        let mut parts = Vec::with_capacity(results.len());
+        for r in results {
+            parts.push(r?);
+        }
+        Ok(merge_stats(&parts))
+    }
+
+    fn sample(&self, max_points: usize, seed: u64) -> Result<PointSample> {
+        let n = self.layout.point_count;
+        if n <= max_points as u64 {
+            let mut points = Vec::with_capacity(n as usize);
+            self.read(1 << 16, &mut |c: &[DVec3]| {
+                points.extend_from_slice(c);
+                Ok(())
+            })?;
+            return Ok(PointSample {
+                points,
+                population: n,
+            });
+        }
+        let mut rng = SplitMix(seed);
+        let mut idx: Vec<u64> = (0..max_points).map(|_| rng.below(n)).collect();
+        idx.sort_unstable();
+        idx.dedup();
+        let points = idx
+            .iter()
+            .map(|&i| {
+                let r = self.records(i, 1);
+                self.to_world(i32_at(r, 0), i32_at(r, 4), i32_at(r, 8))
+            })
+            .collect();
+        Ok(PointSample {
+            points,
+            population: n,
+        })
+    }
+
+    fn details(&self) -> SourceDetails {
+        SourceDetails {
+            warnings: self.layout.warnings.clone(),
+            crs: self.layout.crs.clone(),
+            record_length: Some(self.layout.record_length),
+            random_access: true,
+        }
+    }
+}

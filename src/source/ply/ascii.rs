@@ -1,0 +1,186 @@
+//! ASCII PLY bodies: a stream of whitespace-separated tokens (records are
+//! normally one per line, but only the token order matters), with the line
+//! number kept for error messages. CR, LF and CRLF line ends are accepted.
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use super::header::{PlyHeader, Property, Scalar};
+use super::VertexLayout;
+use crate::error::Location;
+use crate::source::{Emitter, ReadStats};
+use crate::{Error, Result};
+
+/// A token reader over a text body.
+pub(crate) struct Tokens<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    line: u64,
+}
+
+impl<'a> Tokens<'a> {
+    pub(crate) fn new(bytes: &'a [u8], pos: usize, line: u64) -> Self {
+        Tokens { bytes, pos, line }
+    }
+
+    /// The next token, or None at the end of the file.
+    #[inline]
+    pub(crate) fn next_token(&mut self) -> Option<&'a [u8]> {
+        let b = self.bytes;
+        while self.pos < b.len() {
+            match b[self.pos] {
+                b'\n' => self.line += 1,
+                b'\r' => {
+                    if b.get(self.pos + 1) != Some(&b'\n') {
+                        self.line += 1;
+                    }
+                }
+                b' ' | b'\t' | 0x0b | 0x0c => {}
+                _ => break,
+            }
+            self.pos += 1;
+        }
+        if self.pos >= b.len() {
+            return None;
+        }
+        let start = self.pos;
+        while self.pos < b.len() && !b[self.pos].is_ascii_whitespace() {
+            self.pos += 1;
+        }
+        Some(&b[start..self.pos])
+    }
+
+    /// The current 1-based line number.
+    pub(crate) fn line(&self) -> u64 {
+        self.line
+    }
+}
+
+fn err_at(path: &Path, line: u64, what: String) -> Error {
+    Error::bad_input(
+        path,
+        Some(Location::Line(line)),
+        what,
+        "fix or re-export the file; ASCII PLY records are whitespace-separated numbers, one record per line",
+    )
+}
+
+/// Parses a token of PLY type `ty` as f64 (integers must be integers).
+#[inline]
+fn parse_value(tok: &[u8], ty: Scalar) -> Option<f64> {
+    let s = std::str::from_utf8(tok).ok()?;
+    if ty.is_integer() {
+        s.parse::<i64>().ok().map(|v| v as f64)
+    } else {
+        s.parse::<f64>().ok()
+    }
+}
+
+fn next_or_eof<'a>(path: &Path, t: &mut Tokens<'a>, what: &dyn Fn() -> String) -> Result<&'a [u8]> {
+    let line = t.line();
+    t.next_token()
+        .ok_or_else(|| err_at(path, line, format!("the file ends early: {}", what())))
+}
+
+/// Skips the records of the elements before the vertices; records where they start.
+pub fn locate_vertices(
+    path: &Path,
+    bytes: &[u8],
+    h: &PlyHeader,
+    v: &mut VertexLayout,
+) -> Result<()> {
+    let mut t = Tokens::new(bytes, h.body_offset, h.body_line);
+    for el in &h.elements[..v.element] {
+        for rec in 0..el.count {
+            for p in &el.properties {
+                let what = || {
+                    format!(
+                        "missing values in `{}` record {rec} of {}",
+                        el.name, el.count
+                    )
+                };
+                match p {
+                    Property::Scalar { .. } => {
+                        next_or_eof(path, &mut t, &what)?;
+                    }
+                    Property::List { count, name, .. } => {
+                        let line = t.line();
+                        let tok = next_or_eof(path, &mut t, &what)?;
+                        let n = parse_value(tok, *count).filter(|n| *n >= 0.0).ok_or_else(|| {
+                            err_at(path, line, format!("list length `{}` of `{name}` is not a non-negative integer", String::from_utf8_lossy(tok)))
+                        })?;
+                        for _ in 0..n as u64 {
+                            next_or_eof(path, &mut t, &what)?;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Position just before the first vertex token (keep the line count right).
+    v.start = t.pos;
+    v.start_line = t.line;
+    Ok(())
+}
+
+/// Reads all vertices to `sink`.
+pub fn read_vertices(
+    path: &Path,
+    bytes: &[u8],
+    h: &PlyHeader,
+    v: &VertexLayout,
+    chunk_points: usize,
+    sink: &mut dyn FnMut(&[DVec3]) -> Result<()>,
+) -> Result<ReadStats> {
+    let el = &h.elements[v.element];
+    let mut t = Tokens::new(bytes, v.start, v.start_line);
+    let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
+    let mut vals = [0.0f64; 3];
+    for rec in 0..v.count {
+        for (i, p) in el.properties.iter().enumerate() {
+            let what = || format!("vertex {rec} of {} is incomplete", v.count);
+            match p {
+                Property::Scalar { ty, name } => {
+                    let line = t.line();
+                    let tok = next_or_eof(path, &mut t, &what)?;
+                    if let Some(axis) = v.xyz.iter().position(|&a| a == i) {
+                        vals[axis] = parse_value(tok, *ty).ok_or_else(|| {
+                            err_at(
+                                path,
+                                t.line().max(line),
+                                format!(
+                                    "malformed number `{}` for `{name}` ({ty:?}) in vertex {rec}",
+                                    String::from_utf8_lossy(&tok[..tok.len().min(40)])
+                                ),
+                            )
+                        })?;
+                    }
+                }
+                Property::List { count, name, .. } => {
+                    let line = t.line();
+                    let tok = next_or_eof(path, &mut t, &what)?;
+                    let n = parse_value(tok, *count)
+                        .filter(|n| *n >= 0.0)
+                        .ok_or_else(|| {
+                            err_at(
+                                path,
+                                line,
+                                format!(
+                                    "list length `{}` of `{name}` is not a non-negative integer",
+                                    String::from_utf8_lossy(tok)
+                                ),
+                            )
+                        })?;
+                    for _ in 0..n as u64 {
+                        next_or_eof(path, &mut t, &what)?;
+                    }
+                }
+            }
+        }
+        em.push(DVec3::from_array(vals))?;
+    }
+    let mut s = em.finish(true)?;
+    s.bytes = (t.pos - v.start) as u64;
+    Ok(s)
+}

@@ -1,0 +1,305 @@
+//! Binary PLY bodies (little- or big-endian). Elements before the vertices
+//! are skipped record by record (fixed-size ones in one step); fixed-stride
+//! vertices are checked against the file length at open and then read by
+//! index (so several threads can read disjoint ranges).
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use super::header::{Element, PlyHeader, Property, Scalar};
+use super::VertexLayout;
+use crate::error::Location;
+use crate::source::emit::{merge_stats, SplitMix};
+use crate::source::{Emitter, ParChunkSink, PointSample, ReadStats};
+use crate::{Error, Result};
+
+fn truncated(path: &Path, at: usize, what: String) -> Error {
+    Error::bad_input(
+        path,
+        Some(Location::Byte(at as u64)),
+        what,
+        "the file is truncated or its element counts are wrong: copy or export it again",
+    )
+}
+
+/// Skips one record of `el` starting at `pos`; returns the position after it.
+fn skip_record(path: &Path, bytes: &[u8], el: &Element, mut pos: usize, be: bool) -> Result<usize> {
+    for p in &el.properties {
+        match p {
+            Property::Scalar { ty, .. } => pos += ty.size(),
+            Property::List { count, item, name } => {
+                if pos + count.size() > bytes.len() {
+                    return Err(truncated(
+                        path,
+                        pos,
+                        format!("file ends inside list `{name}` of element `{}`", el.name),
+                    ));
+                }
+                let n = count.decode(&bytes[pos..], be);
+                if n < 0.0 {
+                    return Err(Error::bad_input(
+                        path,
+                        Some(Location::Byte(pos as u64)),
+                        format!(
+                            "negative list length {n} in `{name}` of element `{}`",
+                            el.name
+                        ),
+                        "the file is corrupt",
+                    ));
+                }
+                pos = pos
+                    .saturating_add(count.size())
+                    .saturating_add((n as usize).saturating_mul(item.size()));
+            }
+        }
+        if pos > bytes.len() {
+            return Err(truncated(
+                path,
+                bytes.len(),
+                format!("file ends inside an `{}` record", el.name),
+            ));
+        }
+    }
+    Ok(pos)
+}
+
+/// Skips all records of `el` from `pos`.
+fn skip_element(path: &Path, bytes: &[u8], el: &Element, pos: usize, be: bool) -> Result<usize> {
+    if let Some(size) = el.fixed_size() {
+        let need = (el.count as u128) * (size as u128);
+        if pos as u128 + need > bytes.len() as u128 {
+            return Err(truncated(
+                path,
+                bytes.len(),
+                format!(
+                    "element `{}` declares {} records of {size} bytes from byte {pos}, more than the file holds",
+                    el.name, el.count
+                ),
+            ));
+        }
+        return Ok(pos + need as usize);
+    }
+    let mut p = pos;
+    for _ in 0..el.count {
+        p = skip_record(path, bytes, el, p, be)?;
+    }
+    Ok(p)
+}
+
+/// Finds the vertex records and their layout; checks fixed-stride vertices fit.
+pub fn locate_vertices(
+    path: &Path,
+    bytes: &[u8],
+    h: &PlyHeader,
+    v: &mut VertexLayout,
+) -> Result<()> {
+    let be = h.encoding == super::header::Encoding::BinaryBigEndian;
+    let mut pos = h.body_offset;
+    for el in &h.elements[..v.element] {
+        pos = skip_element(path, bytes, el, pos, be)?;
+    }
+    v.start = pos;
+    let el = &h.elements[v.element];
+    if let Some(stride) = el.fixed_size() {
+        let mut off = 0usize;
+        for (i, p) in el.properties.iter().enumerate() {
+            for axis in 0..3 {
+                if v.xyz[axis] == i {
+                    v.offsets[axis] = off;
+                }
+            }
+            if let Property::Scalar { ty, .. } = p {
+                off += ty.size();
+            }
+        }
+        let need = (v.count as u128) * (stride as u128);
+        if pos as u128 + need > bytes.len() as u128 {
+            let have = (bytes.len() - pos.min(bytes.len())) / stride.max(1);
+            return Err(truncated(
+                path,
+                bytes.len(),
+                format!(
+                    "truncated vertex data: the header declares {} vertices of {stride} bytes from byte {pos}, but the file ({} bytes) holds only {have}",
+                    v.count,
+                    bytes.len()
+                ),
+            ));
+        }
+        v.stride = Some(stride);
+    }
+    Ok(())
+}
+
+#[inline(always)]
+fn f32le(b: &[u8], o: usize) -> f64 {
+    f64::from(f32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]))
+}
+
+/// Reads vertices `first..first + count` to `sink`.
+#[allow(clippy::too_many_arguments)]
+pub fn read_vertices(
+    path: &Path,
+    bytes: &[u8],
+    h: &PlyHeader,
+    v: &VertexLayout,
+    be: bool,
+    first: u64,
+    count: u64,
+    chunk_points: usize,
+    sink: &mut dyn FnMut(&[DVec3]) -> Result<()>,
+) -> Result<ReadStats> {
+    let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
+    let [tx, ty, tz] = v.types;
+    let [ox, oy, oz] = v.offsets;
+    let read_bytes;
+    match v.stride {
+        Some(stride) if stride > 0 => {
+            let start = v.start + first as usize * stride;
+            let data = &bytes[start..start + count as usize * stride];
+            read_bytes = data.len() as u64;
+            if !be && tx == Scalar::F32 && ty == Scalar::F32 && tz == Scalar::F32 {
+                for r in data.chunks_exact(stride) {
+                    em.push(DVec3::new(f32le(r, ox), f32le(r, oy), f32le(r, oz)))?;
+                }
+            } else {
+                for r in data.chunks_exact(stride) {
+                    em.push(DVec3::new(
+                        tx.decode(&r[ox..], be),
+                        ty.decode(&r[oy..], be),
+                        tz.decode(&r[oz..], be),
+                    ))?;
+                }
+            }
+        }
+        Some(_) => read_bytes = 0,
+        None => {
+            // Vertices with list properties: walk every record.
+            let el = &h.elements[v.element];
+            let mut pos = v.start;
+            let mut vals = [0.0f64; 3];
+            for _ in 0..v.count {
+                for (i, p) in el.properties.iter().enumerate() {
+                    if let Property::Scalar { ty, .. } = p {
+                        if pos + ty.size() > bytes.len() {
+                            return Err(truncated(
+                                path,
+                                bytes.len(),
+                                "file ends inside a vertex record".into(),
+                            ));
+                        }
+                        for (axis, val) in vals.iter_mut().enumerate() {
+                            if v.xyz[axis] == i {
+                                *val = ty.decode(&bytes[pos..], be);
+                            }
+                        }
+                        pos += ty.size();
+                    } else {
+                        let one = Element {
+                            name: el.name.clone(),
+                            count: 1,
+                            properties: vec![p.clone()],
+                        };
+                        pos = skip_record(path, bytes, &one, pos, be)?;
+                    }
+                }
+                em.push(DVec3::from_array(vals))?;
+            }
+            read_bytes = (pos - v.start) as u64;
+        }
+    }
+    let mut s = em.finish(true)?;
+    s.bytes = read_bytes;
+    Ok(s)
+}
+
+/// Reads fixed-stride vertices on up to `threads` threads.
+#[allow(clippy::too_many_arguments)]
+pub fn read_parallel(
+    path: &Path,
+    bytes: &[u8],
+    h: &PlyHeader,
+    v: &VertexLayout,
+    be: bool,
+    chunk_points: usize,
+    threads: usize,
+    sink: &ParChunkSink<'_>,
+) -> Result<ReadStats> {
+    let ranges = crate::source::las::mmap::split_ranges(v.count, threads, 1 << 16);
+    let results: Vec<Result<ReadStats>> = std::thread::scope(|s| {
+        let hs: Vec<_> = ranges
+            .iter()
+            .map(|&(first, count)| {
+                s.spawn(move || {
+                    read_vertices(
+                        path,
+                        bytes,
+                        h,
+                        v,
+                        be,
+                        first,
+                        count,
+                        chunk_points,
+                        &mut |c| sink(c),
+                    )
+                })
+            })
+            .collect();
+        hs.into_iter()
+            .map(|j| {
+                j.join().unwrap_or_else(|_| {
+                    Err(Error::bad_input(
+                        path,
+                        None,
+                        "a reader thread panicked",
+                        "this is a bug in xsect; please report it",
+                    ))
+                })
+            })
+            .collect()
+    });
+    let mut parts = Vec::new();
+    for r in results {
+        parts.push(r?);
+    }
+    Ok(merge_stats(&parts))
+}
+
+/// A uniform sample of fixed-stride vertices, read by index.
+pub fn sample(
+    bytes: &[u8],
+    v: &VertexLayout,
+    be: bool,
+    max_points: usize,
+    seed: u64,
+) -> PointSample {
+    let Some(stride) = v.stride.filter(|&s| s > 0) else {
+        return PointSample::default();
+    };
+    let n = v.count;
+    let idx: Vec<u64> = if n <= max_points as u64 {
+        (0..n).collect()
+    } else {
+        let mut rng = SplitMix(seed);
+        let mut i: Vec<u64> = (0..max_points).map(|_| rng.below(n)).collect();
+        i.sort_unstable();
+        i.dedup();
+        i
+    };
+    let points = idx
+        .iter()
+        .map(|&i| {
+            let r = &bytes[v.start + i as usize * stride..];
+            DVec3::new(
+                v.types[0].decode(&r[v.offsets[0]..], be),
+                v.types[1].decode(&r[v.offsets[1]..], be),
+                v.types[2].decode(&r[v.offsets[2]..], be),
+            )
+        })
+        .filter(|p| p.is_finite())
+        .collect();
+    PointSample {
+        points,
+        population: n,
+    }
+}
