@@ -105,7 +105,7 @@ pub fn report(src: &dyn PointSource, scan: bool) -> Result<Report> {
     let info = src.info();
     let details = src.details();
     let mut warnings = details.warnings.clone();
-    let sample = src.sample(spacing::SAMPLE_POINTS, 0x5eed)?;
+    let sample = src.sample(4 * spacing::SAMPLE_POINTS, 0x5eed)?;
     let est: Option<SpacingEstimate> = spacing::estimate(&sample);
     let mut j = json!({
         "schema": "xsect.info/1",

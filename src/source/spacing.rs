@@ -7,12 +7,16 @@
 //! 2. Compute the median nearest-neighbour distance `d_m` inside the sample,
 //!    and `d_q` inside a quarter of it, with a uniform grid hash (exact
 //!    duplicates are ignored).
-//! 3. Thinning inflates nearest-neighbour distances: for points on a
-//!    `D`-dimensional set, spacing scales as `density^(-1/D)`. The two sample
-//!    sizes give `D = ln 4 / ln(d_q / d_m)` (clamped to 1..3; scans of
-//!    surfaces give ≈ 2), and the full-density spacing is
-//!    `d_m · (m / N)^(1/D)` for a sample of `m` of the `N` points. When the
-//!    sample is the whole cloud no correction is applied.
+//! 3. Thinning inflates nearest-neighbour distances. Clouds of at most
+//!    4 × [`SAMPLE_POINTS`] points are measured whole (no correction). For
+//!    bigger ones the sample is a random thinning to at most 1/16 of the
+//!    points, which behaves like a Poisson process on a `D`-dimensional set:
+//!    the two sample sizes give `D = ln 4 / ln(d̄_q / d̄_m)` (mean NN distances) (clamped to 1..3;
+//!    scans of surfaces give ≈ 2); the Poisson median-NN law
+//!    `V_D d^D λ_s = ln 2` gives the sample's density `λ_s`, scaled by `N/m`
+//!    to the full density `λ`; the reported spacing is that of a regular
+//!    sampling of density `λ`, `λ^(-1/D)`. (On a regular grid thinned 50×
+//!    this recovers the grid step within a few per cent; see the unit test.)
 //!
 //! The suggested slice thickness is [`THICKNESS_FACTOR`] × spacing: a slab
 //! that thick, crossing a surface sampled every `s`, leaves several points
@@ -24,7 +28,7 @@ use glam::DVec3;
 
 use super::PointSample;
 
-/// Largest sample the estimator uses.
+/// Points the thinned estimate uses; sources are asked for 4× as many.
 pub const SAMPLE_POINTS: usize = 20_000;
 /// Suggested slice thickness, in multiples of the spacing.
 pub const THICKNESS_FACTOR: f64 = 3.0;
@@ -53,6 +57,11 @@ impl SpacingEstimate {
 
 /// Median nearest-neighbour distance (ignoring exact duplicates).
 pub fn median_nn(points: &[DVec3]) -> Option<f64> {
+    nn_stats(points).map(|s| s.0)
+}
+
+/// Median and mean (of the lower 90 %) nearest-neighbour distance.
+fn nn_stats(points: &[DVec3]) -> Option<(f64, f64)> {
     if points.len() < 2 {
         return None;
     }
@@ -119,36 +128,81 @@ pub fn median_nn(points: &[DVec3]) -> Option<f64> {
     if d.is_empty() {
         return None;
     }
-    let mid = d.len() / 2;
-    d.select_nth_unstable_by(mid, f64::total_cmp);
-    Some(d[mid])
+    d.sort_unstable_by(f64::total_cmp);
+    let keep = (d.len() * 9 / 10).max(1);
+    let mean = d[..keep].iter().sum::<f64>() / keep as f64;
+    Some((d[d.len() / 2], mean))
+}
+
+/// Volume of the unit ball in `d` (possibly fractional) dimensions.
+fn unit_ball_volume(d: f64) -> f64 {
+    std::f64::consts::PI.powf(d / 2.0) / gamma(d / 2.0 + 1.0)
+}
+
+/// The gamma function for x > 0 (Lanczos approximation, g = 7).
+fn gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + 7.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
 }
 
 /// Estimates the full-cloud spacing from a uniform sample (see the module doc).
+///
+/// With the whole cloud at hand (`points.len() == population`, clouds of at
+/// most 4 × [`SAMPLE_POINTS`] points) the result is the exact median
+/// nearest-neighbour distance. Otherwise the sample is thinned to at most
+/// [`SAMPLE_POINTS`] and 1/16 of the cloud (so the sample behaves like a Poisson
+/// process of density `λ_s`); its median nearest-neighbour distance `d` and
+/// that of a quarter of it give the dimension `D`, `λ_s = ln 2 / (V_D d^D)`,
+/// the full density `λ = λ_s N / m`, and the spacing of a regular sampling
+/// of that density, `λ^(-1/D)`.
 pub fn estimate(sample: &PointSample) -> Option<SpacingEstimate> {
-    let m = sample.points.len();
-    let d_m = median_nn(&sample.points)?;
-    let n = sample.population.max(m as u64);
-    if (m as u64) >= n || m < 64 {
+    let n = sample.population.max(sample.points.len() as u64);
+    if sample.points.len() as u64 >= n || sample.points.len() < 256 {
+        let d = median_nn(&sample.points)?;
         return Some(SpacingEstimate {
-            spacing: d_m,
-            sample_median_nn: d_m,
-            sample_size: m,
+            spacing: d,
+            sample_median_nn: d,
+            sample_size: sample.points.len(),
             population: n,
             dimension: f64::NAN,
         });
     }
-    let quarter: Vec<DVec3> = sample.points.iter().step_by(4).copied().collect();
-    let d_q = median_nn(&quarter).unwrap_or(d_m * 2.0);
-    let ratio = d_q / d_m;
+    // Thin to at most 1/16 of the cloud so the sample is Poisson-like.
+    let target = (SAMPLE_POINTS as u64).min(n / 16).max(256) as usize;
+    let step = sample.points.len().div_ceil(target).max(1);
+    let pts: Vec<DVec3> = sample.points.iter().step_by(step).copied().collect();
+    let m = pts.len();
+    let (d_m, mean_m) = nn_stats(&pts)?;
+    let quarter: Vec<DVec3> = pts.iter().step_by(4).copied().collect();
+    // Means are less quantized than medians on gridded data; both follow
+    // the same power law in the density.
+    let mean_q = nn_stats(&quarter).map_or(mean_m * 2.0, |s| s.1);
+    let ratio = mean_q / mean_m;
     let dim = if ratio > 1.0 {
         (4f64.ln() / ratio.ln()).clamp(1.0, 3.0)
     } else {
         3.0
     };
-    let spacing = d_m * (m as f64 / n as f64).powf(1.0 / dim);
+    let lambda_sample = std::f64::consts::LN_2 / (unit_ball_volume(dim) * d_m.powf(dim));
+    let lambda = lambda_sample * n as f64 / m as f64;
     Some(SpacingEstimate {
-        spacing,
+        spacing: lambda.powf(-1.0 / dim),
         sample_median_nn: d_m,
         sample_size: m,
         population: n,
@@ -167,7 +221,7 @@ mod tests {
     fn thinned_grid_spacing_is_corrected() {
         let n = 1000u64;
         let mut rng = SplitMix(7);
-        let pts: Vec<DVec3> = (0..SAMPLE_POINTS)
+        let pts: Vec<DVec3> = (0..4 * SAMPLE_POINTS)
             .map(|_| {
                 let i = rng.below(n * n);
                 DVec3::new((i % n) as f64 * 0.01, (i / n) as f64 * 0.01, 5.0)
@@ -178,7 +232,7 @@ mod tests {
             population: n * n,
         })
         .unwrap();
-        assert!((e.spacing - 0.01).abs() < 0.004, "{e:?}");
+        assert!((e.spacing - 0.01).abs() < 0.001, "{e:?}");
         assert!((e.dimension - 2.0).abs() < 0.5, "{e:?}");
     }
 
