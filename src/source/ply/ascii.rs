@@ -66,14 +66,16 @@ fn err_at(path: &Path, line: u64, what: String) -> Error {
     )
 }
 
-/// Parses a token of PLY type `ty` as f64 (integers must be integers).
+/// Parses a token of PLY type `ty` as f64 (integers must be integers;
+/// `float` values are rounded to f32 like a binary body would store them).
 #[inline]
 fn parse_value(tok: &[u8], ty: Scalar) -> Option<f64> {
     let s = std::str::from_utf8(tok).ok()?;
-    if ty.is_integer() {
-        s.parse::<i64>().ok().map(|v| v as f64)
-    } else {
-        s.parse::<f64>().ok()
+    match ty {
+        // Honour the declared precision, as binary bodies do.
+        Scalar::F32 => s.parse::<f32>().ok().map(f64::from),
+        Scalar::F64 => s.parse::<f64>().ok(),
+        _ => s.parse::<i64>().ok().map(|v| v as f64),
     }
 }
 
