@@ -36,8 +36,8 @@ impl Check {
         for p in c {
             self.n += 1;
             let t = [p.x, p.y, p.z, p.x * p.y, p.y * p.z, p.z * p.x];
-            for i in 0..6 {
-                self.sums[i] += t[i];
+            for (s, v) in self.sums.iter_mut().zip(t) {
+                *s += v;
             }
             self.max_abs = self.max_abs.max(p.abs().max_element());
         }
@@ -80,12 +80,12 @@ fn check_points(src: &dyn PointSource, e: &Value, rel: &str) {
         .iter()
         .map(|v| v.as_f64().unwrap())
         .collect();
-    for i in 0..6 {
+    for (i, &w) in want.iter().enumerate() {
         assert!(
-            close(c.sums[i], want[i], c.scale(i)),
+            close(c.sums[i], w, c.scale(i)),
             "{rel}: checksum {i}: xsect {} vs reference {}",
             c.sums[i],
-            want[i]
+            w
         );
     }
     match (&e["bounds"], stats.bounds) {
@@ -115,9 +115,9 @@ fn check_points(src: &dyn PointSource, e: &Value, rel: &str) {
         pc.n, stats.points,
         "{rel}: parallel points handed to the sink"
     );
-    for i in 0..6 {
+    for (i, &w) in want.iter().enumerate() {
         assert!(
-            close(pc.sums[i], want[i], c.scale(i)),
+            close(pc.sums[i], w, c.scale(i)),
             "{rel}: parallel checksum {i}"
         );
     }
