@@ -10,11 +10,17 @@
 //! (`las` feature `laz-parallel`); without one (LAZ 1.0 point-wise files) it
 //! runs on one thread.
 //!
-//! Known limit: the compressed payload of a chunk is not validated; a corrupt
-//! layered (point format 6–10) chunk can make the `laz` crate allocate up to
-//! the 4 GiB a layer-size field can state before the read fails.
+//! For layered chunks (point formats 6–10) the per-chunk layer sizes are
+//! checked against the chunk's byte count too (the `laz` crate allocates each
+//! layer by its declared size). The `las` crate is handed a view of the file
+//! whose header counts only the VLRs really present and no EVLRs, so its own
+//! header parse cannot allocate by a corrupt count either. Decoder panics
+//! on corrupt payloads are caught and reported as errors.
+//!
+//! Known limit: without a chunk table (LAZ 1.0 point-wise files, or a lost
+//! table) layered chunks cannot be located, so their layer sizes go unchecked.
 
-use std::io::Cursor;
+use std::io::{Cursor, Read, Seek, SeekFrom};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
@@ -105,6 +111,17 @@ impl LazSource {
         } else {
             u64::from(laz_vlr.chunk_size())
         };
+        // The decoder allocates a whole chunk: a chunk size beyond both the
+        // point count and 1M points can only be corruption.
+        if chunk_size > layout.point_count.max(1 << 20) {
+            return Err(bad(
+                vlr.data_offset + 12,
+                format!(
+                    "laszip VLR declares {chunk_size} points per chunk, more than the {} points of the file",
+                    layout.point_count
+                ),
+            ));
+        }
         let mut parallel_ok = false;
         let len = bytes.len_u64();
         let s = layout.point_offset;
@@ -174,6 +191,17 @@ impl LazSource {
                             ),
                         ));
                     }
+                    if compressor == 3 {
+                        check_layered_chunks(
+                            &bytes,
+                            s + 8,
+                            entries,
+                            d,
+                            n_items,
+                            layout.record_length,
+                        )
+                        .map_err(|(at, what)| bad(at, what))?;
+                    }
                     parallel_ok = true;
                 }
                 None => layout
@@ -216,7 +244,7 @@ impl LazSource {
         } else {
             LazParallelism::No
         });
-        let cursor = Cursor::new(self.bytes.clone());
+        let cursor = SanitizedFile::new(self.bytes.clone(), &self.layout);
         let mut reader = catch_unwind(AssertUnwindSafe(|| las::Reader::with_options(cursor, opts)))
             .map_err(|_| laz_err("the LAZ reader crashed on this file's header".into()))?
             .map_err(|e| laz_err(format!("cannot open the LAZ stream: {e}")))?;
@@ -231,8 +259,11 @@ impl LazSource {
         let offset = self.layout.raw.offset;
         let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
         let mut done = 0u64;
-        loop {
-            let n = catch_unwind(AssertUnwindSafe(|| reader.fill_points(batch, &mut pd)))
+        // Our header parse is authoritative for the count (the `las` crate
+        // may prefer the other of the legacy / 64-bit counts).
+        while done < self.layout.point_count {
+            let want = batch.min(self.layout.point_count - done);
+            let n = catch_unwind(AssertUnwindSafe(|| reader.fill_points(want, &mut pd)))
                 .map_err(|_| {
                     laz_err(format!(
                         "the LAZ decoder crashed after {done} points (corrupt compressed data)"
@@ -243,7 +274,8 @@ impl LazSource {
                 break;
             }
             let rl = pd.record_len();
-            for r in pd.raw_bytes().chunks_exact(rl) {
+            let n = n.min(want);
+            for r in pd.raw_bytes()[..n as usize * rl].chunks_exact(rl) {
                 let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
                 let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
                 let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
@@ -269,6 +301,141 @@ impl LazSource {
         stats = em.finish(true)?;
         stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
         Ok(stats)
+    }
+}
+
+/// Checks the layer sizes at the start of every layered chunk (point formats
+/// 6–10): `[first point, record_length bytes][u32 count][u32 size per layer]`
+/// must fit in the chunk, so no layer size can drive an allocation.
+fn check_layered_chunks(
+    bytes: &[u8],
+    first_chunk: u64,
+    entries: &[laz::laszip::ChunkTableEntry],
+    vlr: &[u8],
+    n_items: usize,
+    record_length: u64,
+) -> std::result::Result<(), (u64, String)> {
+    let mut layers = 0u64;
+    for i in 0..n_items {
+        let ty = le_u16(vlr, 34 + 6 * i);
+        let size = le_u16(vlr, 34 + 6 * i + 2);
+        layers += match ty {
+            10 => 9,
+            11 | 13 => 1,
+            12 => 2,
+            14 => u64::from(size),
+            _ => return Ok(()), // not a layered item: nothing to check here
+        };
+    }
+    let head = record_length + 4 + 4 * layers;
+    let mut at = first_chunk;
+    for (i, e) in entries.iter().enumerate() {
+        if e.byte_count == 0 {
+            continue;
+        }
+        let end = at + e.byte_count;
+        if at + head > end || end > bytes.len() as u64 {
+            return Err((
+                at,
+                format!(
+                    "LAZ chunk {i} ({} bytes) is too short for its layer table",
+                    e.byte_count
+                ),
+            ));
+        }
+        let mut p = (at + record_length + 4) as usize;
+        let mut sum = 0u64;
+        for _ in 0..layers {
+            sum += u64::from(u32::from_le_bytes([
+                bytes[p],
+                bytes[p + 1],
+                bytes[p + 2],
+                bytes[p + 3],
+            ]));
+            p += 4;
+        }
+        if at + head + sum > end {
+            return Err((
+                at,
+                format!(
+                    "LAZ chunk {i}: its layers declare {sum} bytes but the chunk holds {}",
+                    e.byte_count - head
+                ),
+            ));
+        }
+        at = end;
+    }
+    Ok(())
+}
+
+/// The file as the `las` crate sees it: the header's VLR count replaced by
+/// the number of VLRs really present and the EVLR count set to 0, so the
+/// crate's own header parse cannot be driven by a corrupt count (it
+/// allocates VLR/EVLR payloads by their declared lengths).
+#[derive(Debug)]
+struct SanitizedFile {
+    bytes: FileBytes,
+    header: Vec<u8>,
+    pos: u64,
+}
+
+impl SanitizedFile {
+    fn new(bytes: FileBytes, layout: &LasLayout) -> Self {
+        let hs = usize::from(layout.raw.header_size).min(bytes.len());
+        let mut header = bytes[..hs].to_vec();
+        let n_vlrs = layout.vlrs.iter().filter(|v| !v.extended).count() as u32;
+        if header.len() >= 104 {
+            header[100..104].copy_from_slice(&n_vlrs.to_le_bytes());
+        }
+        if header.len() >= 247 && layout.raw.number_of_evlrs.is_some() {
+            header[235..243].copy_from_slice(&0u64.to_le_bytes());
+            header[243..247].copy_from_slice(&0u32.to_le_bytes());
+        }
+        SanitizedFile {
+            bytes,
+            header,
+            pos: 0,
+        }
+    }
+}
+
+impl Read for SanitizedFile {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let pos = self.pos as usize;
+        let n = if pos < self.header.len() {
+            let src = &self.header[pos..];
+            let n = src.len().min(buf.len());
+            buf[..n].copy_from_slice(&src[..n]);
+            n
+        } else if pos < self.bytes.len() {
+            let src = &self.bytes[pos..];
+            let n = src.len().min(buf.len());
+            buf[..n].copy_from_slice(&src[..n]);
+            n
+        } else {
+            0
+        };
+        self.pos += n as u64;
+        Ok(n)
+    }
+}
+
+impl Seek for SanitizedFile {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        let len = self.bytes.len() as i128;
+        let new = match to {
+            SeekFrom::Start(o) => o as i128,
+            SeekFrom::End(d) => len + d as i128,
+            SeekFrom::Current(d) => self.pos as i128 + d as i128,
+        };
+        if new < 0 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "seek before the start of the file",
+            ));
+        }
+        self.pos = new.min(u64::MAX as i128) as u64;
+        Ok(self.pos)
     }
 }
 
