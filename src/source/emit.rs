@@ -86,6 +86,77 @@ impl<F: FnMut(&[DVec3]) -> Result<()>> Emitter<F> {
     }
 }
 
+/// Statistics of a read that fills its own chunk buffers (the fast binary
+/// paths): drops non-finite points from a filled chunk and tracks bounds.
+#[derive(Debug, Default)]
+pub(crate) struct ChunkStats {
+    pub(crate) points: u64,
+    pub(crate) skipped: u64,
+    lo: Option<DVec3>,
+    hi: Option<DVec3>,
+}
+
+impl ChunkStats {
+    /// Removes non-finite points from `buf` (counting them) and updates bounds.
+    #[inline]
+    pub(crate) fn take(&mut self, buf: &mut Vec<DVec3>) {
+        let mut lo = DVec3::INFINITY;
+        let mut hi = DVec3::NEG_INFINITY;
+        let mut all_finite = true;
+        for p in buf.iter() {
+            // min/max ignore NaN lanes; a non-finite value shows in `all_finite`.
+            all_finite &= p.is_finite();
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        if !all_finite {
+            let before = buf.len();
+            buf.retain(|p| p.is_finite());
+            self.skipped += (before - buf.len()) as u64;
+            lo = DVec3::INFINITY;
+            hi = DVec3::NEG_INFINITY;
+            for p in buf.iter() {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+        self.points += buf.len() as u64;
+        if !buf.is_empty() {
+            self.lo = Some(self.lo.map_or(lo, |l| l.min(lo)));
+            self.hi = Some(self.hi.map_or(hi, |h| h.max(hi)));
+        }
+    }
+
+    /// Updates bounds for a chunk known to hold only finite points.
+    #[inline]
+    pub(crate) fn take_finite(&mut self, buf: &[DVec3]) {
+        let Some(first) = buf.first() else { return };
+        let (lo, hi) = buf
+            .iter()
+            .fold((*first, *first), |(l, h), p| (l.min(*p), h.max(*p)));
+        self.points += buf.len() as u64;
+        self.lo = Some(self.lo.map_or(lo, |l| l.min(lo)));
+        self.hi = Some(self.hi.map_or(hi, |h| h.max(hi)));
+    }
+
+    /// The final statistics.
+    pub(crate) fn finish(self, bytes: u64) -> ReadStats {
+        let bounds = match (self.lo, self.hi) {
+            (Some(lo), Some(hi)) => Some(Bounds {
+                min: lo.to_array(),
+                max: hi.to_array(),
+            }),
+            _ => None,
+        };
+        ReadStats {
+            points: self.points,
+            skipped_nonfinite: self.skipped,
+            bytes,
+            bounds,
+        }
+    }
+}
+
 /// Merges the statistics of reads of disjoint parts of a file.
 pub(crate) fn merge_stats(parts: &[ReadStats]) -> ReadStats {
     let mut out = ReadStats::default();

@@ -42,7 +42,8 @@ pub fn find_crs(vlrs: &[RawVlr], bytes: &[u8]) -> Option<CrsInfo> {
     let n = usize::from(words[3]).min((words.len() - 4) / 4);
     let mut epsg = None;
     let mut geog = None;
-    let mut name = None;
+    // Citation priority: projected, then general, then geographic.
+    let mut name: Option<(u8, String)> = None;
     for k in 0..n {
         let e = &words[4 + 4 * k..8 + 4 * k];
         let (id, loc, count, val) = (e[0], e[1], usize::from(e[2]), usize::from(e[3]));
@@ -50,21 +51,30 @@ pub fn find_crs(vlrs: &[RawVlr], bytes: &[u8]) -> Option<CrsInfo> {
             PROJECTED_CS_KEY if loc == 0 && (1..32767).contains(&val) => epsg = Some(val as u32),
             GEOGRAPHIC_TYPE_KEY if loc == 0 && (1..32767).contains(&val) => geog = Some(val as u32),
             GT_CITATION_KEY | PCS_CITATION_KEY | GEOG_CITATION_KEY
-                if loc == 34737 && name.is_none() && val < ascii.len() =>
+                if loc == 34737 && val < ascii.len() =>
             {
                 let s = &ascii[val..(val + count).min(ascii.len())];
                 let t = String::from_utf8_lossy(s)
                     .trim_end_matches(['|', '\0'])
                     .trim()
                     .to_string();
-                if !t.is_empty() {
-                    name = Some(t);
+                let rank = match id {
+                    PCS_CITATION_KEY => 0,
+                    GT_CITATION_KEY => 1,
+                    _ => 2,
+                };
+                if !t.is_empty()
+                    && !t.eq_ignore_ascii_case("unknown")
+                    && name.as_ref().is_none_or(|(r, _)| rank < *r)
+                {
+                    name = Some((rank, t));
                 }
             }
             _ => {}
         }
     }
     let epsg = epsg.or(geog);
+    let name = name.map(|(_, n)| n);
     if epsg.is_none() && name.is_none() {
         return None;
     }
@@ -85,16 +95,42 @@ pub fn wkt_name(wkt: &str) -> Option<String> {
     Some(rest[..close].to_string())
 }
 
-/// The last top-level `AUTHORITY["EPSG","n"]` / `ID["EPSG",n]` of a WKT.
+/// The EPSG code of the WKT's outermost object: its own `AUTHORITY["EPSG","n"]`
+/// (WKT1) or `ID["EPSG",n]` (WKT2), not one of a nested datum or unit.
 pub fn wkt_epsg(wkt: &str) -> Option<u32> {
-    let t = wkt.trim_end().trim_end_matches(']');
-    let pos = t.rfind("\"EPSG\"")?;
-    let digits: String = t[pos + 6..]
-        .chars()
-        .skip_while(|c| !c.is_ascii_digit())
-        .take_while(|c| c.is_ascii_digit())
-        .collect();
-    digits.parse().ok()
+    let b = wkt.as_bytes();
+    let mut depth = 0i32;
+    let mut in_str = false;
+    for i in 0..b.len() {
+        match b[i] {
+            b'"' => in_str = !in_str,
+            b'[' | b'(' if !in_str => {
+                depth += 1;
+                if depth == 2 {
+                    let head = &wkt[..i];
+                    let kw_start = head
+                        .rfind(|c: char| !c.is_ascii_alphabetic())
+                        .map_or(0, |p| p + 1);
+                    let kw = &head[kw_start..];
+                    if kw.eq_ignore_ascii_case("AUTHORITY") || kw.eq_ignore_ascii_case("ID") {
+                        let rest = &wkt[i + 1..];
+                        let rest = rest.trim_start();
+                        if let Some(code) = rest.strip_prefix("\"EPSG\"") {
+                            let digits: String = code
+                                .chars()
+                                .skip_while(|c| !c.is_ascii_digit())
+                                .take_while(|c| c.is_ascii_digit())
+                                .collect();
+                            return digits.parse().ok();
+                        }
+                    }
+                }
+            }
+            b']' | b')' if !in_str => depth -= 1,
+            _ => {}
+        }
+    }
+    None
 }
 
 /// One line summary: `name (EPSG:n)`.
@@ -115,5 +151,8 @@ mod tests {
         let w = r#"PROJCS["NAD83 / UTM zone 10N",GEOGCS["NAD83",AUTHORITY["EPSG","4269"]],AUTHORITY["EPSG","26910"]]"#;
         assert_eq!(wkt_name(w).as_deref(), Some("NAD83 / UTM zone 10N"));
         assert_eq!(wkt_epsg(w), Some(26910));
+        // ESRI-style WKT without a top-level authority: the unit's is not the CRS's.
+        let e = r#"PROJCS["NAD_1983_HARN",GEOGCS["GCS",DATUM["D",SPHEROID["S",6378137,298.25]]],UNIT["Foot",0.3048,AUTHORITY["EPSG","9002"]]]"#;
+        assert_eq!(wkt_epsg(e), None);
     }
 }

@@ -11,9 +11,9 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::LasLayout;
-use crate::source::emit::{merge_stats, SplitMix};
+use crate::source::emit::{merge_stats, ChunkStats, SplitMix};
 use crate::source::{
-    Bounds, ChunkSink, FileBytes, ParChunkSink, PointSample, PointSource, ReadStats, SourceDetails,
+    ChunkSink, FileBytes, ParChunkSink, PointSample, PointSource, ReadStats, SourceDetails,
     SourceInfo,
 };
 use crate::Result;
@@ -78,43 +78,31 @@ impl LasSource {
         let cap = chunk_points.clamp(1, 1 << 24);
         let data = self.records(first, count);
         let mut buf: Vec<DVec3> = Vec::with_capacity(cap.min(count as usize));
-        let mut lo = [i32::MAX; 3];
-        let mut hi = [i32::MIN; 3];
         let s = self.layout.raw.scale;
         let o = self.layout.raw.offset;
+        let mut st = ChunkStats::default();
         for block in data.chunks(cap * rl) {
             buf.clear();
-            for r in block.chunks_exact(rl) {
-                let (x, y, z) = (i32_at(r, 0), i32_at(r, 4), i32_at(r, 8));
-                lo[0] = lo[0].min(x);
-                lo[1] = lo[1].min(y);
-                lo[2] = lo[2].min(z);
-                hi[0] = hi[0].max(x);
-                hi[1] = hi[1].max(y);
-                hi[2] = hi[2].max(z);
-                buf.push(DVec3::new(
+            // `extend` over an exact-size iterator: no per-point capacity
+            // checks; `first_chunk` gives a fixed array: no index checks.
+            // Bounds come from the filled chunk (hot in cache) afterwards.
+            buf.extend(block.chunks_exact(rl).map(|r| {
+                let a = r.first_chunk::<12>().copied().unwrap_or([0; 12]);
+                let x = i32::from_le_bytes([a[0], a[1], a[2], a[3]]);
+                let y = i32::from_le_bytes([a[4], a[5], a[6], a[7]]);
+                let z = i32::from_le_bytes([a[8], a[9], a[10], a[11]]);
+                DVec3::new(
                     f64::from(x) * s[0] + o[0],
                     f64::from(y) * s[1] + o[1],
                     f64::from(z) * s[2] + o[2],
-                ));
-            }
+                )
+            }));
+            st.take_finite(&buf);
             sink(&buf)?;
         }
-        let bounds = (count > 0).then(|| {
-            let mut b = Bounds::empty();
-            b.include(self.to_world(lo[0], lo[1], lo[2]));
-            b.include(self.to_world(hi[0], hi[1], hi[2]));
-            b
-        });
-        Ok(ReadStats {
-            points: count,
-            skipped_nonfinite: 0,
-            bytes: data.len() as u64,
-            bounds,
-        })
+        Ok(st.finish(data.len() as u64))
     }
 }
-
 /// Splits `0..n` into at most `parts` contiguous ranges of at least `min` items.
 pub(crate) fn split_ranges(n: u64, parts: usize, min: u64) -> Vec<(u64, u64)> {
     let parts = (parts.max(1) as u64).min(n.div_ceil(min.max(1))).max(1);

@@ -133,7 +133,22 @@ pub fn locate_vertices(
 
 #[inline(always)]
 fn f32le(b: &[u8], o: usize) -> f64 {
-    f64::from(f32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]))
+    let a = b
+        .get(o..o + 4)
+        .and_then(|s| s.first_chunk::<4>())
+        .copied()
+        .unwrap_or([0; 4]);
+    f64::from(f32::from_le_bytes(a))
+}
+
+#[inline(always)]
+fn f64le(b: &[u8], o: usize) -> f64 {
+    let a = b
+        .get(o..o + 8)
+        .and_then(|s| s.first_chunk::<8>())
+        .copied()
+        .unwrap_or([0; 8]);
+    f64::from_le_bytes(a)
 }
 
 /// Reads vertices `first..first + count` to `sink`.
@@ -149,31 +164,54 @@ pub fn read_vertices(
     chunk_points: usize,
     sink: &mut dyn FnMut(&[DVec3]) -> Result<()>,
 ) -> Result<ReadStats> {
-    let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
     let [tx, ty, tz] = v.types;
     let [ox, oy, oz] = v.offsets;
-    let read_bytes;
-    match v.stride {
-        Some(stride) if stride > 0 => {
-            let start = v.start + first as usize * stride;
-            let data = &bytes[start..start + count as usize * stride];
-            read_bytes = data.len() as u64;
-            if !be && tx == Scalar::F32 && ty == Scalar::F32 && tz == Scalar::F32 {
-                for r in data.chunks_exact(stride) {
-                    em.push(DVec3::new(f32le(r, ox), f32le(r, oy), f32le(r, oz)))?;
-                }
+    if let Some(stride) = v.stride.filter(|&s| s > 0) {
+        // Fixed stride: fill whole chunks, then drop non-finite points.
+        let cap = chunk_points.clamp(1, 1 << 24);
+        let start = v.start + first as usize * stride;
+        let data = &bytes[start..start + count as usize * stride];
+        let mut buf: Vec<DVec3> = Vec::with_capacity(cap.min(count as usize));
+        let mut st = crate::source::emit::ChunkStats::default();
+        let fast_f32 = !be && tx == Scalar::F32 && ty == Scalar::F32 && tz == Scalar::F32;
+        let fast_f64 = !be && tx == Scalar::F64 && ty == Scalar::F64 && tz == Scalar::F64;
+        for block in data.chunks(cap * stride) {
+            buf.clear();
+            let recs = block.chunks_exact(stride);
+            if fast_f32 && oy == ox + 4 && oz == ox + 8 {
+                // The common layout: x, y, z adjacent float32.
+                buf.extend(recs.map(|r| {
+                    let a = r[ox..].first_chunk::<12>().copied().unwrap_or([0; 12]);
+                    DVec3::new(
+                        f64::from(f32::from_le_bytes([a[0], a[1], a[2], a[3]])),
+                        f64::from(f32::from_le_bytes([a[4], a[5], a[6], a[7]])),
+                        f64::from(f32::from_le_bytes([a[8], a[9], a[10], a[11]])),
+                    )
+                }));
+            } else if fast_f32 {
+                buf.extend(recs.map(|r| DVec3::new(f32le(r, ox), f32le(r, oy), f32le(r, oz))));
+            } else if fast_f64 {
+                buf.extend(recs.map(|r| DVec3::new(f64le(r, ox), f64le(r, oy), f64le(r, oz))));
             } else {
-                for r in data.chunks_exact(stride) {
-                    em.push(DVec3::new(
+                buf.extend(recs.map(|r| {
+                    DVec3::new(
                         tx.decode(&r[ox..], be),
                         ty.decode(&r[oy..], be),
                         tz.decode(&r[oz..], be),
-                    ))?;
-                }
+                    )
+                }));
+            }
+            st.take(&mut buf);
+            if !buf.is_empty() {
+                sink(&buf)?;
             }
         }
-        Some(_) => read_bytes = 0,
-        None => {
+        return Ok(st.finish(data.len() as u64));
+    }
+    let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
+    let read_bytes;
+    {
+        {
             // Vertices with list properties: walk every record.
             let el = &h.elements[v.element];
             let mut pos = v.start;
