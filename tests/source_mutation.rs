@@ -14,7 +14,8 @@
 //!
 //! Run more cases locally: `XSECT_MUTATION_CASES=3000 cargo test --release
 //! --test source_mutation -- --nocapture` (57 653 cases: clean at the time of
-//! writing); `XSECT_MUTATION_VERBOSE=1` prints each case.
+//! writing); `XSECT_MUTATION_SEED=n` changes the seed, `XSECT_MUTATION_VERBOSE=1`
+//! prints each case.
 
 use std::io::Cursor;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -250,7 +251,11 @@ fn truncations_and_bit_flips_never_panic() {
     }));
     let mut failures = Vec::new();
     let mut cases = 0;
-    let mut rng = SplitMix(20261212);
+    let seed: u64 = std::env::var("XSECT_MUTATION_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20261212);
+    let mut rng = SplitMix(seed);
     let flips_per_seed: usize = std::env::var("XSECT_MUTATION_CASES")
         .ok()
         .and_then(|v| v.parse().ok())

@@ -160,7 +160,11 @@ fn main() -> std::process::ExitCode {
             let (t_mem, c_mem) = best(repeat, || mem_sum(&bytes, t));
             let limit = size / t_mem;
             // Below 3 clock ticks the CPU time is too coarse to use.
-            let limit_cpu = if c_mem >= 0.03 { size / c_mem } else { f64::NAN };
+            let limit_cpu = if c_mem >= 0.03 {
+                size / c_mem
+            } else {
+                f64::NAN
+            };
             let mut n_points = 0u64;
             let (t_read, c_read) = best(repeat, || {
                 let acc = Mutex::new(DVec3::ZERO);

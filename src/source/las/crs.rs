@@ -107,11 +107,13 @@ pub fn wkt_epsg(wkt: &str) -> Option<u32> {
             b'[' | b'(' if !in_str => {
                 depth += 1;
                 if depth == 2 {
-                    let head = &wkt[..i];
-                    let kw_start = head
-                        .rfind(|c: char| !c.is_ascii_alphabetic())
+                    // The keyword before this bracket (ASCII letters, so the
+                    // byte slice is valid UTF-8 whatever precedes it).
+                    let kw_start = b[..i]
+                        .iter()
+                        .rposition(|c| !c.is_ascii_alphabetic())
                         .map_or(0, |p| p + 1);
-                    let kw = &head[kw_start..];
+                    let kw = std::str::from_utf8(&b[kw_start..i]).unwrap_or("");
                     if kw.eq_ignore_ascii_case("AUTHORITY") || kw.eq_ignore_ascii_case("ID") {
                         let rest = &wkt[i + 1..];
                         let rest = rest.trim_start();
