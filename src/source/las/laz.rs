@@ -1,0 +1,491 @@
+//! LASzip-compressed LAS (COPC files included) through the `las` crate's LAZ
+//! reader, streamed chunk by chunk; x, y, z are taken from the decompressed
+//! raw records and converted like uncompressed LAS.
+//!
+//! Before the `las`/`laz` crates see the file, [`LazSource::new`] checks the
+//! laszip VLR (item sizes add up to the record length) and the chunk table
+//! (its entry count is bounded by the bytes that hold it, its byte counts by
+//! the file, its point counts by the header), so corrupt counts cannot drive
+//! allocations. With a chunk table, decoding runs in parallel on all cores
+//! (`las` feature `laz-parallel`); without one (LAZ 1.0 point-wise files) it
+//! runs on one thread.
+//!
+//! For layered chunks (point formats 6–10) the per-chunk layer sizes are
+//! checked against the chunk's byte count too (the `laz` crate allocates each
+//! layer by its declared size). The `las` crate is handed a view of the file
+//! whose header counts only the VLRs really present and no EVLRs, so its own
+//! header parse cannot allocate by a corrupt count either. Decoder panics
+//! on corrupt payloads are caught and reported as errors.
+//!
+//! Known limit: without a chunk table (LAZ 1.0 point-wise files, or a lost
+//! table) layered chunks cannot be located, so their layer sizes go unchecked.
+
+use std::io::{Cursor, Read, Seek, SeekFrom};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+use glam::DVec3;
+use las::{LazParallelism, PointDataBuilder, ReaderOptions};
+
+use super::{is_laszip_vlr, LasLayout};
+use crate::error::Location;
+use crate::source::{
+    ChunkSink, Emitter, FileBytes, ParChunkSink, PointSource, ReadStats, SourceDetails, SourceInfo,
+};
+use crate::{Error, Result};
+
+/// A LAZ file.
+#[derive(Debug)]
+pub struct LazSource {
+    info: SourceInfo,
+    layout: LasLayout,
+    bytes: FileBytes,
+    /// Points per chunk (fixed-size chunk tables), for batching parallel decodes.
+    chunk_size: u64,
+    /// True when a valid chunk table allows parallel decoding.
+    parallel_ok: bool,
+}
+
+fn le_u16(b: &[u8], o: usize) -> u16 {
+    u16::from_le_bytes([b[o], b[o + 1]])
+}
+
+impl LazSource {
+    /// Checks the laszip VLR and chunk table of a compressed LAS layout.
+    pub fn new(path: &Path, bytes: FileBytes, mut layout: LasLayout) -> Result<LazSource> {
+        let bad = |at: u64, what: String| {
+            Error::bad_input(
+                path,
+                Some(Location::Byte(at)),
+                what,
+                "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
+            )
+        };
+        let Some(vlr) = layout.vlrs.iter().find(|v| is_laszip_vlr(v)).cloned() else {
+            return Err(bad(
+                104,
+                "point format byte marks the points as LASzip-compressed, but there is no laszip VLR"
+                    .into(),
+            ));
+        };
+        let d = vlr.data(&bytes);
+        if d.len() < 34 {
+            return Err(bad(
+                vlr.data_offset,
+                format!("laszip VLR is {} bytes, at least 34 expected", d.len()),
+            ));
+        }
+        let compressor = le_u16(d, 0);
+        if compressor > 3 {
+            return Err(bad(
+                vlr.data_offset,
+                format!("unknown LAZ compressor type {compressor}"),
+            ));
+        }
+        let n_items = usize::from(le_u16(d, 32));
+        if d.len() < 34 + 6 * n_items || n_items == 0 {
+            return Err(bad(
+                vlr.data_offset + 32,
+                format!(
+                    "laszip VLR declares {n_items} items but holds {} bytes",
+                    d.len()
+                ),
+            ));
+        }
+        let item_bytes: u64 = (0..n_items)
+            .map(|i| u64::from(le_u16(d, 34 + 6 * i + 2)))
+            .sum();
+        if item_bytes != layout.record_length {
+            return Err(bad(
+                vlr.data_offset + 34,
+                format!(
+                    "laszip items describe {item_bytes}-byte points but the header's record length is {}",
+                    layout.record_length
+                ),
+            ));
+        }
+        let laz_vlr = laz::LazVlr::from_buffer(d)
+            .map_err(|e| bad(vlr.data_offset, format!("unreadable laszip VLR: {e}")))?;
+        let chunk_size = if laz_vlr.uses_variable_size_chunks() {
+            0
+        } else {
+            u64::from(laz_vlr.chunk_size())
+        };
+        // The decoder allocates a whole chunk: a chunk size beyond both the
+        // point count and 1M points can only be corruption.
+        if chunk_size > layout.point_count.max(1 << 20) {
+            return Err(bad(
+                vlr.data_offset + 12,
+                format!(
+                    "laszip VLR declares {chunk_size} points per chunk, more than the {} points of the file",
+                    layout.point_count
+                ),
+            ));
+        }
+        let mut parallel_ok = false;
+        let len = bytes.len_u64();
+        let s = layout.point_offset;
+        if layout.point_count > 0 && (compressor == 2 || compressor == 3) {
+            if s + 8 > len {
+                return Err(bad(
+                    s,
+                    "the point data is missing (file ends at the chunk-table offset)".into(),
+                ));
+            }
+            match chunk_table_offset(&bytes, s) {
+                Some(t) => {
+                    let n = u64::from(u32::from_le_bytes([
+                        bytes[t as usize + 4],
+                        bytes[t as usize + 5],
+                        bytes[t as usize + 6],
+                        bytes[t as usize + 7],
+                    ]));
+                    if n > t - s || n > layout.point_count.saturating_add(1) {
+                        return Err(bad(
+                            t + 4,
+                            format!(
+                                "chunk table declares {n} chunks, more than the {} points / {} compressed bytes allow",
+                                layout.point_count,
+                                t - s
+                            ),
+                        ));
+                    }
+                    let mut cur = Cursor::new(&bytes[..]);
+                    cur.set_position(s);
+                    let table = catch_unwind(AssertUnwindSafe(|| {
+                        laz::laszip::ChunkTable::read_from(&mut cur, &laz_vlr)
+                    }))
+                    .map_err(|_| bad(t, "corrupt chunk table (decoder crashed)".into()))?
+                    .map_err(|e| bad(t, format!("corrupt chunk table: {e}")))?;
+                    let entries = table.as_ref();
+                    let total_bytes: u64 = entries.iter().map(|e| e.byte_count).sum();
+                    if total_bytes > t - s {
+                        return Err(bad(
+                            t,
+                            format!(
+                                "chunk table's chunks hold {total_bytes} bytes, but only {} lie between the point data and the table",
+                                t - s
+                            ),
+                        ));
+                    }
+                    if chunk_size == 0 {
+                        let pts: u64 = entries.iter().map(|e| e.point_count).sum();
+                        if pts != layout.point_count {
+                            return Err(bad(
+                                t,
+                                format!(
+                                    "chunk table's chunks hold {pts} points but the header declares {}",
+                                    layout.point_count
+                                ),
+                            ));
+                        }
+                    } else if (entries.len() as u64).saturating_mul(chunk_size) < layout.point_count
+                    {
+                        return Err(bad(
+                            107,
+                            format!(
+                                "header declares {} points but the {} chunks of {chunk_size} hold at most {}",
+                                layout.point_count,
+                                entries.len(),
+                                entries.len() as u64 * chunk_size
+                            ),
+                        ));
+                    }
+                    if compressor == 3 {
+                        check_layered_chunks(
+                            &bytes,
+                            s + 8,
+                            entries,
+                            d,
+                            n_items,
+                            layout.record_length,
+                        )
+                        .map_err(|(at, what)| bad(at, what))?;
+                    }
+                    parallel_ok = true;
+                }
+                None => layout
+                    .warnings
+                    .push("no LAZ chunk table: decoding runs on one thread".into()),
+            }
+        }
+        let info = layout.source_info(path, len);
+        Ok(LazSource {
+            info,
+            layout,
+            bytes,
+            chunk_size: chunk_size.max(1),
+            parallel_ok,
+        })
+    }
+
+    fn read_with(
+        &self,
+        parallel: bool,
+        chunk_points: usize,
+        sink: &mut ChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        let path = self.path();
+        let laz_err = |what: String| {
+            Error::bad_input(
+                path,
+                None,
+                what,
+                "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
+            )
+        };
+        let mut stats = ReadStats::default();
+        if self.layout.point_count == 0 {
+            return Ok(stats);
+        }
+        let par = parallel && self.parallel_ok;
+        let opts = ReaderOptions::default().with_laz_parallelism(if par {
+            LazParallelism::Yes
+        } else {
+            LazParallelism::No
+        });
+        let cursor = SanitizedFile::new(self.bytes.clone(), &self.layout);
+        let mut reader = catch_unwind(AssertUnwindSafe(|| las::Reader::with_options(cursor, opts)))
+            .map_err(|_| laz_err("the LAZ reader crashed on this file's header".into()))?
+            .map_err(|e| laz_err(format!("cannot open the LAZ stream: {e}")))?;
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+        let batch = if par {
+            (self.chunk_size.min(1 << 20) * threads).max(chunk_points as u64)
+        } else {
+            (chunk_points as u64).clamp(1, 1 << 20)
+        };
+        let mut pd = PointDataBuilder::new().for_header(reader.header()).build();
+        let scale = self.layout.raw.scale;
+        let offset = self.layout.raw.offset;
+        let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
+        let mut done = 0u64;
+        // Our header parse is authoritative for the count (the `las` crate
+        // may prefer the other of the legacy / 64-bit counts).
+        while done < self.layout.point_count {
+            let want = batch.min(self.layout.point_count - done);
+            let n = catch_unwind(AssertUnwindSafe(|| reader.fill_points(want, &mut pd)))
+                .map_err(|_| {
+                    laz_err(format!(
+                        "the LAZ decoder crashed after {done} points (corrupt compressed data)"
+                    ))
+                })?
+                .map_err(|e| laz_err(format!("LAZ decoding failed after {done} points: {e}")))?;
+            if n == 0 {
+                break;
+            }
+            let rl = pd.record_len();
+            let n = n.min(want);
+            for r in pd.raw_bytes()[..n as usize * rl].chunks_exact(rl) {
+                let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
+                let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
+                let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
+                em.push(DVec3::new(
+                    f64::from(x) * scale[0] + offset[0],
+                    f64::from(y) * scale[1] + offset[1],
+                    f64::from(z) * scale[2] + offset[2],
+                ))?;
+            }
+            done += n;
+        }
+        if done < self.layout.point_count {
+            return Err(Error::bad_input(
+                path,
+                None,
+                format!(
+                    "the LAZ stream ended after {done} of the {} points the header declares",
+                    self.layout.point_count
+                ),
+                "the file is incomplete: copy it again",
+            ));
+        }
+        stats = em.finish(true)?;
+        stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
+        Ok(stats)
+    }
+}
+
+/// Checks the layer sizes at the start of every layered chunk (point formats
+/// 6–10): `[first point, record_length bytes][u32 count][u32 size per layer]`
+/// must fit in the chunk, so no layer size can drive an allocation.
+fn check_layered_chunks(
+    bytes: &[u8],
+    first_chunk: u64,
+    entries: &[laz::laszip::ChunkTableEntry],
+    vlr: &[u8],
+    n_items: usize,
+    record_length: u64,
+) -> std::result::Result<(), (u64, String)> {
+    let mut layers = 0u64;
+    for i in 0..n_items {
+        let ty = le_u16(vlr, 34 + 6 * i);
+        let size = le_u16(vlr, 34 + 6 * i + 2);
+        layers += match ty {
+            10 => 9,
+            11 | 13 => 1,
+            12 => 2,
+            14 => u64::from(size),
+            _ => return Ok(()), // not a layered item: nothing to check here
+        };
+    }
+    let head = record_length + 4 + 4 * layers;
+    let mut at = first_chunk;
+    for (i, e) in entries.iter().enumerate() {
+        if e.byte_count == 0 {
+            continue;
+        }
+        let end = at + e.byte_count;
+        if at + head > end || end > bytes.len() as u64 {
+            return Err((
+                at,
+                format!(
+                    "LAZ chunk {i} ({} bytes) is too short for its layer table",
+                    e.byte_count
+                ),
+            ));
+        }
+        let mut p = (at + record_length + 4) as usize;
+        let mut sum = 0u64;
+        for _ in 0..layers {
+            sum += u64::from(u32::from_le_bytes([
+                bytes[p],
+                bytes[p + 1],
+                bytes[p + 2],
+                bytes[p + 3],
+            ]));
+            p += 4;
+        }
+        if at + head + sum > end {
+            return Err((
+                at,
+                format!(
+                    "LAZ chunk {i}: its layers declare {sum} bytes but the chunk holds {}",
+                    e.byte_count - head
+                ),
+            ));
+        }
+        at = end;
+    }
+    Ok(())
+}
+
+/// The file as the `las` crate sees it: the header's VLR count replaced by
+/// the number of VLRs really present and the EVLR count set to 0, so the
+/// crate's own header parse cannot be driven by a corrupt count (it
+/// allocates VLR/EVLR payloads by their declared lengths).
+#[derive(Debug)]
+struct SanitizedFile {
+    bytes: FileBytes,
+    header: Vec<u8>,
+    pos: u64,
+}
+
+impl SanitizedFile {
+    fn new(bytes: FileBytes, layout: &LasLayout) -> Self {
+        let hs = usize::from(layout.raw.header_size).min(bytes.len());
+        let mut header = bytes[..hs].to_vec();
+        let n_vlrs = layout.vlrs.iter().filter(|v| !v.extended).count() as u32;
+        if header.len() >= 104 {
+            header[100..104].copy_from_slice(&n_vlrs.to_le_bytes());
+        }
+        if header.len() >= 247 && layout.raw.number_of_evlrs.is_some() {
+            header[235..243].copy_from_slice(&0u64.to_le_bytes());
+            header[243..247].copy_from_slice(&0u32.to_le_bytes());
+        }
+        SanitizedFile {
+            bytes,
+            header,
+            pos: 0,
+        }
+    }
+}
+
+impl Read for SanitizedFile {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let pos = self.pos as usize;
+        let n = if pos < self.header.len() {
+            let src = &self.header[pos..];
+            let n = src.len().min(buf.len());
+            buf[..n].copy_from_slice(&src[..n]);
+            n
+        } else if pos < self.bytes.len() {
+            let src = &self.bytes[pos..];
+            let n = src.len().min(buf.len());
+            buf[..n].copy_from_slice(&src[..n]);
+            n
+        } else {
+            0
+        };
+        self.pos += n as u64;
+        Ok(n)
+    }
+}
+
+impl Seek for SanitizedFile {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        let len = self.bytes.len() as i128;
+        let new = match to {
+            SeekFrom::Start(o) => o as i128,
+            SeekFrom::End(d) => len + d as i128,
+            SeekFrom::Current(d) => self.pos as i128 + d as i128,
+        };
+        if new < 0 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "seek before the start of the file",
+            ));
+        }
+        self.pos = new.min(u64::MAX as i128) as u64;
+        Ok(self.pos)
+    }
+}
+
+/// The chunk-table offset stored at the start of the point data (or, when a
+/// writer could not update it, in the last 8 bytes), if it points inside the file.
+fn chunk_table_offset(bytes: &[u8], s: u64) -> Option<u64> {
+    let len = bytes.len() as u64;
+    let at = |o: u64| {
+        let mut a = [0u8; 8];
+        a.copy_from_slice(&bytes[o as usize..o as usize + 8]);
+        i64::from_le_bytes(a)
+    };
+    let valid = |t: i64| t > s as i64 && (t as u64).checked_add(8).is_some_and(|e| e <= len);
+    let t = at(s);
+    if valid(t) {
+        return Some(t as u64);
+    }
+    if len >= 8 && len - 8 >= s {
+        let t = at(len - 8);
+        if valid(t) {
+            return Some(t as u64);
+        }
+    }
+    None
+}
+
+impl PointSource for LazSource {
+    fn info(&self) -> &SourceInfo {
+        &self.info
+    }
+
+    fn read(&self, chunk_points: usize, sink: &mut ChunkSink<'_>) -> Result<ReadStats> {
+        self.read_with(true, chunk_points, sink)
+    }
+
+    fn read_parallel(
+        &self,
+        chunk_points: usize,
+        threads: usize,
+        sink: &ParChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        self.read_with(threads > 1, chunk_points, &mut |c: &[DVec3]| sink(c))
+    }
+
+    fn details(&self) -> SourceDetails {
+        SourceDetails {
+            warnings: self.layout.warnings.clone(),
+            crs: self.layout.crs.clone(),
+            record_length: Some(self.layout.record_length),
+            random_access: false,
+        }
+    }
+}
