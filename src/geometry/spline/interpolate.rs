@@ -12,11 +12,13 @@ use super::BSpline2;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Parametrization {
-    /// Steps equal to the chord length `|q_{i+1} − q_i|`.
+    /// Steps equal to the chord length `|q_{i+1} − q_i|`: fourth-order
+    /// accurate on well-sampled smooth curves, but bulges where long chords
+    /// meet short ones.
     ChordLength,
-    /// Steps equal to the square root of the chord length (Lee 1989): no
-    /// cusps or loops on unevenly spaced points. xsect's default (see the
-    /// module documentation for the measurements).
+    /// Steps equal to the square root of the chord length (Lee 1989): the
+    /// smallest worst case on abruptly uneven spacing. xsect's default (see
+    /// the module documentation for the measurements).
     #[default]
     Centripetal,
 }

@@ -45,9 +45,46 @@
 //!
 //! # Choice of parametrization
 //!
-//! Both chord-length and centripetal are implemented; the default
-//! ([`Parametrization::Centripetal`]) is provisional until the measurement
-//! study lands.
+//! Measured by `cargo run --release --example spline_params`: points sampled
+//! from exact curves, the spline sampled densely and compared with the true
+//! curve; symmetric Hausdorff distance relative to the bounding-box diagonal,
+//! worst of 20 random seeds where the sampling is random ("gaps 1..4": gaps
+//! drawn uniformly between 1 and 4 units; "noise": ±0.2 % of the size on each
+//! coordinate; "hull-like": a rounded rectangle as its convex hull sees it,
+//! `k + 1` points per quarter fillet and none along the straight edges).
+//!
+//! | shape, sampling                        | chord-length | centripetal |
+//! |----------------------------------------|-------------:|------------:|
+//! | circle, uniform n=16                    | 2.3e-5 | 2.3e-5 |
+//! | circle, n=16 gaps 1..4                  | 8.7e-4 | 9.8e-3 |
+//! | circle, n=48 gaps 1..4                  | 8.6e-6 | 1.1e-3 |
+//! | circle, n=48 gaps 1..10                 | 1.6e-5 | 1.9e-3 |
+//! | ellipse 3:1, uniform in angle n=16      | 1.5e-3 | 5.0e-4 |
+//! | ellipse 3:1, n=48 gaps 1..4             | 2.2e-4 | 1.3e-3 |
+//! | star 1+0.3cos5θ, n=48 gaps 1..10        | 8.3e-3 | 1.4e-2 |
+//! | rounded rect 4×2 r=0.3, n=48 gaps 1..4  | 5.1e-3 | 7.8e-3 |
+//! | rounded rect, hull-like k=1             | 1.2e-1 | 2.3e-2 |
+//! | rounded rect, hull-like k=3             | 2.9e-2 | 4.6e-3 |
+//! | rounded rect, hull-like k=5             | 1.7e-2 | 2.6e-3 |
+//! | rounded rect, hull-like k=5, long edges split to ≤ 3× the arc spacing | 7.4e-4 | 3.6e-4 |
+//! | half disk (2 corners flagged), arc n=8 gaps 1..4 | 1.4e-3 | 1.4e-2 |
+//! | circle, n=200 gaps 1..4, noise          | 3.5e-3 | 3.4e-3 |
+//! | rounded rect, n=200 gaps 1..4, noise    | 2.7e-3 | 2.2e-3 |
+//!
+//! The overshoot (largest distance *outside* the true shape) follows the same
+//! pattern: on the hull-like rectangle it is the whole error (the curve bulges
+//! past the straight edges): 1.2e-1 chord-length vs 2.3e-2 centripetal at
+//! k=1. No sampling gave a self-crossing curve with either.
+//!
+//! Reading: chord-length is fourth-order accurate (error ÷16 per halving of
+//! the spacing, Floater 2006; pinned by a test) and 10–100× better on clean,
+//! irregularly spaced smooth curves; centripetal is only second-order there,
+//! but it is 2–7× better wherever long chords meet short ones across a change
+//! of curvature — exactly the pattern of hull vertices on filleted parts —
+//! and slightly better once the points carry noise, which real slices always
+//! do (there the noise, not the parametrization, dominates the error).
+//! **Default: [`Parametrization::Centripetal`]**, for its bounded worst case;
+//! chord-length stays available for clean, densely sampled smooth loops.
 
 mod banded;
 mod interpolate;

@@ -521,3 +521,94 @@ proptest! {
         }
     }
 }
+
+// ---- the parametrization study's claims, pinned (see examples/spline_params.rs) ----
+
+/// Signed distance to the rounded rectangle of half extents `half`, radius `r`.
+fn rounded_rect_sdf(p: DVec2, half: DVec2, r: f64) -> f64 {
+    let q = p.abs() - (half - DVec2::splat(r));
+    q.max(DVec2::ZERO).length() + q.x.max(q.y).min(0.0) - r
+}
+
+/// Points of the 4 x 2 rectangle with 0.3 fillets as a convex hull sees it:
+/// `k + 1` points on each quarter arc, none inside the straight edges.
+fn hull_like_rounded_rect(k: usize) -> Vec<DVec2> {
+    let (half, r) = (DVec2::new(2.0, 1.0), 0.3);
+    let centers = [
+        DVec2::new(half.x - r, -half.y + r),
+        DVec2::new(half.x - r, half.y - r),
+        DVec2::new(-half.x + r, half.y - r),
+        DVec2::new(-half.x + r, -half.y + r),
+    ];
+    let mut pts = Vec::new();
+    for (c, center) in centers.iter().enumerate() {
+        for j in 0..=k {
+            let a = -0.5 * std::f64::consts::PI
+                + 0.5 * std::f64::consts::PI * (c as f64 + j as f64 / k as f64);
+            pts.push(*center + DVec2::from_angle(a) * r);
+        }
+    }
+    pts
+}
+
+fn max_rounded_rect_error(s: &BSpline2) -> f64 {
+    s.sample(4000)
+        .iter()
+        .map(|&p| rounded_rect_sdf(p, DVec2::new(2.0, 1.0), 0.3).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn centripetal_bulges_less_on_hull_like_fillets() {
+    for k in [1, 3, 5] {
+        let pts = hull_like_rounded_rect(k);
+        let chord = interpolate_closed(&pts, &[], Parametrization::ChordLength).unwrap();
+        let centri = interpolate_closed(&pts, &[], Parametrization::Centripetal).unwrap();
+        let (ec, ep) = (
+            max_rounded_rect_error(&chord),
+            max_rounded_rect_error(&centri),
+        );
+        // Study (relative to the 4.47 diagonal): chord 1.2e-1 / 2.9e-2 / 1.7e-2,
+        // centripetal 2.3e-2 / 4.6e-3 / 2.6e-3.
+        assert!(ep < 0.5 * ec, "k={k}: centripetal {ep} vs chord {ec}");
+        assert!(ep < 0.025 * 4.48, "k={k}: centripetal error {ep}");
+    }
+}
+
+#[test]
+fn chord_length_is_fourth_order_on_irregular_circles() {
+    // Irregular (deterministic) spacing, gaps in [1, 3]; halve the spacing twice.
+    let circle_err = |n: usize, param| {
+        let gaps: Vec<f64> = (0..n).map(|i| 2.0 + ((i as f64) * 2.399).sin()).collect();
+        let total: f64 = gaps.iter().sum();
+        let mut acc = 0.0;
+        let pts: Vec<DVec2> = gaps
+            .iter()
+            .map(|g| {
+                let p = DVec2::from_angle(TAU * acc / total);
+                acc += g;
+                p
+            })
+            .collect();
+        let s = interpolate_closed(&pts, &[], param).unwrap();
+        s.sample(8000)
+            .iter()
+            .map(|p| (p.length() - 1.0).abs())
+            .fold(0.0, f64::max)
+    };
+    let chord: Vec<f64> = [24, 48, 96]
+        .iter()
+        .map(|&n| circle_err(n, Parametrization::ChordLength))
+        .collect();
+    let centri: Vec<f64> = [24, 48, 96]
+        .iter()
+        .map(|&n| circle_err(n, Parametrization::Centripetal))
+        .collect();
+    // O(h^4): about 16x per halving (allow 10x); centripetal is only O(h^2).
+    assert!(
+        chord[0] / chord[1] > 10.0 && chord[1] / chord[2] > 10.0,
+        "{chord:?}"
+    );
+    assert!(centri[1] / centri[2] < 8.0, "{centri:?}");
+    assert!(chord[2] < centri[2] / 10.0, "{chord:?} vs {centri:?}");
+}
