@@ -331,7 +331,7 @@ fn main() {
         "| shape | sampling | chord max dev | chord outward | centripetal max dev | centripetal outward |"
     );
     println!("|---|---|---|---|---|---|");
-    let mut wins = [0usize; 2];
+    let mut wins = [0usize; 3];
     let mut rows: Vec<(String, String, Sampling, usize)> = Vec::new();
     for (si, shape) in shapes.iter().enumerate() {
         if shape.name.starts_with("half disk") {
@@ -397,10 +397,12 @@ fn main() {
                 }
             }
         }
-        if worst[0].max_dev < worst[1].max_dev {
+        if worst[0].max_dev < 0.95 * worst[1].max_dev {
             wins[0] += 1;
-        } else {
+        } else if worst[1].max_dev < 0.95 * worst[0].max_dev {
             wins[1] += 1;
+        } else {
+            wins[2] += 1;
         }
         let fail = |k: usize| {
             let mut f = String::new();
@@ -423,7 +425,7 @@ fn main() {
         );
     }
     println!(
-        "\nlower max dev: chord-length on {} rows, centripetal on {} rows",
-        wins[0], wins[1]
+        "\nlower max dev (by > 5 %): chord-length on {} rows, centripetal on {} rows, tie on {}",
+        wins[0], wins[1], wins[2]
     );
 }

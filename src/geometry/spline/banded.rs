@@ -23,17 +23,21 @@ pub(crate) struct Singular;
 /// LU factorisation (no pivoting) of a tridiagonal matrix with rows
 /// `sub[i] x[i-1] + diag[i] x[i] + sup[i] x[i+1]` (`sub[0]`, `sup[n-1]` unused).
 #[derive(Debug, Clone)]
-pub(crate) struct TridiagLu {
-    sub: Vec<f64>,
+pub(crate) struct TridiagLu<'a> {
+    sub: &'a [f64],
     /// Modified super-diagonal `c'[i] = sup[i] / pivot[i]`.
     sup_mod: Vec<f64>,
     /// `1 / pivot[i]`.
     inv_pivot: Vec<f64>,
 }
 
-impl TridiagLu {
+impl<'a> TridiagLu<'a> {
     /// Factorises the matrix; fails when a pivot is (numerically) zero.
-    pub(crate) fn factor(sub: &[f64], diag: &[f64], sup: &[f64]) -> Result<TridiagLu, Singular> {
+    pub(crate) fn factor(
+        sub: &'a [f64],
+        diag: &[f64],
+        sup: &[f64],
+    ) -> Result<TridiagLu<'a>, Singular> {
         let n = diag.len();
         if sub.len() != n || sup.len() != n {
             return Err(Singular);
@@ -57,7 +61,7 @@ impl TridiagLu {
             prev_sup = sup_mod[i];
         }
         Ok(TridiagLu {
-            sub: sub.to_vec(),
+            sub,
             sup_mod,
             inv_pivot,
         })
@@ -95,6 +99,7 @@ impl CyclicTridiag {
     }
 
     /// `A x`.
+    #[cfg(test)]
     pub(crate) fn mul<T: Value>(&self, x: &[T]) -> Vec<T> {
         let n = x.len();
         (0..n)
@@ -137,19 +142,26 @@ impl CyclicTridiag {
         if !denom.is_finite() || denom.abs() < PIVOT_TOL {
             return Err(Singular);
         }
-        let solve_once = |r: &[T]| -> Vec<T> {
-            let mut y = r.to_vec();
-            lu.solve(&mut y);
-            let vy = y[0] + y[n - 1] * (alpha / gamma);
-            let f = vy * (1.0 / denom);
-            y.iter().zip(&z).map(|(&yi, &zi)| yi - f * zi).collect()
+        let solve_in_place = |y: &mut [T]| {
+            lu.solve(y);
+            let f = (y[0] + y[n - 1] * (alpha / gamma)) * (1.0 / denom);
+            for (yi, &zi) in y.iter_mut().zip(&z) {
+                *yi = *yi - f * zi;
+            }
         };
-        let mut x = solve_once(rhs);
-        let ax = self.mul(&x);
-        let resid: Vec<T> = rhs.iter().zip(&ax).map(|(&r, &a)| r - a).collect();
-        let dx = solve_once(&resid);
-        for (xi, di) in x.iter_mut().zip(dx) {
-            *xi = *xi + di;
+        let mut x = rhs.to_vec();
+        solve_in_place(&mut x);
+        // One step of iterative refinement: r = rhs - A x, x += A^-1 r.
+        let mut r: Vec<T> = (0..n)
+            .map(|i| {
+                let prev = x[(i + n - 1) % n];
+                let next = x[(i + 1) % n];
+                rhs[i] - (prev * self.sub[i] + x[i] * self.diag[i] + next * self.sup[i])
+            })
+            .collect();
+        solve_in_place(&mut r);
+        for (xi, ri) in x.iter_mut().zip(r) {
+            *xi = *xi + ri;
         }
         Ok(x)
     }
