@@ -4,10 +4,13 @@
 //! JSON, evaluates them with scipy on `[t_k, t_{m-k-1}]` at 1000 parameters
 //! (the way `../shared/eval/contract.py` and the scorer read a curve) and
 //! compares with our de Boor evaluation within `1e-9 ×` the loop's size.
+//! When `../shared/eval/contract.py` is present it also validates each loop
+//! as a `curves.jsonl` record (no `E-*`, `W-MULT` or `W-SELFX`).
 //! Needs `$XSECT_PYTHON` (default `python3`) with numpy and scipy; skips with
 //! a printed message otherwise.
 
 use std::f64::consts::{PI, TAU};
+use std::path::Path;
 use std::process::Command;
 
 use glam::DVec2;
@@ -17,10 +20,15 @@ use xsect::geometry::spline::{interpolate_closed, BSpline2, Parametrization};
 const N_PARAMS: usize = 1000;
 
 const SCRIPT: &str = r#"
-import json, sys
+import json, os, sys
 import numpy as np
 from scipy.interpolate import BSpline
 cases = json.load(open(sys.argv[1]))
+contract_dir = sys.argv[3]
+contract = None
+if os.path.isfile(os.path.join(contract_dir, "contract.py")):
+    sys.path.insert(0, contract_dir)
+    import contract
 out = []
 for c in cases:
     t = np.asarray(c["knots"], dtype=float)
@@ -30,7 +38,25 @@ for c in cases:
     u = np.asarray(c["params"], dtype=float)
     assert u[0] == a and u[-1] == b
     spl = BSpline(t, P, k, extrapolate=False)
-    out.append(spl(u).tolist())
+    codes = None
+    if contract is not None:
+        # The loop as a curves.jsonl record in the z = 0 plane.
+        rec = {"slice": 0,
+               "plane": {"origin": [0, 0, 0], "normal": [0, 0, 1], "u": [1, 0, 0], "v": [0, 1, 0]},
+               "range": [-0.5, 0.5], "points": 100,
+               "loops": [{"closed": True, "hole": False, "degree": k, "knots": t.tolist(),
+                          "control_points": [[x, y, 0.0] for x, y in P.tolist()],
+                          "feature_points": [[x, y, 0.0] for x, y in c["feature_points"]]}]}
+        viol = []
+        pr = contract.check_record(json.loads(json.dumps(rec)), 1, viol)
+        try:
+            import shapely  # noqa: F401
+            ring = spl(np.linspace(a, b, 2001))[:-1]
+            contract.check_slice_geometry(pr, [ring], viol)
+        except ImportError:
+            pass
+        codes = [v.code + " " + v.message for v in viol]
+    out.append({"values": spl(u).tolist(), "contract": codes})
 json.dump(out, open(sys.argv[2], "w"))
 "#;
 
@@ -56,7 +82,7 @@ fn scipy_available(py: &str) -> Result<(), String> {
     }
 }
 
-fn cases() -> Vec<(&'static str, BSpline2)> {
+fn cases() -> Vec<(&'static str, Vec<DVec2>, BSpline2)> {
     let circle: Vec<DVec2> = (0..24)
         .map(|i| DVec2::from_angle(TAU * i as f64 / 24.0) * 5.0)
         .collect();
@@ -88,20 +114,39 @@ fn cases() -> Vec<(&'static str, BSpline2)> {
     vec![
         (
             "circle centripetal",
+            circle.clone(),
             ok(interpolate_closed(&circle, &[], c)),
         ),
-        ("circle chord", ok(interpolate_closed(&circle, &[], l))),
+        (
+            "circle chord",
+            circle.clone(),
+            ok(interpolate_closed(&circle, &[], l)),
+        ),
         (
             "uneven star smooth",
+            uneven_star.clone(),
             ok(interpolate_closed(&uneven_star, &[], c)),
         ),
         (
             "uneven star with corners",
+            uneven_star.clone(),
             ok(interpolate_closed(&uneven_star, &star_corners, l)),
         ),
-        ("rectangle", ok(interpolate_closed(&rect, &[true; 4], c))),
-        ("d shape", ok(interpolate_closed(&d_shape, &d_corners, c))),
-        ("far from origin", ok(interpolate_closed(&far, &[], c))),
+        (
+            "rectangle",
+            rect.clone(),
+            ok(interpolate_closed(&rect, &[true; 4], c)),
+        ),
+        (
+            "d shape",
+            d_shape.clone(),
+            ok(interpolate_closed(&d_shape, &d_corners, c)),
+        ),
+        (
+            "far from origin",
+            far.clone(),
+            ok(interpolate_closed(&far, &[], c)),
+        ),
     ]
 }
 
@@ -118,6 +163,14 @@ fn params(s: &BSpline2) -> Vec<f64> {
         .collect()
 }
 
+/// What the script returns per case: scipy's values and contract.py's findings
+/// (`None` when `../shared/eval/contract.py` is absent).
+#[derive(serde::Deserialize)]
+struct Checked {
+    values: Vec<[f64; 2]>,
+    contract: Option<Vec<String>>,
+}
+
 #[test]
 fn eval_agrees_with_scipy_bspline() {
     let py = python();
@@ -128,8 +181,9 @@ fn eval_agrees_with_scipy_bspline() {
     let cases = cases();
     let payload: Vec<Value> = cases
         .iter()
-        .map(|(_, s)| {
+        .map(|(_, feature, s)| {
             json!({
+                "feature_points": feature.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
                 "degree": s.degree,
                 "knots": s.knots,
                 "control_points": s.control_points.iter().map(|c| [c.x, c.y]).collect::<Vec<_>>(),
@@ -146,6 +200,7 @@ fn eval_agrees_with_scipy_bspline() {
         .arg(SCRIPT)
         .arg(&input)
         .arg(&output)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/eval"))
         .output()
         .expect("run python");
     assert!(
@@ -154,9 +209,22 @@ fn eval_agrees_with_scipy_bspline() {
         String::from_utf8_lossy(&run.stderr)
     );
     let text = std::fs::read_to_string(&output).expect("read scipy output");
-    let theirs: Vec<Vec<[f64; 2]>> = serde_json::from_str(&text).expect("parse scipy output");
+    let theirs: Vec<Checked> = serde_json::from_str(&text).expect("parse scipy output");
     assert_eq!(theirs.len(), cases.len());
-    for ((name, s), pts) in cases.iter().zip(&theirs) {
+    let mut contract_checked = false;
+    for ((name, _, s), checked) in cases.iter().zip(&theirs) {
+        let pts = &checked.values;
+        if let Some(codes) = &checked.contract {
+            contract_checked = true;
+            // No contract error, no knot multiplicity above the degree, no self-crossing.
+            let bad: Vec<&String> = codes
+                .iter()
+                .filter(|c| {
+                    c.starts_with("E-") || c.starts_with("W-MULT") || c.starts_with("W-SELFX")
+                })
+                .collect();
+            assert!(bad.is_empty(), "{name}: contract.py reports {bad:?}");
+        }
         let (lo, hi) = s
             .control_points
             .iter()
@@ -188,5 +256,10 @@ fn eval_agrees_with_scipy_bspline() {
             "{name}: scipy sees a gap of {}",
             first.distance(last)
         );
+    }
+    if contract_checked {
+        println!("contract.py: no E-*, W-MULT or W-SELFX on any case");
+    } else {
+        println!("contract.py not found beside the repo (../shared/eval): contract not checked");
     }
 }

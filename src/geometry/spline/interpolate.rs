@@ -340,11 +340,19 @@ fn cornered(
     for (w, pair) in corner_idx.windows(2).enumerate() {
         let (ca, cb) = (pair[0], pair[1]);
         let last_piece = w + 2 == corner_idx.len();
-        let qs: Vec<DVec2> = (ca..=cb).map(|j| q[j % n]).collect();
         let us = &u[ca..=cb];
-        let inner = clamped_piece(&qs, us)?;
-        knots.extend_from_slice(&us[1..us.len() - 1]);
-        control.extend(inner.iter().map(|&p| p + center));
+        if cb == ca + 1 {
+            // Straight segment, from the exact corners (an axis-parallel edge
+            // keeps its coordinate bit for bit).
+            let (a, b) = (q_exact[ca], q_exact[cb]);
+            control.push(a + (b - a) * (1.0 / 3.0));
+            control.push(a + (b - a) * (2.0 / 3.0));
+        } else {
+            let qs: Vec<DVec2> = (ca..=cb).map(|j| q[j % n]).collect();
+            let inner = clamped_piece(&qs, us)?;
+            knots.extend_from_slice(&us[1..us.len() - 1]);
+            control.extend(inner.iter().map(|&p| p + center));
+        }
         control.push(q_exact[cb]);
         if last_piece {
             knots.extend_from_slice(&[period; 4]);
@@ -364,14 +372,12 @@ fn cornered(
 }
 
 /// The control points strictly between the two end corners of a clamped
-/// cubic through `q` (centred) at parameters `u`: `q.len()` of them.
-/// Two points give the straight segment's thirds; more, the C² spline with
-/// Bessel end tangents.
+/// cubic through `q` (centred, at least 3 points) at parameters `u`:
+/// `q.len()` of them, for the C² spline with Bessel end tangents.
 fn clamped_piece(q: &[DVec2], u: &[f64]) -> Result<Vec<DVec2>, SplineError> {
     let m = q.len();
-    if m == 2 {
-        let d = q[1] - q[0];
-        return Ok(vec![q[0] + d * (1.0 / 3.0), q[0] + d * (2.0 / 3.0)]);
+    if m < 3 {
+        return Err(singular());
     }
     let h0 = u[1] - u[0];
     let h1 = u[2] - u[1];

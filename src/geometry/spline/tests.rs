@@ -129,7 +129,7 @@ fn rectangle_of_four_corners_is_the_exact_rectangle() {
             let d = (0..4)
                 .map(|i| seg_dist(p, pts[i], pts[(i + 1) % 4]))
                 .fold(f64::INFINITY, f64::min);
-            assert!(d < 1e-14, "{p} is {d} off the rectangle");
+            assert!(d <= 1e-15, "{p} is {d} off the rectangle");
         }
         // Uniform sampling covers every edge (the parametrization is linear on a side).
         let samples = s.sample(400);
@@ -611,4 +611,59 @@ fn chord_length_is_fourth_order_on_irregular_circles() {
     );
     assert!(centri[1] / centri[2] < 8.0, "{centri:?}");
     assert!(chord[2] < centri[2] / 10.0, "{chord:?} vs {centri:?}");
+}
+
+#[test]
+fn collinear_points_between_corners_stay_on_the_edge_and_monotone() {
+    for xs in [
+        vec![0.0, 0.01, 0.02, 1.0],
+        vec![0.0, 0.5, 0.51, 0.52, 1.0],
+        vec![0.0, 0.9, 0.99, 1.0],
+        vec![0.0, 0.3, 0.31, 0.9, 1.0],
+    ] {
+        let mut pts: Vec<DVec2> = xs.iter().map(|&x| DVec2::new(4.0 * x, 0.0)).collect();
+        let last = pts.len() - 1;
+        pts.push(DVec2::new(4.0, 2.0));
+        pts.push(DVec2::new(0.0, 2.0));
+        let corners: Vec<bool> = (0..pts.len()).map(|i| i == 0 || i >= last).collect();
+        for param in BOTH {
+            let ci = interpolate_closed_with_params(&pts, &corners, param).unwrap();
+            check_invariants(&pts, &corners, &ci);
+            let (t0, t1) = (ci.params[0], ci.params[last]);
+            let mut prev = -1.0;
+            for i in 0..=2000 {
+                let p = ci.spline.eval(t0 + (t1 - t0) * i as f64 / 2000.0);
+                assert!(
+                    p.y.abs() < 1e-14 && (0.0..=4.0).contains(&p.x),
+                    "{xs:?}: {p}"
+                );
+                assert!(p.x >= prev, "{xs:?} {param:?}: folds back at {p}");
+                prev = p.x;
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Points on a coarse grid: many duplicates, collinear runs and
+    /// degenerate loops. Either a valid closed spline or a clear error.
+    #[test]
+    fn prop_degenerate_inputs_error_or_valid(
+        raw in prop::collection::vec((0i32..4, 0i32..4, any::<bool>()), 0..12),
+        centripetal in any::<bool>(),
+    ) {
+        let param = if centripetal { Parametrization::Centripetal } else { Parametrization::ChordLength };
+        let pts: Vec<DVec2> = raw.iter().map(|&(x, y, _)| DVec2::new(x as f64, y as f64)).collect();
+        let corners: Vec<bool> = raw.iter().map(|&(_, _, c)| c).collect();
+        match interpolate_closed_with_params(&pts, &corners, param) {
+            Ok(ci) => {
+                prop_assert!(ci.spline.control_points.iter().all(|c| c.is_finite()));
+                check_invariants(&pts, &corners, &ci);
+            }
+            Err(SplineError::TooFewPoints { .. }) | Err(SplineError::Degenerate { .. }) => {}
+            Err(e) => prop_assert!(false, "unexpected error {}", e),
+        }
+    }
 }
