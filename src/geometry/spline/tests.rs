@@ -667,3 +667,53 @@ proptest! {
         }
     }
 }
+
+/// The curve point halfway (in parameter) between input points `a` and `b`,
+/// following the loop forward from `a` (wrapping across the seam).
+fn segment_mid(ci: &ClosedInterpolation, a: usize, b: usize) -> DVec2 {
+    let (lo, hi) = ci.spline.domain();
+    let (ta, mut tb) = (ci.params[a], ci.params[b]);
+    if tb <= ta {
+        tb += hi - lo;
+    }
+    let mut t = 0.5 * (ta + tb);
+    if t > hi {
+        t -= hi - lo;
+    }
+    ci.spline.eval(t)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// Reversing the points or starting the loop elsewhere traces the same curve.
+    #[test]
+    fn prop_same_curve_for_reversed_or_rotated_input(
+        (pts, corners) in arb_loop(),
+        shift in 0usize..40,
+        centripetal in any::<bool>(),
+    ) {
+        let param = if centripetal { Parametrization::Centripetal } else { Parametrization::ChordLength };
+        let n = pts.len();
+        let shift = shift % n;
+        let fwd = interpolate_closed_with_params(&pts, &corners, param).unwrap();
+        let rev_pts: Vec<DVec2> = pts.iter().rev().copied().collect();
+        let rev_corners: Vec<bool> = corners.iter().rev().copied().collect();
+        let rev = interpolate_closed_with_params(&rev_pts, &rev_corners, param).unwrap();
+        let mut rot_pts = pts.clone();
+        rot_pts.rotate_left(shift);
+        let mut rot_corners = corners.clone();
+        rot_corners.rotate_left(shift);
+        let rot = interpolate_closed_with_params(&rot_pts, &rot_corners, param).unwrap();
+        let tol = 1e-9 * size_of(&pts);
+        for i in 0..n {
+            let j = (i + 1) % n;
+            let m = segment_mid(&fwd, i, j);
+            // In the reversed loop, point i is at n-1-i and the segment runs j -> i.
+            let mr = segment_mid(&rev, n - 1 - j, n - 1 - i);
+            prop_assert!(m.distance(mr) <= tol, "reversed: segment {}: {} vs {}", i, m, mr);
+            let mo = segment_mid(&rot, (i + n - shift) % n, (j + n - shift) % n);
+            prop_assert!(m.distance(mo) <= tol, "rotated: segment {}: {} vs {}", i, m, mo);
+        }
+    }
+}
