@@ -305,7 +305,8 @@ fn periodic(
     control.extend(d.iter().map(|&p| p + center));
     control.push(d[0] + center);
     control.push(d[1] + center);
-    let params = u[..n].to_vec();
+    let mut params = u;
+    params.truncate(n);
     Ok((
         BSpline2 {
             degree: 3,
