@@ -1,13 +1,20 @@
-//! Independent check of `BSpline2::eval` against `scipy.interpolate.BSpline`.
+//! Independent checks of the spline module against scipy.
 //!
 //! Writes a few interpolated loops (smooth, cornered, far from the origin) as
-//! JSON, evaluates them with scipy on `[t_k, t_{m-k-1}]` at 1000 parameters
-//! (the way `../shared/eval/contract.py` and the scorer read a curve) and
-//! compares with our de Boor evaluation within `1e-9 ×` the loop's size.
-//! When `../shared/eval/contract.py` is present it also validates each loop
-//! as a `curves.jsonl` record (no `E-*`, `W-MULT` or `W-SELFX`).
-//! Needs `$XSECT_PYTHON` (default `python3`) with numpy and scipy; skips with
-//! a printed message otherwise.
+//! JSON and runs `$XSECT_PYTHON` (default `python3`) on them:
+//! * **evaluation**: `scipy.interpolate.BSpline` on `[t_k, t_{m-k-1}]` at 1000
+//!   parameters (the way `../shared/eval/contract.py` and the scorer read a
+//!   curve) must match our de Boor evaluation within `1e-9 ×` the loop's size;
+//! * **construction**: scipy's own interpolant through the same points at the
+//!   same parameters (`make_interp_spline`, periodic for smooth loops; per
+//!   corner-to-corner piece with Bessel end derivatives, written in Lagrange
+//!   form there, for cornered ones) must trace the same curve, within the
+//!   same tolerance;
+//! * **contract**: when `../shared/eval/contract.py` is present, each loop as a
+//!   `curves.jsonl` record gets no `E-*`, `W-MULT` or `W-SELFX`.
+//!
+//! Needs numpy and scipy (shapely for the self-crossing check); skips with a
+//! printed message when they are missing.
 
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
@@ -15,29 +22,73 @@ use std::process::Command;
 
 use glam::DVec2;
 use serde_json::{json, Value};
-use xsect::geometry::spline::{interpolate_closed, BSpline2, Parametrization};
+use xsect::geometry::spline::{
+    interpolate_closed_with_params, ClosedInterpolation, Parametrization,
+};
 
 const N_PARAMS: usize = 1000;
 
 const SCRIPT: &str = r#"
 import json, os, sys
 import numpy as np
-from scipy.interpolate import BSpline
+from scipy.interpolate import BSpline, make_interp_spline
+
 cases = json.load(open(sys.argv[1]))
 contract_dir = sys.argv[3]
 contract = None
 if os.path.isfile(os.path.join(contract_dir, "contract.py")):
     sys.path.insert(0, contract_dir)
     import contract
+
+
+def parabola_slope(xs, ys, x):
+    """Derivative at x of the parabola through 3 points (Lagrange form)."""
+    x0, x1, x2 = xs
+    l0 = ((x - x1) + (x - x2)) / ((x0 - x1) * (x0 - x2))
+    l1 = ((x - x0) + (x - x2)) / ((x1 - x0) * (x1 - x2))
+    l2 = ((x - x0) + (x - x1)) / ((x2 - x0) * (x2 - x1))
+    return l0 * ys[0] + l1 * ys[1] + l2 * ys[2]
+
+
+def reference(c, ts):
+    """scipy's interpolant through the same points at the same parameters."""
+    P = np.asarray(c["points"], dtype=float)
+    u = np.asarray(c["point_params"], dtype=float)
+    corner = np.asarray(c["corners"], dtype=bool) if c["corners"] else np.zeros(len(P), bool)
+    L = float(c["period"])
+    order = np.argsort(u, kind="stable")
+    P, u, corner = P[order], u[order], corner[order]
+    if not corner.any():
+        x = np.r_[u, L]
+        y = np.vstack([P, P[:1]])
+        return make_interp_spline(x, y, k=3, bc_type="periodic")(ts)
+    assert u[0] == 0.0 and corner[0]
+    idx = list(np.flatnonzero(corner)) + [len(u)]
+    out = np.full((len(ts), 2), np.nan)
+    for a, b in zip(idx[:-1], idx[1:]):
+        xs = np.r_[u[a:b], L if b == len(u) else u[b]]
+        ys = np.vstack([P[a:b], P[b % len(u)]])
+        mask = (ts >= xs[0]) & (ts <= xs[-1])
+        if len(xs) == 2:
+            s = (ts[mask] - xs[0]) / (xs[1] - xs[0])
+            out[mask] = ys[0] + s[:, None] * (ys[1] - ys[0])
+            continue
+        d0 = parabola_slope(xs[:3], ys[:3], xs[0])
+        d1 = parabola_slope(xs[-3:], ys[-3:], xs[-1])
+        spl = make_interp_spline(xs, ys, k=3, bc_type=([(1, d0)], [(1, d1)]))
+        out[mask] = spl(ts[mask])
+    return out
+
+
 out = []
 for c in cases:
     t = np.asarray(c["knots"], dtype=float)
-    P = np.asarray(c["control_points"], dtype=float)
+    C = np.asarray(c["control_points"], dtype=float)
     k = int(c["degree"])
     a, b = t[k], t[len(t) - k - 1]
-    u = np.asarray(c["params"], dtype=float)
-    assert u[0] == a and u[-1] == b
-    spl = BSpline(t, P, k, extrapolate=False)
+    ts = np.asarray(c["params"], dtype=float)
+    assert ts[0] == a and ts[-1] == b
+    spl = BSpline(t, C, k, extrapolate=False)
     codes = None
     if contract is not None:
         # The loop as a curves.jsonl record in the z = 0 plane.
@@ -45,8 +96,8 @@ for c in cases:
                "plane": {"origin": [0, 0, 0], "normal": [0, 0, 1], "u": [1, 0, 0], "v": [0, 1, 0]},
                "range": [-0.5, 0.5], "points": 100,
                "loops": [{"closed": True, "hole": False, "degree": k, "knots": t.tolist(),
-                          "control_points": [[x, y, 0.0] for x, y in P.tolist()],
-                          "feature_points": [[x, y, 0.0] for x, y in c["feature_points"]]}]}
+                          "control_points": [[x, y, 0.0] for x, y in C.tolist()],
+                          "feature_points": [[x, y, 0.0] for x, y in c["points"]]}]}
         viol = []
         pr = contract.check_record(json.loads(json.dumps(rec)), 1, viol)
         try:
@@ -56,9 +107,28 @@ for c in cases:
         except ImportError:
             pass
         codes = [v.code + " " + v.message for v in viol]
-    out.append({"values": spl(u).tolist(), "contract": codes})
+    out.append({"values": spl(ts).tolist(), "reference": reference(c, ts).tolist(),
+                "contract": codes})
 json.dump(out, open(sys.argv[2], "w"))
 "#;
+
+/// What the script returns per case.
+#[derive(serde::Deserialize)]
+struct Checked {
+    /// scipy's `BSpline` at our parameters.
+    values: Vec<[f64; 2]>,
+    /// scipy's own interpolant through the same points, at the same parameters.
+    reference: Vec<[f64; 2]>,
+    /// contract.py's findings (`None` when contract.py is absent).
+    contract: Option<Vec<String>>,
+}
+
+struct Case {
+    name: &'static str,
+    points: Vec<DVec2>,
+    corners: Vec<bool>,
+    fit: ClosedInterpolation,
+}
 
 fn python() -> String {
     std::env::var("XSECT_PYTHON").unwrap_or_else(|_| "python3".to_string())
@@ -82,7 +152,7 @@ fn scipy_available(py: &str) -> Result<(), String> {
     }
 }
 
-fn cases() -> Vec<(&'static str, Vec<DVec2>, BSpline2)> {
+fn cases() -> Vec<Case> {
     let circle: Vec<DVec2> = (0..24)
         .map(|i| DVec2::from_angle(TAU * i as f64 / 24.0) * 5.0)
         .collect();
@@ -92,7 +162,7 @@ fn cases() -> Vec<(&'static str, Vec<DVec2>, BSpline2)> {
             DVec2::from_angle(a) * (1.0 + 0.5 * (5.0 * a).cos())
         })
         .collect();
-    let star_corners: Vec<bool> = (0..37).map(|i| i % 5 == 0).collect();
+    let star_corners: Vec<bool> = (0..37).map(|i| i % 5 == 2).collect();
     let rect = vec![
         DVec2::new(-3.0, -1.0),
         DVec2::new(3.0, -1.0),
@@ -110,48 +180,35 @@ fn cases() -> Vec<(&'static str, Vec<DVec2>, BSpline2)> {
         .collect();
     let c = Parametrization::Centripetal;
     let l = Parametrization::ChordLength;
-    let ok = |r: Result<BSpline2, _>| r.expect("test loop interpolates");
-    vec![
+    let specs: Vec<(&'static str, &Vec<DVec2>, Vec<bool>, Parametrization)> = vec![
+        ("circle centripetal", &circle, vec![], c),
+        ("circle chord", &circle, vec![], l),
+        ("uneven star smooth", &uneven_star, vec![], c),
         (
-            "circle centripetal",
-            circle.clone(),
-            ok(interpolate_closed(&circle, &[], c)),
+            "uneven star corners chord",
+            &uneven_star,
+            star_corners.clone(),
+            l,
         ),
-        (
-            "circle chord",
-            circle.clone(),
-            ok(interpolate_closed(&circle, &[], l)),
-        ),
-        (
-            "uneven star smooth",
-            uneven_star.clone(),
-            ok(interpolate_closed(&uneven_star, &[], c)),
-        ),
-        (
-            "uneven star with corners",
-            uneven_star.clone(),
-            ok(interpolate_closed(&uneven_star, &star_corners, l)),
-        ),
-        (
-            "rectangle",
-            rect.clone(),
-            ok(interpolate_closed(&rect, &[true; 4], c)),
-        ),
-        (
-            "d shape",
-            d_shape.clone(),
-            ok(interpolate_closed(&d_shape, &d_corners, c)),
-        ),
-        (
-            "far from origin",
-            far.clone(),
-            ok(interpolate_closed(&far, &[], c)),
-        ),
-    ]
+        ("uneven star corners centri", &uneven_star, star_corners, c),
+        ("rectangle", &rect, vec![true; 4], c),
+        ("d shape", &d_shape, d_corners, c),
+        ("far from origin", &far, vec![], c),
+    ];
+    specs
+        .into_iter()
+        .map(|(name, points, corners, param)| Case {
+            name,
+            points: points.clone(),
+            fit: interpolate_closed_with_params(points, &corners, param)
+                .expect("test loop interpolates"),
+            corners,
+        })
+        .collect()
 }
 
-fn params(s: &BSpline2) -> Vec<f64> {
-    let (a, b) = s.domain();
+fn params(case: &Case) -> Vec<f64> {
+    let (a, b) = case.fit.spline.domain();
     (0..N_PARAMS)
         .map(|i| {
             if i == N_PARAMS - 1 {
@@ -163,16 +220,20 @@ fn params(s: &BSpline2) -> Vec<f64> {
         .collect()
 }
 
-/// What the script returns per case: scipy's values and contract.py's findings
-/// (`None` when `../shared/eval/contract.py` is absent).
-#[derive(serde::Deserialize)]
-struct Checked {
-    values: Vec<[f64; 2]>,
-    contract: Option<Vec<String>>,
+fn max_diff(ours: &[DVec2], theirs: &[[f64; 2]], what: &str, name: &str) -> f64 {
+    assert_eq!(ours.len(), theirs.len(), "{name}: {what}");
+    ours.iter()
+        .zip(theirs)
+        .map(|(o, t)| {
+            let t = DVec2::new(t[0], t[1]);
+            assert!(t.is_finite(), "{name}: scipy {what} gave {t}");
+            o.distance(t)
+        })
+        .fold(0.0, f64::max)
 }
 
 #[test]
-fn eval_agrees_with_scipy_bspline() {
+fn spline_agrees_with_scipy() {
     let py = python();
     if let Err(why) = scipy_available(&py) {
         println!("SKIP spline_scipy: {why}; set XSECT_PYTHON to a python with numpy and scipy");
@@ -181,13 +242,17 @@ fn eval_agrees_with_scipy_bspline() {
     let cases = cases();
     let payload: Vec<Value> = cases
         .iter()
-        .map(|(_, feature, s)| {
+        .map(|c| {
+            let s = &c.fit.spline;
             json!({
-                "feature_points": feature.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
                 "degree": s.degree,
                 "knots": s.knots,
-                "control_points": s.control_points.iter().map(|c| [c.x, c.y]).collect::<Vec<_>>(),
-                "params": params(s),
+                "control_points": s.control_points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+                "params": params(c),
+                "points": c.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+                "point_params": c.fit.params,
+                "corners": c.corners,
+                "period": s.domain().1 - s.domain().0,
             })
         })
         .collect();
@@ -205,18 +270,49 @@ fn eval_agrees_with_scipy_bspline() {
         .expect("run python");
     assert!(
         run.status.success(),
-        "scipy evaluation failed: {}",
+        "scipy script failed: {}",
         String::from_utf8_lossy(&run.stderr)
     );
     let text = std::fs::read_to_string(&output).expect("read scipy output");
     let theirs: Vec<Checked> = serde_json::from_str(&text).expect("parse scipy output");
     assert_eq!(theirs.len(), cases.len());
     let mut contract_checked = false;
-    for ((name, _, s), checked) in cases.iter().zip(&theirs) {
-        let pts = &checked.values;
+    for (case, checked) in cases.iter().zip(&theirs) {
+        let name = case.name;
+        let s = &case.fit.spline;
+        let (lo, hi) = s
+            .control_points
+            .iter()
+            .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), &p| {
+                (lo.min(p), hi.max(p))
+            });
+        let size = (hi - lo).length();
+        let ours: Vec<DVec2> = params(case).iter().map(|&t| s.eval(t)).collect();
+        let eval_diff = max_diff(&ours, &checked.values, "BSpline", name);
+        let interp_diff = max_diff(&ours, &checked.reference, "make_interp_spline", name);
+        println!(
+            "{name:27} eval vs BSpline {:.1e} x size, curve vs make_interp_spline {:.1e} x size",
+            eval_diff / size,
+            interp_diff / size
+        );
+        assert!(
+            eval_diff <= 1e-9 * size,
+            "{name}: our eval and scipy's BSpline differ by {eval_diff:e} (size {size})"
+        );
+        assert!(
+            interp_diff <= 1e-9 * size,
+            "{name}: our curve and scipy's interpolant differ by {interp_diff:e} (size {size})"
+        );
+        // Closure as the contract checks it (E-GAP), from scipy's own values.
+        let first = DVec2::from(checked.values[0]);
+        let last = DVec2::from(checked.values[N_PARAMS - 1]);
+        assert!(
+            first.distance(last) <= 1e-12 * size.max(1.0) + 1e-9,
+            "{name}: scipy sees a gap of {}",
+            first.distance(last)
+        );
         if let Some(codes) = &checked.contract {
             contract_checked = true;
-            // No contract error, no knot multiplicity above the degree, no self-crossing.
             let bad: Vec<&String> = codes
                 .iter()
                 .filter(|c| {
@@ -225,37 +321,6 @@ fn eval_agrees_with_scipy_bspline() {
                 .collect();
             assert!(bad.is_empty(), "{name}: contract.py reports {bad:?}");
         }
-        let (lo, hi) = s
-            .control_points
-            .iter()
-            .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(lo, hi), &p| {
-                (lo.min(p), hi.max(p))
-            });
-        let size = (hi - lo).length();
-        let ts = params(s);
-        assert_eq!(pts.len(), ts.len(), "{name}");
-        let mut worst: f64 = 0.0;
-        for (t, p) in ts.iter().zip(pts) {
-            let theirs = DVec2::new(p[0], p[1]);
-            assert!(theirs.is_finite(), "{name}: scipy gave {theirs} at t = {t}");
-            worst = worst.max(s.eval(*t).distance(theirs));
-        }
-        println!(
-            "{name:26} max |ours - scipy| = {worst:.3e}  ({:.3e} x size)",
-            worst / size
-        );
-        assert!(
-            worst <= 1e-9 * size,
-            "{name}: ours and scipy differ by {worst:e} (size {size})"
-        );
-        // Closure as the contract checks it (E-GAP), from scipy's own values.
-        let first = DVec2::new(pts[0][0], pts[0][1]);
-        let last = DVec2::new(pts[N_PARAMS - 1][0], pts[N_PARAMS - 1][1]);
-        assert!(
-            first.distance(last) <= 1e-12 * size.max(1.0) + 1e-9,
-            "{name}: scipy sees a gap of {}",
-            first.distance(last)
-        );
     }
     if contract_checked {
         println!("contract.py: no E-*, W-MULT or W-SELFX on any case");
