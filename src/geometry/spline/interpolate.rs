@@ -105,7 +105,8 @@ pub fn interpolate_closed(
 
 /// Relative tolerance under which two consecutive points are duplicates.
 const DUPLICATE_REL: f64 = 1e-12;
-/// Relative distance from the best line under which a loop is collinear.
+/// Distance (relative to the loop's size) from the line through the first
+/// point and the point farthest from it, under which a loop is collinear.
 const COLLINEAR_REL: f64 = 1e-10;
 
 /// Like [`interpolate_closed`], also returning the parameter of every input point.
