@@ -58,6 +58,14 @@
 //! 4e-16 × the loop's size (2e-10 for a loop 4·10⁶ from the origin, i.e. a
 //! few ulps of its coordinates); `contract.py` reports nothing on them.
 //!
+//! # Cost
+//!
+//! O(n) time and memory in the number of points; `cargo bench --bench
+//! spline` (thread CPU time, one core, uneven star loops): interpolation
+//! 16 M points/s at 100 and 10k points (13–15 M with a corner every 10th
+//! point), 8 M points/s at 100k (memory-bound: ~130 bytes per point in
+//! flight); evaluation by [`BSpline2::sample`] about 25 M points/s.
+//!
 //! # Choice of parametrization
 //!
 //! Measured by `cargo run --release --example spline_params`: points sampled
