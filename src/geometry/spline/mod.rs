@@ -64,7 +64,7 @@
 //! spline` (thread CPU time, one core, uneven star loops): interpolation
 //! 16 M points/s at 100 and 10k points (13–15 M with a corner every 10th
 //! point), 8 M points/s at 100k (memory-bound: ~130 bytes per point in
-//! flight); evaluation by [`BSpline2::sample`] about 25 M points/s.
+//! flight); evaluation by [`BSpline2::sample`] about 35–40 M points/s.
 //!
 //! # Choice of parametrization
 //!
