@@ -4,22 +4,105 @@
 //! benchmarked alone. The entry point is [`extract_outline`]: the points of
 //! one slice, projected to the slice plane, go in; every boundary loop comes
 //! out as ordered feature points plus a closed cubic B-spline.
+//!
+//! The steps, each in its own module (paper §4 and where a real tool must go
+//! beyond it, see `shared/PAPER.md`):
+//!
+//! 1. [`epsilon`]: the neighbourhood radius ε from the k-th-neighbour
+//!    spacing; every other length is a multiple of ε.
+//! 2. [`components`]: thinning to one centroid per `ε/3` cell, ε-graph
+//!    components, outliers dropped and counted.
+//! 3. [`voronoi`]: Delaunay triangulation (`spade`) of the thinned points;
+//!    its empty circles (Voronoi vertices) at scale ε give the rim walks of
+//!    every empty region — the rolling-ball boundary.
+//! 4. [`loops`] + this module: per component, a thin band of wall points
+//!    (*curve-like*) gives one loop along the band, a filled patch
+//!    (*area-like*) gives its outer boundary and its holes; an open band is
+//!    traced end to end by [`regions`] (shortest neighbour paths) and closed
+//!    over its gap when plausible.
+//! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
+//!    corners are recovered, straight runs simplified.
+//! 6. [`loops`]: nesting, orientation, splines.
+//!
+//! [`hull`] and [`regions`] also provide the paper's hull-edge regions and
+//! concavity test ([`regions::partition_by_hull_edges`],
+//! [`regions::concave_regions`]).
 
+pub mod components;
+pub mod epsilon;
+pub mod grid;
+pub mod hull;
+pub mod loops;
+pub mod refine;
+pub mod regions;
 pub mod spline;
+pub mod voronoi;
 
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 pub use spline::BSpline2;
 
-/// Tuning of the feature-point extraction. `Default` serves every scene.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ExtractParams {}
+use grid::Grid;
+use loops::RawLoop;
 
-#[allow(clippy::derivable_impls)]
+/// Tuning of the feature-point extraction. `Default` serves every scene;
+/// lengths are multiples of ε, so results follow a uniform scaling.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExtractParams {
+    /// Neighbour rank for the spacing statistic (see [`epsilon`]).
+    pub knn: usize,
+    /// ε = `eps_factor` × median k-th-neighbour distance (see [`epsilon`]).
+    pub eps_factor: f64,
+    /// Thinning cell, × ε.
+    pub thin_cell: f64,
+    /// Components with fewer input points are outliers.
+    pub outlier_min_points: usize,
+    /// … or with fewer than this fraction of the slice's points.
+    pub outlier_min_fraction: f64,
+    /// A component whose mean width `2A/P` is below this (× ε) is a band of
+    /// wall points rather than a filled patch.
+    pub band_width: f64,
+    /// A band is a closed ring when its largest hollow covers at least this
+    /// fraction of its outer area.
+    pub hollow_fraction: f64,
+    /// Holes of a filled patch smaller than this (× ε²) are sampling gaps.
+    pub min_hole_area: f64,
+    /// Spacing of the boundary samples, × ε.
+    pub sample_step: f64,
+    /// Radius of the centring window, × ε.
+    pub centre_radius: f64,
+    /// Bandwidth of the mean shift across the band, × ε.
+    pub bandwidth: f64,
+    /// Minimum turn of a corner, degrees.
+    pub corner_angle_deg: f64,
+    /// Douglas–Peucker tolerance, × ε.
+    pub simplify: f64,
+    /// Segments longer than this (× ε) are kept exactly straight.
+    pub straight: f64,
+    /// Minimum roundness `4πA/P²` for closing an open piece over its gap.
+    pub closure_roundness: f64,
+}
+
 impl Default for ExtractParams {
     fn default() -> Self {
-        ExtractParams {}
+        ExtractParams {
+            knn: 6,
+            eps_factor: 4.0,
+            thin_cell: 1.0 / 3.0,
+            outlier_min_points: 10,
+            outlier_min_fraction: 0.001,
+            band_width: 1.5,
+            hollow_fraction: 0.5,
+            min_hole_area: 4.0,
+            sample_step: 0.25,
+            centre_radius: 0.5,
+            bandwidth: 0.125,
+            corner_angle_deg: 35.0,
+            simplify: 0.02,
+            straight: 5.0,
+            closure_roundness: 0.2,
+        }
     }
 }
 
@@ -65,6 +148,187 @@ pub struct SliceOutline {
 
 /// Finds every boundary loop of one slice's projected points.
 pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline {
-    let _ = (points, params);
-    SliceOutline::default()
+    let mut out = SliceOutline::default();
+    let pts: Vec<DVec2> = points.iter().copied().filter(|p| p.is_finite()).collect();
+    if pts.len() < points.len() {
+        out.notes.push(format!(
+            "{} non-finite points ignored",
+            points.len() - pts.len()
+        ));
+    }
+    if pts.len() < 3 {
+        out.notes
+            .push(format!("fewer than 3 points ({})", pts.len()));
+        out.outlier_points = pts.len();
+        return out;
+    }
+    let Some(spacing) = epsilon::estimate(&pts, params.knn, params.eps_factor) else {
+        out.notes
+            .push("points coincide: no neighbourhood radius".to_string());
+        out.outlier_points = pts.len();
+        return out;
+    };
+    let eps = spacing.epsilon;
+    out.epsilon = eps;
+
+    // thin, then components of the ε-graph over the centroids
+    let thinned = components::thin(&pts, eps * params.thin_cell);
+    let (labels, count) = components::components(&thinned.points, eps);
+    let mut weight = vec![0usize; count];
+    let mut lo = vec![DVec2::splat(f64::INFINITY); count];
+    let mut hi = vec![DVec2::splat(f64::NEG_INFINITY); count];
+    for (i, &l) in labels.iter().enumerate() {
+        let l = l as usize;
+        weight[l] += thinned.weight[i] as usize;
+        lo[l] = lo[l].min(thinned.points[i]);
+        hi[l] = hi[l].max(thinned.points[i]);
+    }
+    let outlier: Vec<bool> = (0..count)
+        .map(|c| {
+            components::is_outlier(
+                weight[c],
+                lo[c].distance(hi[c]),
+                pts.len(),
+                eps,
+                params.outlier_min_points,
+                params.outlier_min_fraction,
+            )
+        })
+        .collect();
+    out.outlier_points = (0..count).filter(|&c| outlier[c]).map(|c| weight[c]).sum();
+
+    // keep the non-outlier centroids, grouped by component
+    let keep: Vec<usize> = (0..thinned.points.len())
+        .filter(|&i| !outlier[labels[i] as usize])
+        .collect();
+    if keep.is_empty() {
+        out.notes.push("only outliers".to_string());
+        return out;
+    }
+    let kpts: Vec<DVec2> = keep.iter().map(|&i| thinned.points[i]).collect();
+    let klab: Vec<u32> = keep.iter().map(|&i| labels[i]).collect();
+    let Some(walks) = voronoi::rim_walks(&kpts, eps) else {
+        out.notes.push("points are collinear".to_string());
+        return out;
+    };
+
+    let raw_grid = Grid::new(&pts, eps * params.centre_radius);
+    let mut raw_loops: Vec<RawLoop> = Vec::new();
+    let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); count];
+    for (wi, w) in walks.iter().enumerate() {
+        if let Some(&v) = w.vertices.first() {
+            by_comp[klab[v as usize] as usize].push(wi);
+        }
+    }
+    for (c, ws) in by_comp.iter().enumerate() {
+        if ws.is_empty() || outlier[c] {
+            continue;
+        }
+        let outer = ws
+            .iter()
+            .copied()
+            .min_by(|&a, &b| walks[a].area.total_cmp(&walks[b].area));
+        let Some(outer) = outer.filter(|&o| walks[o].area < 0.0) else {
+            continue;
+        };
+        let holes: Vec<usize> = ws
+            .iter()
+            .copied()
+            .filter(|&w| walks[w].area > 0.0)
+            .collect();
+        let outer_area = -walks[outer].area;
+        let hole_area: f64 = holes.iter().map(|&h| walks[h].area).sum();
+        let perim: f64 = walks[outer].length + holes.iter().map(|&h| walks[h].length).sum::<f64>();
+        let width = 2.0 * (outer_area - hole_area).max(0.0) / perim.max(1e-300);
+        let poly = |w: usize| -> Vec<DVec2> {
+            // reversed: material on the left
+            walks[w]
+                .vertices
+                .iter()
+                .rev()
+                .map(|&v| kpts[v as usize])
+                .collect()
+        };
+        let support = weight[c];
+        if width < params.band_width * eps {
+            let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
+            if biggest >= params.hollow_fraction * outer_area {
+                if let Some(l) = boundary_loop(&poly(outer), true, &pts, &raw_grid, eps, params) {
+                    raw_loops.push(RawLoop { support, ..l });
+                }
+            } else {
+                // an open band: trace it end to end along neighbour paths
+                let members: Vec<usize> =
+                    (0..kpts.len()).filter(|&i| klab[i] as usize == c).collect();
+                let mpts: Vec<DVec2> = members.iter().map(|&i| kpts[i]).collect();
+                let g = regions::eps_graph(&mpts, eps);
+                let path = regions::farthest_pair_path(&g, 0);
+                let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
+                if let Some(l) = boundary_loop(&line, false, &pts, &raw_grid, eps, params) {
+                    raw_loops.push(loops::close_open(
+                        RawLoop { support, ..l },
+                        params.closure_roundness,
+                    ));
+                }
+            }
+        } else {
+            if let Some(l) = boundary_loop(&poly(outer), true, &pts, &raw_grid, eps, params) {
+                raw_loops.push(RawLoop { support, ..l });
+            }
+            for &h in &holes {
+                if walks[h].area < params.min_hole_area * eps * eps {
+                    continue;
+                }
+                if let Some(l) = boundary_loop(&poly(h), true, &pts, &raw_grid, eps, params) {
+                    raw_loops.push(RawLoop { support: 0, ..l });
+                }
+            }
+        }
+    }
+    out.loops = loops::assemble(raw_loops);
+    out
 }
+
+/// Refines one boundary polyline (material on its left when closed) into
+/// feature points with corner flags.
+fn boundary_loop(
+    poly: &[DVec2],
+    closed: bool,
+    pts: &[DVec2],
+    grid: &Grid,
+    eps: f64,
+    params: &ExtractParams,
+) -> Option<RawLoop> {
+    let step = params.sample_step * eps;
+    let mut s = refine::resample(poly, step, closed);
+    if s.len() < 4 {
+        return None;
+    }
+    let fixed = vec![false; s.len()];
+    refine::centre(
+        &mut s,
+        pts,
+        grid,
+        params.centre_radius * eps,
+        params.bandwidth * eps,
+        closed,
+        &fixed,
+    );
+    let (s, flags) =
+        refine::find_corners(&s, step, eps, params.corner_angle_deg.to_radians(), closed);
+    let (points, mut corners) = refine::simplify(&s, &flags, params.simplify * eps, closed);
+    if points.len() < 3 {
+        return None;
+    }
+    refine::mark_straight_runs(&points, &mut corners, params.straight * eps, closed);
+    Some(RawLoop {
+        points,
+        corners,
+        closed,
+        gaps: Vec::new(),
+        support: 0,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,124 @@
+//! The neighbourhood radius ε from the slice's own nearest-neighbour spacing.
+//!
+//! Formula: let `d_k(p)` be the distance from `p` to its `k`-th nearest
+//! neighbour (`k = ExtractParams::knn`, default 6), measured on up to
+//! `SAMPLE` points spread evenly through the input. Then
+//!
+//! ```text
+//! ε = max(factor · median d_k,  factor/2 · p90 d_k)
+//! ```
+//!
+//! with `factor = ExtractParams::eps_factor` (default 4). Using the k-th
+//! rather than the first neighbour makes ε follow the *linear* spacing of a
+//! thin band of wall points (where the first neighbour is much closer than
+//! the gaps along the wall), and the p90 term keeps sparse parts of a slice
+//! (far from a scanner) connected. ε is the one length scale of the
+//! extraction: every other distance is a multiple of it, so a uniformly
+//! scaled slice gives the uniformly scaled result.
+
+use glam::DVec2;
+
+use super::grid::Grid;
+
+/// Points sampled for the spacing statistics.
+pub const SAMPLE: usize = 2048;
+
+/// Spacing statistics of one slice.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spacing {
+    /// Median k-th-neighbour distance over the sample.
+    pub median_knn: f64,
+    /// 90th percentile of the same.
+    pub p90_knn: f64,
+    /// The neighbourhood radius ε derived from them.
+    pub epsilon: f64,
+}
+
+/// Estimates ε (see the module doc). `None` for fewer than `k + 1` points or
+/// when all sampled points coincide with their neighbours (ε would be 0).
+pub fn estimate(points: &[DVec2], k: usize, factor: f64) -> Option<Spacing> {
+    let n = points.len();
+    if k == 0 || n <= k {
+        return None;
+    }
+    let (lo, hi) = super::grid::bounds(points);
+    let area = ((hi.x - lo.x) * (hi.y - lo.y)).max(0.0);
+    let ext = (hi - lo).max_element();
+    // a cell holding ~2 points of a uniform fill; the grid caps the count
+    let cell = if area > 0.0 {
+        (2.0 * area / n as f64).sqrt()
+    } else {
+        ext / n as f64
+    };
+    if cell.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let grid = Grid::new(points, cell);
+    let step = (n / SAMPLE).max(1);
+    let mut d: Vec<f64> = (0..n)
+        .step_by(step)
+        .filter_map(|i| grid.kth_nearest(points, points[i], i, k))
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    let median_knn = d[d.len() / 2];
+    let p90_knn = d[(d.len() * 9 / 10).min(d.len() - 1)];
+    let epsilon = (factor * median_knn).max(0.5 * factor * p90_knn);
+    (epsilon > 0.0 && epsilon.is_finite()).then_some(Spacing {
+        median_knn,
+        p90_knn,
+        epsilon,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn square_lattice_spacing() {
+        // unit lattice: 4 neighbours at 1, 4 at sqrt 2 -> 6th is sqrt 2
+        let mut pts = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                pts.push(DVec2::new(i as f64, j as f64));
+            }
+        }
+        let s = estimate(&pts, 6, 4.0).unwrap();
+        assert!((s.median_knn - 2f64.sqrt()).abs() < 1e-9);
+        assert!((s.epsilon - 4.0 * 2f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn line_spacing_follows_the_linear_density() {
+        let pts: Vec<DVec2> = (0..1000).map(|i| DVec2::new(i as f64 * 0.1, 0.0)).collect();
+        let s = estimate(&pts, 6, 4.0).unwrap();
+        // 6th neighbour along a line with spacing 0.1 is 0.3 away
+        assert!((s.median_knn - 0.3).abs() < 1e-9, "{s:?}");
+    }
+
+    #[test]
+    fn scales_with_the_input() {
+        let pts: Vec<DVec2> = (0..500)
+            .map(|i| {
+                DVec2::new(
+                    (i as f64 * 0.37).sin() * 10.0,
+                    (i as f64 * 0.11).cos() * 7.0,
+                )
+            })
+            .collect();
+        let a = estimate(&pts, 6, 4.0).unwrap();
+        let scaled: Vec<DVec2> = pts.iter().map(|&p| p * 3.0).collect();
+        let b = estimate(&scaled, 6, 4.0).unwrap();
+        assert!((b.epsilon - 3.0 * a.epsilon).abs() < 1e-9 * b.epsilon);
+    }
+
+    #[test]
+    fn degenerate_inputs() {
+        assert!(estimate(&[], 6, 4.0).is_none());
+        assert!(estimate(&[DVec2::ZERO; 3], 6, 4.0).is_none());
+        assert!(estimate(&[DVec2::ONE; 100], 6, 4.0).is_none());
+    }
+}

@@ -1,0 +1,245 @@
+//! Uniform grid index over 2D points for fixed-radius (ε-neighbour) queries.
+//!
+//! Points are bucketed into square cells in compressed-row form (one sort by
+//! cell, O(n)); a radius query visits only the cells overlapping the query
+//! disk. The number of cells is capped at a small multiple of the point count,
+//! so a far outlier that blows up the bounding box coarsens the cells instead
+//! of allocating memory proportional to the box.
+
+use glam::DVec2;
+
+/// A uniform bucket grid over a fixed set of points.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    origin: DVec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// `start[c]..start[c + 1]` indexes `order` for cell `c`.
+    start: Vec<u32>,
+    /// Point indices sorted by cell.
+    order: Vec<u32>,
+}
+
+impl Grid {
+    /// Builds a grid with cells of about `cell` (grown if needed to keep the
+    /// cell count at most `16 * points.len() + 1024`). `cell` must be > 0.
+    pub fn new(points: &[DVec2], cell: f64) -> Grid {
+        let (lo, hi) = bounds(points);
+        let ext = (hi - lo).max(DVec2::splat(0.0));
+        let mut cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            1.0
+        };
+        let cap = 16.0 * points.len() as f64 + 1024.0;
+        loop {
+            let nx = (ext.x / cell).floor() + 1.0;
+            let ny = (ext.y / cell).floor() + 1.0;
+            if nx * ny <= cap {
+                break;
+            }
+            cell *= ((nx * ny) / cap).sqrt().max(1.01);
+        }
+        let nx = ((ext.x / cell).floor() as usize + 1).max(1);
+        let ny = ((ext.y / cell).floor() as usize + 1).max(1);
+        let mut g = Grid {
+            origin: lo,
+            cell,
+            nx,
+            ny,
+            start: vec![0; nx * ny + 1],
+            order: vec![0; points.len()],
+        };
+        let cells: Vec<u32> = points.iter().map(|&p| g.cell_of(p) as u32).collect();
+        for &c in &cells {
+            g.start[c as usize + 1] += 1;
+        }
+        for i in 0..nx * ny {
+            g.start[i + 1] += g.start[i];
+        }
+        let mut fill = g.start.clone();
+        for (i, &c) in cells.iter().enumerate() {
+            let slot = &mut fill[c as usize];
+            g.order[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        g
+    }
+
+    /// Cell edge length actually used.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    fn cell_xy(&self, p: DVec2) -> (usize, usize) {
+        let q = (p - self.origin) / self.cell;
+        let cx = (q.x.max(0.0) as usize).min(self.nx - 1);
+        let cy = (q.y.max(0.0) as usize).min(self.ny - 1);
+        (cx, cy)
+    }
+
+    fn cell_of(&self, p: DVec2) -> usize {
+        let (cx, cy) = self.cell_xy(p);
+        cy * self.nx + cx
+    }
+
+    /// Indices of the points in cell `(cx, cy)`.
+    fn bucket(&self, cx: usize, cy: usize) -> &[u32] {
+        let c = cy * self.nx + cx;
+        &self.order[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+
+    /// Calls `f(members)` with the point indices of every cell, row by row.
+    pub fn for_each_cell(&self, mut f: impl FnMut(&[u32])) {
+        for c in 0..self.nx * self.ny {
+            f(&self.order[self.start[c] as usize..self.start[c + 1] as usize]);
+        }
+    }
+
+    /// Calls `f(index, squared distance)` for every point within `r` of `q`.
+    pub fn for_each_within(
+        &self,
+        points: &[DVec2],
+        q: DVec2,
+        r: f64,
+        mut f: impl FnMut(usize, f64),
+    ) {
+        let r2 = r * r;
+        let (x0, y0) = self.cell_xy(q - DVec2::splat(r));
+        let (x1, y1) = self.cell_xy(q + DVec2::splat(r));
+        for cy in y0..=y1 {
+            for cx in x0..=x1 {
+                for &i in self.bucket(cx, cy) {
+                    let d2 = points[i as usize].distance_squared(q);
+                    if d2 <= r2 {
+                        f(i as usize, d2);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Distance from `q` to its `k`-th nearest other point (the point at
+    /// index `skip` is ignored), searching rings of cells outward. `None`
+    /// when fewer than `k` other points exist.
+    pub fn kth_nearest(&self, points: &[DVec2], q: DVec2, skip: usize, k: usize) -> Option<f64> {
+        if k == 0 || points.len() <= k {
+            return None;
+        }
+        let (qx, qy) = self.cell_xy(q);
+        let mut best: Vec<f64> = Vec::with_capacity(k + 1);
+        let max_ring = self.nx.max(self.ny);
+        for ring in 0..=max_ring {
+            let (rx0, rx1) = (qx as isize - ring as isize, qx as isize + ring as isize);
+            let (ry0, ry1) = (qy as isize - ring as isize, qy as isize + ring as isize);
+            for cy in ry0..=ry1 {
+                if cy < 0 || cy >= self.ny as isize {
+                    continue;
+                }
+                let on_edge_y = cy == ry0 || cy == ry1;
+                let mut cx = rx0;
+                while cx <= rx1 {
+                    if cx >= 0 && (cx as usize) < self.nx {
+                        for &i in self.bucket(cx as usize, cy as usize) {
+                            if i as usize == skip {
+                                continue;
+                            }
+                            let d2 = points[i as usize].distance_squared(q);
+                            if best.len() < k || d2 < best[k - 1] {
+                                let pos = best.partition_point(|&b| b <= d2);
+                                best.insert(pos, d2);
+                                best.truncate(k);
+                            }
+                        }
+                    }
+                    // interior rows of the ring: only the two edge columns
+                    cx = if on_edge_y || cx == rx1 { cx + 1 } else { rx1 };
+                }
+            }
+            // every point outside the rings searched so far is at least
+            // `ring * cell` away
+            if best.len() == k {
+                let safe = ring as f64 * self.cell;
+                if best[k - 1] <= safe * safe {
+                    break;
+                }
+            }
+        }
+        (best.len() == k).then(|| best[k - 1].sqrt())
+    }
+}
+
+/// Axis-aligned bounds of a point set (`(0,0),(0,0)` when empty).
+pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
+    if points.is_empty() {
+        return (DVec2::ZERO, DVec2::ZERO);
+    }
+    let mut lo = DVec2::splat(f64::INFINITY);
+    let mut hi = DVec2::splat(f64::NEG_INFINITY);
+    for &p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    (lo, hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lattice() -> Vec<DVec2> {
+        let mut v = Vec::new();
+        for i in 0..30 {
+            for j in 0..20 {
+                v.push(DVec2::new(i as f64 * 0.5, j as f64 * 0.5));
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn radius_query_matches_brute_force() {
+        let pts = lattice();
+        let g = Grid::new(&pts, 0.7);
+        for &q in &[
+            DVec2::new(3.1, 2.2),
+            DVec2::new(-1.0, -1.0),
+            DVec2::new(14.5, 9.5),
+        ] {
+            let mut got = Vec::new();
+            g.for_each_within(&pts, q, 1.3, |i, _| got.push(i));
+            got.sort();
+            let want: Vec<usize> = (0..pts.len())
+                .filter(|&i| pts[i].distance(q) <= 1.3)
+                .collect();
+            assert_eq!(got, want);
+        }
+    }
+
+    #[test]
+    fn kth_nearest_matches_brute_force() {
+        let pts = lattice();
+        let g = Grid::new(&pts, 0.3);
+        for (idx, k) in [(0usize, 1usize), (37, 4), (599, 8)] {
+            let mut d: Vec<f64> = (0..pts.len())
+                .filter(|&i| i != idx)
+                .map(|i| pts[i].distance(pts[idx]))
+                .collect();
+            d.sort_by(f64::total_cmp);
+            let got = g.kth_nearest(&pts, pts[idx], idx, k).unwrap();
+            assert!((got - d[k - 1]).abs() < 1e-12, "{got} vs {}", d[k - 1]);
+        }
+    }
+
+    #[test]
+    fn far_outlier_caps_the_cell_count() {
+        let mut pts = lattice();
+        pts.push(DVec2::new(1e9, 1e9));
+        let g = Grid::new(&pts, 0.5);
+        assert!(g.nx * g.ny <= 16 * pts.len() + 1024);
+        let mut n = 0;
+        g.for_each_within(&pts, DVec2::new(1.0, 1.0), 0.6, |_, _| n += 1);
+        assert!(n >= 5);
+    }
+}

@@ -1,0 +1,554 @@
+//! From a rim walk to the final feature points: centring in the noisy band,
+//! corner recovery and simplification.
+//!
+//! The rim walk runs through the *outermost* samples, which lie about one
+//! noise σ outside the true wall. Each step here is one function:
+//!
+//! 1. [`resample`] the walk at spacing `ε/4`;
+//! 2. [`centre`]: move every sample along its normal to the outermost
+//!    density peak ([`density_peak`]) of the normal offsets of the input
+//!    points within `ε/2` (the middle of the band, or the wall band at the
+//!    edge of a filled face). This is
+//!    repeated; **termination rule**: stop after the pass in which no sample
+//!    moved more than `ε/100`, or after `CENTRE_PASSES` passes (the shift
+//!    shrinks geometrically once the window is centred on the band, so two
+//!    or three passes suffice in practice);
+//! 3. [`find_corners`]: a sample is a corner when the turn over `±ε` is at
+//!    least `corner_angle` and the turn over `±2ε` is less than 1.5 times
+//!    that (a corner's turn is concentrated, an arc's keeps growing), at a
+//!    local maximum; the corner is then placed at the intersection of the
+//!    lines fitted to the two sides, which undoes the rounding of step 2;
+//! 4. [`simplify`]: Douglas–Peucker with tolerance `simplify · ε` between
+//!    corners, so straight edges collapse to their end points.
+//!
+//! Corner policy for the spline: detected corners, and both ends of every
+//! simplified segment longer than `straight · ε`, are C0 feature points;
+//! two consecutive C0 points with nothing between give an exact straight
+//! segment.
+
+use glam::DVec2;
+
+use super::grid::Grid;
+
+/// Maximum number of centring passes.
+pub const CENTRE_PASSES: usize = 4;
+
+/// Resamples a polyline (closed: back to the start) at about `step` spacing.
+pub fn resample(poly: &[DVec2], step: f64, closed: bool) -> Vec<DVec2> {
+    if poly.len() < 2 || step.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return poly.to_vec();
+    }
+    let m = if closed { poly.len() } else { poly.len() - 1 };
+    let mut out = vec![poly[0]];
+    let mut carry = 0.0; // distance since the last emitted sample
+    for i in 0..m {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        let len = a.distance(b);
+        if len <= 0.0 {
+            continue;
+        }
+        let mut t = step - carry;
+        while t < len {
+            out.push(a + (b - a) * (t / len));
+            t += step;
+        }
+        carry = len - (t - step);
+    }
+    if closed {
+        if out.len() > 1 && out[out.len() - 1].distance(out[0]) < 0.5 * step {
+            out.pop();
+        }
+    } else if out[out.len() - 1].distance(poly[poly.len() - 1]) > 1e-12 {
+        out.push(poly[poly.len() - 1]);
+    }
+    out
+}
+
+fn at(poly: &[DVec2], i: isize, closed: bool) -> DVec2 {
+    let n = poly.len() as isize;
+    if closed {
+        poly[i.rem_euclid(n) as usize]
+    } else {
+        poly[i.clamp(0, n - 1) as usize]
+    }
+}
+
+/// Unit tangent at sample `i` from the chord between `i - k` and `i + k`.
+pub fn tangent(poly: &[DVec2], i: usize, k: usize, closed: bool) -> DVec2 {
+    let i = i as isize;
+    let k = k as isize;
+    let d = at(poly, i + k, closed) - at(poly, i - k, closed);
+    d.try_normalize().unwrap_or(DVec2::X)
+}
+
+/// Moves each sample to the median normal offset of the `points` within
+/// `radius` (see the module doc for the termination rule). Samples flagged
+/// in `fixed` stay. Returns the number of passes made.
+pub fn centre(
+    samples: &mut [DVec2],
+    points: &[DVec2],
+    grid: &Grid,
+    radius: f64,
+    bandwidth: f64,
+    closed: bool,
+    fixed: &[bool],
+) -> usize {
+    let n = samples.len();
+    if n < 3 {
+        return 0;
+    }
+    let k = 2;
+    let mut offs: Vec<f64> = Vec::new();
+    let mut passes = 0;
+    for _ in 0..CENTRE_PASSES {
+        passes += 1;
+        let prev = samples.to_vec();
+        let mut max_move: f64 = 0.0;
+        for i in 0..n {
+            if fixed.get(i).copied().unwrap_or(false) {
+                continue;
+            }
+            let t = tangent(&prev, i, k, closed);
+            let nrm = t.perp();
+            let b = prev[i];
+            offs.clear();
+            grid.for_each_within(points, b, radius, |j, _| {
+                offs.push((points[j] - b).dot(nrm));
+            });
+            let Some(shift) = density_peak(&mut offs, bandwidth) else {
+                continue;
+            };
+            samples[i] = b + nrm * shift;
+            max_move = max_move.max(shift.abs());
+        }
+        if max_move < radius * 0.02 {
+            break;
+        }
+    }
+    passes
+}
+
+/// The outermost density peak of the 1D `offsets` (positive: inwards), by
+/// Gaussian mean shift with bandwidth `h` started at the outer edge (the
+/// 5 % quantile, so that a stray point cannot trap it): the middle of a band
+/// of samples, or the peak of the wall band at the edge of a filled face
+/// (where a plain median would be pulled into the face).
+pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
+    if offsets.is_empty() || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let inv = 1.0 / (2.0 * h * h);
+    let q = offsets.len() / 20;
+    let (_, start, _) = offsets.select_nth_unstable_by(q, f64::total_cmp);
+    let mut m = *start;
+    for _ in 0..12 {
+        let (mut sw, mut swo) = (0.0, 0.0);
+        for &o in offsets.iter() {
+            let w = (-(o - m) * (o - m) * inv).exp();
+            sw += w;
+            swo += w * o;
+        }
+        if sw < 1e-9 {
+            return None;
+        }
+        let next = swo / sw;
+        let done = (next - m).abs() < 1e-3 * h;
+        m = next;
+        if done {
+            break;
+        }
+    }
+    Some(m)
+}
+
+fn turn(poly: &[DVec2], i: usize, k: usize, closed: bool) -> f64 {
+    let ii = i as isize;
+    let p = poly[i];
+    let a = p - at(poly, ii - k as isize, closed);
+    let b = at(poly, ii + k as isize, closed) - p;
+    match (a.try_normalize(), b.try_normalize()) {
+        (Some(a), Some(b)) => a.perp_dot(b).atan2(a.dot(b)).abs(),
+        _ => 0.0,
+    }
+}
+
+/// Least-squares line through `pts`: (centroid, unit direction).
+pub fn fit_line(pts: &[DVec2]) -> Option<(DVec2, DVec2)> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let c = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let d = *p - c;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let dir = DVec2::new(ang.cos(), ang.sin());
+    (sxx + syy > 0.0).then_some((c, dir))
+}
+
+fn intersect(a: (DVec2, DVec2), b: (DVec2, DVec2)) -> Option<DVec2> {
+    let den = a.1.perp_dot(b.1);
+    if den.abs() < 1e-6 {
+        return None;
+    }
+    let t = (b.0 - a.0).perp_dot(b.1) / den;
+    Some(a.0 + a.1 * t)
+}
+
+/// Finds the corners of a resampled polyline with spacing `step` (see the
+/// module doc), moves each to the intersection of its fitted sides and
+/// removes the rounded samples next to it. Returns the new polyline and a
+/// corner flag per sample.
+pub fn find_corners(
+    poly: &[DVec2],
+    step: f64,
+    eps: f64,
+    corner_angle: f64,
+    closed: bool,
+) -> (Vec<DVec2>, Vec<bool>) {
+    let n = poly.len();
+    let k = ((eps / step).round() as usize).max(2);
+    if n < 6 * k {
+        return (poly.to_vec(), vec![false; n]);
+    }
+    let t1: Vec<f64> = (0..n).map(|i| turn(poly, i, k, closed)).collect();
+    let mut cand = Vec::new();
+    for i in 0..n {
+        if !closed && (i < 2 * k || i + 2 * k >= n) {
+            continue;
+        }
+        if t1[i] < corner_angle {
+            continue;
+        }
+        let t2 = turn(poly, i, 2 * k, closed);
+        if t2 > 1.5 * t1[i] {
+            continue;
+        }
+        // local maximum within ±k (ties: first)
+        let mut best = true;
+        for d in 1..=k as isize {
+            for j in [i as isize - d, i as isize + d] {
+                let jj = if closed {
+                    j.rem_euclid(n as isize) as usize
+                } else if j < 0 || j >= n as isize {
+                    continue;
+                } else {
+                    j as usize
+                };
+                if t1[jj] > t1[i] || (t1[jj] == t1[i] && (jj < i)) {
+                    best = false;
+                }
+            }
+        }
+        if best {
+            cand.push(i);
+        }
+    }
+    if cand.is_empty() {
+        return (poly.to_vec(), vec![false; n]);
+    }
+    // place each corner at the intersection of its fitted sides
+    let m = cand.len();
+    let mut corner_pos = Vec::with_capacity(m);
+    for (ci, &i) in cand.iter().enumerate() {
+        let gap_prev = if m == 1 {
+            n
+        } else if ci == 0 {
+            if closed {
+                i + n - cand[m - 1]
+            } else {
+                i
+            }
+        } else {
+            i - cand[ci - 1]
+        };
+        let gap_next = if m == 1 {
+            n
+        } else if ci + 1 == m {
+            if closed {
+                cand[0] + n - i
+            } else {
+                n - 1 - i
+            }
+        } else {
+            cand[ci + 1] - i
+        };
+        let reach_b = (3 * k).min(gap_prev / 2).max(k + 1);
+        let reach_a = (3 * k).min(gap_next / 2).max(k + 1);
+        let side = |from: isize, to: isize| -> Vec<DVec2> {
+            (from..=to).map(|j| at(poly, j, closed)).collect()
+        };
+        let ii = i as isize;
+        let before = side(ii - reach_b as isize, ii - k as isize);
+        let after = side(ii + k as isize, ii + reach_a as isize);
+        let p = match (fit_line(&before), fit_line(&after)) {
+            (Some(a), Some(b)) => intersect(a, b)
+                .filter(|q| q.distance(poly[i]) < 2.0 * eps)
+                .unwrap_or(poly[i]),
+            _ => poly[i],
+        };
+        corner_pos.push(p);
+    }
+    // rebuild: drop samples within k-1 of a corner, insert the corner
+    let mut drop = vec![false; n];
+    let mut is_corner = vec![None; n];
+    for (ci, &i) in cand.iter().enumerate() {
+        for d in 1..k as isize {
+            for j in [i as isize - d, i as isize + d] {
+                let jj = if closed {
+                    j.rem_euclid(n as isize) as usize
+                } else if j < 0 || j >= n as isize {
+                    continue;
+                } else {
+                    j as usize
+                };
+                drop[jj] = true;
+            }
+        }
+        is_corner[i] = Some(ci);
+    }
+    let mut out = Vec::with_capacity(n);
+    let mut flags = Vec::with_capacity(n);
+    for i in 0..n {
+        if let Some(ci) = is_corner[i] {
+            out.push(corner_pos[ci]);
+            flags.push(true);
+        } else if !drop[i] {
+            out.push(poly[i]);
+            flags.push(false);
+        }
+    }
+    (out, flags)
+}
+
+fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    if l2 <= 0.0 {
+        return p.distance(a);
+    }
+    let t = ((p - a).dot(ab) / l2).clamp(0.0, 1.0);
+    p.distance(a + ab * t)
+}
+
+fn dp(pts: &[DVec2], tol: f64, keep: &mut [bool], lo: usize, hi: usize) {
+    // iterative to avoid deep recursion on long runs
+    let mut stack = vec![(lo, hi)];
+    while let Some((lo, hi)) = stack.pop() {
+        if hi <= lo + 1 {
+            continue;
+        }
+        let (a, b) = (pts[lo], pts[hi]);
+        let mut best = (0.0, lo);
+        for (j, &p) in pts.iter().enumerate().take(hi).skip(lo + 1) {
+            let d = seg_dist(p, a, b);
+            if d > best.0 {
+                best = (d, j);
+            }
+        }
+        if best.0 > tol {
+            keep[best.1] = true;
+            stack.push((lo, best.1));
+            stack.push((best.1, hi));
+        }
+    }
+}
+
+/// Douglas–Peucker simplification keeping every flagged point; a closed
+/// polyline without flags is split at its first point and at the point
+/// farthest from it.
+pub fn simplify(pts: &[DVec2], flags: &[bool], tol: f64, closed: bool) -> (Vec<DVec2>, Vec<bool>) {
+    let n = pts.len();
+    if n < 3 {
+        return (pts.to_vec(), flags.to_vec());
+    }
+    let mut keep: Vec<bool> = flags.to_vec();
+    let mut anchors: Vec<usize> = (0..n).filter(|&i| flags[i]).collect();
+    if !closed {
+        keep[0] = true;
+        keep[n - 1] = true;
+        anchors = (0..n).filter(|&i| keep[i]).collect();
+    } else if anchors.is_empty() {
+        let far = (0..n)
+            .max_by(|&a, &b| {
+                pts[a]
+                    .distance_squared(pts[0])
+                    .total_cmp(&pts[b].distance_squared(pts[0]))
+            })
+            .unwrap_or(0);
+        keep[0] = true;
+        keep[far] = true;
+        anchors = vec![0, far];
+        anchors.sort();
+        anchors.dedup();
+    } else if anchors.len() == 1 {
+        let a = anchors[0];
+        let opp = (a + n / 2) % n;
+        keep[opp] = true;
+        anchors.push(opp);
+        anchors.sort();
+    }
+    // work on an unrolled copy so closed runs are contiguous
+    let mut ext: Vec<DVec2> = pts.to_vec();
+    if closed {
+        ext.extend_from_slice(pts);
+    }
+    let mut keep_ext = vec![false; ext.len()];
+    let runs = if closed {
+        anchors.len()
+    } else {
+        anchors.len() - 1
+    };
+    for r in 0..runs {
+        let lo = anchors[r];
+        let hi = if r + 1 < anchors.len() {
+            anchors[r + 1]
+        } else {
+            anchors[0] + n
+        };
+        dp(&ext, tol, &mut keep_ext, lo, hi);
+    }
+    for (i, k) in keep_ext.iter().enumerate() {
+        if *k {
+            keep[i % n] = true;
+        }
+    }
+    let out: Vec<DVec2> = (0..n).filter(|&i| keep[i]).map(|i| pts[i]).collect();
+    let f: Vec<bool> = (0..n).filter(|&i| keep[i]).map(|i| flags[i]).collect();
+    (out, f)
+}
+
+/// Marks both ends of every segment longer than `min_len` as corners, so
+/// the spline keeps long straight runs exactly straight.
+pub fn mark_straight_runs(pts: &[DVec2], flags: &mut [bool], min_len: f64, closed: bool) {
+    let n = pts.len();
+    let m = if closed { n } else { n.saturating_sub(1) };
+    for i in 0..m {
+        let j = (i + 1) % n;
+        if pts[i].distance(pts[j]) > min_len {
+            flags[i] = true;
+            flags[j] = true;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square_outline(side: f64, step: f64) -> Vec<DVec2> {
+        let c = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(side, 0.0),
+            DVec2::new(side, side),
+            DVec2::new(0.0, side),
+        ];
+        resample(&c, step, true)
+    }
+
+    #[test]
+    fn resample_spacing_and_closure() {
+        let s = square_outline(10.0, 0.5);
+        assert_eq!(s.len(), 80);
+        for i in 0..s.len() {
+            let d = s[i].distance(s[(i + 1) % s.len()]);
+            assert!(d <= 0.5 + 1e-9 && d > 0.3, "{d}");
+        }
+    }
+
+    #[test]
+    fn corners_of_a_rounded_square_are_recovered() {
+        // a square whose corners were rounded with radius 0.4
+        let mut pts = Vec::new();
+        let r = 0.4;
+        let side = 10.0;
+        let centres = [
+            DVec2::new(side - r, r),
+            DVec2::new(side - r, side - r),
+            DVec2::new(r, side - r),
+            DVec2::new(r, r),
+        ];
+        for (q, c) in centres.iter().enumerate() {
+            for j in 0..=8 {
+                let a = (q as f64 - 1.0) * std::f64::consts::FRAC_PI_2
+                    + j as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
+                pts.push(*c + DVec2::new(a.cos(), a.sin()) * r);
+            }
+        }
+        let s = resample(&pts, 0.25, true);
+        let (out, flags) = find_corners(&s, 0.25, 1.0, 35f64.to_radians(), true);
+        let corners: Vec<DVec2> = out
+            .iter()
+            .zip(&flags)
+            .filter(|(_, f)| **f)
+            .map(|(p, _)| *p)
+            .collect();
+        assert_eq!(corners.len(), 4, "{corners:?}");
+        for want in [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(side, 0.0),
+            DVec2::new(side, side),
+            DVec2::new(0.0, side),
+        ] {
+            let d = corners
+                .iter()
+                .map(|c| c.distance(want))
+                .fold(f64::INFINITY, f64::min);
+            assert!(d < 0.02, "corner {want:?} missed by {d}");
+        }
+        let (simp, sf) = simplify(&out, &flags, 0.02, true);
+        assert_eq!(simp.len(), 4);
+        assert!(sf.iter().all(|f| *f));
+    }
+
+    #[test]
+    fn a_circle_has_no_corners() {
+        for r in [3.0, 10.0, 50.0] {
+            let pts: Vec<DVec2> = (0..400)
+                .map(|i| {
+                    let a = i as f64 / 400.0 * std::f64::consts::TAU;
+                    DVec2::new(a.cos(), a.sin()) * r
+                })
+                .collect();
+            let s = resample(&pts, 0.25, true);
+            let (_, flags) = find_corners(&s, 0.25, 1.0, 35f64.to_radians(), true);
+            assert!(flags.iter().all(|f| !f), "radius {r}");
+        }
+    }
+
+    #[test]
+    fn centring_moves_the_rim_to_the_band_middle() {
+        // a band of points around y = 0, rim walk at y = -0.1
+        let mut pts = Vec::new();
+        for i in 0..2000 {
+            let x = i as f64 * 0.01;
+            let y = ((i * 7919) % 21) as f64 / 100.0 - 0.1; // -0.1..0.1
+            pts.push(DVec2::new(x, y));
+        }
+        let grid = Grid::new(&pts, 0.5);
+        let mut s: Vec<DVec2> = (0..60)
+            .map(|i| DVec2::new(2.0 + i as f64 * 0.25, -0.1))
+            .collect();
+        let fixed = vec![false; s.len()];
+        centre(&mut s, &pts, &grid, 0.5, 0.1, false, &fixed);
+        for p in &s[2..58] {
+            assert!(p.y.abs() < 0.02, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn straight_runs_get_corner_flags() {
+        let pts = vec![DVec2::ZERO, DVec2::new(10.0, 0.0), DVec2::new(10.0, 0.5)];
+        let mut f = vec![false; 3];
+        mark_straight_runs(&pts, &mut f, 5.0, false);
+        assert_eq!(f, vec![true, true, false]);
+        let mut f = vec![false; 3];
+        mark_straight_runs(&pts, &mut f, 5.0, true);
+        assert_eq!(f, vec![true, true, true]);
+    }
+}

@@ -1,0 +1,184 @@
+//! End-to-end tests of `extract_outline` on generated slices with known truth.
+
+use super::*;
+
+/// Deterministic pseudo-random numbers (SplitMix64) for test clouds.
+pub struct Rng(u64);
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn normal(&mut self) -> f64 {
+        let u = self.uniform().max(1e-300);
+        let v = self.uniform();
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// Points along a closed polygon, `per_unit` per unit length, with noise.
+pub fn sample_polygon(poly: &[DVec2], per_unit: f64, sigma: f64, rng: &mut Rng) -> Vec<DVec2> {
+    let mut out = Vec::new();
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let n = (a.distance(b) * per_unit).round() as usize;
+        for _ in 0..n {
+            let t = rng.uniform();
+            out.push(a + (b - a) * t + DVec2::new(rng.normal(), rng.normal()) * sigma);
+        }
+    }
+    out
+}
+
+fn circle(c: DVec2, r: f64, n: usize) -> Vec<DVec2> {
+    (0..n)
+        .map(|i| {
+            let a = i as f64 / n as f64 * std::f64::consts::TAU;
+            c + DVec2::new(a.cos(), a.sin()) * r
+        })
+        .collect()
+}
+
+fn max_dist_to_polygon(pts: &[DVec2], poly: &[DVec2]) -> f64 {
+    pts.iter()
+        .map(|&p| {
+            (0..poly.len())
+                .map(|i| {
+                    let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                    let ab = b - a;
+                    let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+                    p.distance(a + ab * t)
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn degenerate_inputs_never_panic() {
+    let p = ExtractParams::default();
+    for pts in [
+        vec![],
+        vec![DVec2::ONE],
+        vec![DVec2::ONE, DVec2::ZERO],
+        vec![DVec2::splat(3.0); 1000],
+        (0..100)
+            .map(|i| DVec2::new(i as f64, 2.0 * i as f64))
+            .collect(),
+        vec![DVec2::new(f64::NAN, 1.0), DVec2::INFINITY, DVec2::ZERO],
+    ] {
+        let o = extract_outline(&pts, &p);
+        assert!(o.loops.is_empty(), "{pts:?}");
+        assert!(!o.notes.is_empty() || pts.len() >= 100, "{o:?}");
+    }
+}
+
+#[test]
+fn rectangle_wall_band_keeps_its_corners() {
+    let mut rng = Rng::new(1);
+    let rect = vec![
+        DVec2::new(0.0, 0.0),
+        DVec2::new(40.0, 0.0),
+        DVec2::new(40.0, 20.0),
+        DVec2::new(0.0, 20.0),
+    ];
+    let pts = sample_polygon(&rect, 15.0, 0.05, &mut rng);
+    let o = extract_outline(&pts, &ExtractParams::default());
+    assert_eq!(o.loops.len(), 1, "{o:?}");
+    let l = &o.loops[0];
+    assert!(l.closed && !l.hole);
+    let d = max_dist_to_polygon(&l.feature_points, &rect);
+    assert!(d < 0.1, "feature points off the rectangle by {d}");
+    for c in &rect {
+        let near = l
+            .feature_points
+            .iter()
+            .map(|p| p.distance(*c))
+            .fold(f64::INFINITY, f64::min);
+        assert!(near < 0.15, "corner {c:?} rounded off by {near}");
+    }
+}
+
+#[test]
+fn plate_with_holes_curve_like() {
+    let mut rng = Rng::new(2);
+    let outer = vec![
+        DVec2::new(0.0, 0.0),
+        DVec2::new(100.0, 0.0),
+        DVec2::new(100.0, 80.0),
+        DVec2::new(0.0, 80.0),
+    ];
+    let mut pts = sample_polygon(&outer, 12.0, 0.05, &mut rng);
+    for c in [
+        DVec2::new(20.0, 20.0),
+        DVec2::new(80.0, 20.0),
+        DVec2::new(20.0, 60.0),
+        DVec2::new(80.0, 60.0),
+    ] {
+        pts.extend(sample_polygon(&circle(c, 6.0, 200), 12.0, 0.05, &mut rng));
+    }
+    // a few far outliers
+    for _ in 0..5 {
+        pts.push(DVec2::new(
+            rng.uniform() * 200.0 - 50.0,
+            rng.uniform() * 200.0 - 50.0,
+        ));
+    }
+    let o = extract_outline(&pts, &ExtractParams::default());
+    assert_eq!(o.loops.len(), 5, "{:?}", o.notes);
+    assert_eq!(o.loops.iter().filter(|l| l.hole).count(), 4);
+    assert!(!o.loops[0].hole);
+    assert!(o.outlier_points >= 5);
+}
+
+#[test]
+fn plate_with_holes_area_like() {
+    // a filled face with four holes, wall bands at every edge
+    let mut rng = Rng::new(3);
+    let centres = [
+        DVec2::new(20.0, 20.0),
+        DVec2::new(80.0, 20.0),
+        DVec2::new(20.0, 60.0),
+        DVec2::new(80.0, 60.0),
+    ];
+    let mut pts = Vec::new();
+    while pts.len() < 60_000 {
+        let p = DVec2::new(rng.uniform() * 100.0, rng.uniform() * 80.0);
+        if centres.iter().all(|c| c.distance(p) > 6.0) {
+            pts.push(p + DVec2::new(rng.normal(), rng.normal()) * 0.05);
+        }
+    }
+    let outer = vec![
+        DVec2::new(0.0, 0.0),
+        DVec2::new(100.0, 0.0),
+        DVec2::new(100.0, 80.0),
+        DVec2::new(0.0, 80.0),
+    ];
+    pts.extend(sample_polygon(&outer, 12.0, 0.05, &mut rng));
+    for c in centres {
+        pts.extend(sample_polygon(&circle(c, 6.0, 200), 12.0, 0.05, &mut rng));
+    }
+    let o = extract_outline(&pts, &ExtractParams::default());
+    assert_eq!(
+        o.loops.len(),
+        5,
+        "{:?}",
+        o.loops
+            .iter()
+            .map(|l| l.feature_points.len())
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(o.loops.iter().filter(|l| l.hole).count(), 4);
+    // walls as dense per unit length as the face per unit area (slab ~1 thick)
+    let d = max_dist_to_polygon(&o.loops[0].feature_points, &outer);
+    assert!(d < 0.3, "{d}");
+}
