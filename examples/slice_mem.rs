@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use glam::{DVec2, DVec3};
 use las::Reader;
-use xsect::geometry::{extract_outline, ExtractParams};
+use xsect::geometry::{extract_outline, extract_outline_slab, ExtractParams};
 use xsect::record::SliceRecord;
 use xsect::slicing::SliceFrame;
 
@@ -51,6 +51,7 @@ fn run() -> Result<(), String> {
     let mut axis = DVec3::Z;
     let mut thickness = 1.0;
     let mut output = None;
+    let mut two_d = std::env::var_os("XSECT_2D").is_some();
     let mut i = 0;
     while i < args.len() {
         let a = args[i].as_str();
@@ -70,6 +71,7 @@ fn run() -> Result<(), String> {
                 output = Some(PathBuf::from(val(i)?));
                 i += 1;
             }
+            "--2d" => two_d = true,
             _ if a.starts_with("--axis=") => axis = parse_axis(&a[7..])?,
             _ => input = Some(PathBuf::from(a)),
         }
@@ -134,7 +136,13 @@ fn run() -> Result<(), String> {
             .iter()
             .map(|&i| frame.project(pts[i as usize]))
             .collect();
-        let outline = extract_outline(&xy, &params);
+        let tm = 0.5 * (a + b);
+        let outline = if two_d {
+            extract_outline(&xy, &params)
+        } else {
+            let hs: Vec<f64> = bin.iter().map(|&i| ts[i as usize] - tm).collect();
+            extract_outline_slab(&xy, &hs, &params)
+        };
         nloops += outline.loops.len();
         let rec = SliceRecord::from_outline(k as u64, &frame, [a, b], bin.len() as u64, &outline);
         out.write_all(rec.to_json_line().as_bytes())

@@ -35,6 +35,7 @@ pub mod hull;
 pub mod loops;
 pub mod refine;
 pub mod regions;
+pub mod slab;
 pub mod spline;
 pub mod voronoi;
 
@@ -82,13 +83,19 @@ pub struct ExtractParams {
     pub straight: f64,
     /// Minimum roundness `4πA/P²` for closing an open piece over its gap.
     pub closure_roundness: f64,
+    /// Cap-face test of [`slab`]: local height spread below this × the
+    /// spread of a wall crossing the slab.
+    pub face_std: f64,
+    /// Crossing test of [`slab`]: minimum local fraction on each side of the
+    /// mid-plane.
+    pub cross_fraction: f64,
 }
 
 impl Default for ExtractParams {
     fn default() -> Self {
         ExtractParams {
             knn: 6,
-            eps_factor: 4.0,
+            eps_factor: 6.0,
             thin_cell: 1.0 / 3.0,
             outlier_min_points: 10,
             outlier_min_fraction: 0.001,
@@ -102,6 +109,8 @@ impl Default for ExtractParams {
             simplify: 0.02,
             straight: 5.0,
             closure_roundness: 0.2,
+            face_std: 0.35,
+            cross_fraction: 0.05,
         }
     }
 }
@@ -144,6 +153,58 @@ pub struct SliceOutline {
     pub epsilon: f64,
     /// Human-readable notes about degenerate input (e.g. "fewer than 3 points").
     pub notes: Vec<String>,
+}
+
+/// Finds every boundary loop of one slice's projected points, using each
+/// point's height above the slice's mid-plane (`heights[i]` for
+/// `points[i]`) to drop faces parallel to the plane and walls that do not
+/// reach the mid-plane first (see [`slab`]). This gives the mid-plane
+/// section rather than the slab's shadow.
+pub fn extract_outline_slab(
+    points: &[DVec2],
+    heights: &[f64],
+    params: &ExtractParams,
+) -> SliceOutline {
+    let pairs: Vec<(DVec2, f64)> = points
+        .iter()
+        .zip(heights)
+        .filter(|(p, h)| p.is_finite() && h.is_finite())
+        .map(|(p, h)| (*p, *h))
+        .collect();
+    let pts: Vec<DVec2> = pairs.iter().map(|x| x.0).collect();
+    let hs: Vec<f64> = pairs.iter().map(|x| x.1).collect();
+    let Some(sp) = epsilon::estimate(&pts, params.knn, params.eps_factor) else {
+        return extract_outline(points, params);
+    };
+    let eps = sp.epsilon;
+    let (keep, stats) = slab::filter(
+        &pts,
+        &hs,
+        eps * params.thin_cell,
+        eps * params.centre_radius,
+        params.face_std,
+        params.cross_fraction,
+    );
+    let kept: Vec<DVec2> = pts
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| *p)
+        .collect();
+    let mut out = extract_outline(&kept, params);
+    if stats.face_points > 0 {
+        out.notes.push(format!(
+            "{} points of faces parallel to the plane left out",
+            stats.face_points
+        ));
+    }
+    if stats.non_crossing_points > 0 {
+        out.notes.push(format!(
+            "{} points of walls not reaching the mid-plane left out",
+            stats.non_crossing_points
+        ));
+    }
+    out
 }
 
 /// Finds every boundary loop of one slice's projected points.

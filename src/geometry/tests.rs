@@ -4,6 +4,7 @@ use super::*;
 
 /// Deterministic pseudo-random numbers (SplitMix64) for test clouds.
 pub struct Rng(u64);
+#[allow(dead_code)]
 impl Rng {
     pub fn new(seed: u64) -> Self {
         Rng(seed)

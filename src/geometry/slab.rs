@@ -1,0 +1,138 @@
+//! Height-aware filtering of a slab's points before the 2D extraction.
+//!
+//! A slab of thickness T holds more than the mid-plane section: faces
+//! parallel to the plane (a cap or a step inside the slab) and walls that
+//! end inside the slab without reaching the mid-plane. Both pull the 2D
+//! outline away from the mid-plane section. Given each point's height `h`
+//! above the mid-plane, two local tests (within radius `r` of the point's
+//! thinning cell) drop them:
+//!
+//! * **cap face**: the local heights have a standard deviation below
+//!   `face_std · s_wall`, where `s_wall = (h_max − h_min)/√12` is the spread
+//!   of a wall crossing the whole slab (a face's heights are concentrated
+//!   within the noise);
+//! * **not crossing**: fewer than `cross_fraction` of the local points lie on
+//!   one side of the mid-plane (the wall ends before reaching it).
+//!
+//! The walls that cross the mid-plane remain; they carry the section.
+
+use glam::DVec2;
+
+use super::grid::Grid;
+
+/// What the filter did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlabFilter {
+    /// Points dropped as part of a face parallel to the plane.
+    pub face_points: usize,
+    /// Points dropped because their wall does not reach the mid-plane.
+    pub non_crossing_points: usize,
+}
+
+/// Flags the points to keep (see the module doc). `cell` is the size of the
+/// cells the tests are evaluated on, `radius` the neighbourhood radius.
+pub fn filter(
+    points: &[DVec2],
+    heights: &[f64],
+    cell: f64,
+    radius: f64,
+    face_std: f64,
+    cross_fraction: f64,
+) -> (Vec<bool>, SlabFilter) {
+    let n = points.len().min(heights.len());
+    let mut keep = vec![true; n];
+    let mut stats = SlabFilter::default();
+    if n < 3 || cell.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return (keep, stats);
+    }
+    let points = &points[..n];
+    let (hmin, hmax) = heights[..n]
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &h| (a.min(h), b.max(h)));
+    let s_wall = (hmax - hmin) / 12f64.sqrt();
+    if s_wall.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return (keep, stats);
+    }
+    let cells = Grid::new(points, cell);
+    let query = Grid::new(points, radius);
+    cells.for_each_cell(|members| {
+        if members.is_empty() {
+            return;
+        }
+        let c = members
+            .iter()
+            .map(|&i| points[i as usize])
+            .sum::<DVec2>()
+            / members.len() as f64;
+        let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0usize, 0usize);
+        query.for_each_within(points, c, radius, |j, _| {
+            let h = heights[j];
+            s += h;
+            s2 += h * h;
+            cnt += 1;
+            if h > 0.0 {
+                above += 1;
+            }
+        });
+        if cnt < 3 {
+            return;
+        }
+        let mean = s / cnt as f64;
+        let std = (s2 / cnt as f64 - mean * mean).max(0.0).sqrt();
+        let minority = above.min(cnt - above) as f64 / cnt as f64;
+        let (drop, face) = if std < face_std * s_wall {
+            (true, true)
+        } else if minority < cross_fraction {
+            (true, false)
+        } else {
+            (false, false)
+        };
+        if drop {
+            for &i in members {
+                keep[i as usize] = false;
+            }
+            if face {
+                stats.face_points += members.len();
+            } else {
+                stats.non_crossing_points += members.len();
+            }
+        }
+    });
+    (keep, stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::Rng;
+    use super::*;
+
+    #[test]
+    fn cap_face_and_short_walls_are_dropped() {
+        let mut rng = Rng::new(9);
+        let mut pts = Vec::new();
+        let mut hs = Vec::new();
+        // a wall crossing the slab along x = 0
+        for _ in 0..3000 {
+            pts.push(DVec2::new(rng.normal() * 0.05, rng.uniform() * 50.0));
+            hs.push(rng.uniform() - 0.5);
+        }
+        // a wall along x = 20 ending below the mid-plane
+        for _ in 0..1000 {
+            pts.push(DVec2::new(20.0 + rng.normal() * 0.05, rng.uniform() * 50.0));
+            hs.push(-0.5 + 0.3 * rng.uniform());
+        }
+        // a cap face between them at h = -0.2
+        for _ in 0..20000 {
+            pts.push(DVec2::new(1.0 + rng.uniform() * 18.0, rng.uniform() * 50.0));
+            hs.push(-0.2 + 0.05 * rng.normal());
+        }
+        let (keep, st) = filter(&pts, &hs, 0.3, 0.5, 0.35, 0.05);
+        let kept_wall = (0..3000).filter(|&i| keep[i]).count();
+        let kept_short = (3000..4000).filter(|&i| keep[i]).count();
+        let kept_face = (4000..24000).filter(|&i| keep[i]).count();
+        assert!(kept_wall > 2900, "{kept_wall}");
+        assert!(kept_short < 50, "{kept_short}");
+        assert!(kept_face < 500, "{kept_face}");
+        assert!(st.face_points > 19000);
+    }
+}
