@@ -15,7 +15,7 @@
 use glam::DVec2;
 
 use super::hull::{contains, signed_area};
-use super::spline::BSpline2;
+use super::spline::{interpolate_closed, BSpline2, Parametrization};
 use super::{GapSpan, Loop2};
 
 /// A loop before nesting: feature points, their C0 flags and gaps.
@@ -110,11 +110,17 @@ pub fn assemble(raw: Vec<RawLoop>) -> Vec<Loop2> {
     out.into_iter().map(|(_, l)| l).collect()
 }
 
-/// The curve through a loop's feature points. Closed loops get a closed
-/// curve that returns to its start. (Until the cubic interpolation lands
-/// this is the exact degree-1 B-spline — the feature polyline.)
+/// The curve through a loop's feature points: for a closed loop the closed
+/// cubic B-spline of [`interpolate_closed`] (centripetal parameters, C0 at
+/// the corners, exact straight segments between consecutive corners); an
+/// open loop, or a closed one the interpolation rejects, gets the exact
+/// degree-1 B-spline of its feature polyline.
 pub fn fit_spline(points: &[DVec2], corners: &[bool], closed: bool) -> BSpline2 {
-    let _ = corners;
+    if closed {
+        if let Ok(s) = interpolate_closed(points, corners, Parametrization::Centripetal) {
+            return s;
+        }
+    }
     polyline_spline(points, closed)
 }
 

@@ -77,6 +77,8 @@ pub struct ExtractParams {
     pub bandwidth: f64,
     /// Minimum turn of a corner, degrees.
     pub corner_angle_deg: f64,
+    /// Half-width (samples) of the Savitzky–Golay smoothing after centring.
+    pub smooth: usize,
     /// Douglas–Peucker tolerance, × ε.
     pub simplify: f64,
     /// Segments longer than this (× ε) are kept exactly straight.
@@ -106,7 +108,8 @@ impl Default for ExtractParams {
             centre_radius: 0.5,
             bandwidth: 0.125,
             corner_angle_deg: 35.0,
-            simplify: 0.02,
+            smooth: 4,
+            simplify: 0.01,
             straight: 5.0,
             closure_roundness: 0.2,
             face_std: 0.35,
@@ -377,6 +380,7 @@ fn boundary_loop(
     );
     let (s, flags) =
         refine::find_corners(&s, step, eps, params.corner_angle_deg.to_radians(), closed);
+    let s = refine::smooth(&s, &flags, params.smooth, closed);
     let (points, mut corners) = refine::simplify(&s, &flags, params.simplify * eps, closed);
     if points.len() < 3 {
         return None;

@@ -326,6 +326,76 @@ pub fn find_corners(
     (out, flags)
 }
 
+/// Savitzky–Golay smoothing (local quadratic, window `±m` samples) of the
+/// samples between corners: removes the residual noise of [`centre`]
+/// without flattening curvature. Windows never reach across a corner (they
+/// shrink to stay inside the run); corners and, for open polylines, the two
+/// ends stay.
+pub fn smooth(pts: &[DVec2], corners: &[bool], m: usize, closed: bool) -> Vec<DVec2> {
+    let n = pts.len();
+    if n < 5 || m == 0 {
+        return pts.to_vec();
+    }
+    // distance (in samples) to the nearest corner behind and ahead
+    let big = n;
+    let mut back = vec![big; n];
+    let mut ahead = vec![big; n];
+    let any = corners.iter().any(|c| *c);
+    if any {
+        let rounds = if closed { 2 } else { 1 };
+        let mut last: Option<usize> = None;
+        for r in 0..rounds * n {
+            let i = r % n;
+            if corners[i] {
+                last = Some(r);
+            }
+            if let Some(l) = last {
+                back[i] = back[i].min(r - l);
+            }
+        }
+        let mut next: Option<usize> = None;
+        for r in (0..rounds * n).rev() {
+            let i = r % n;
+            if corners[i] {
+                next = Some(r);
+            }
+            if let Some(x) = next {
+                ahead[i] = ahead[i].min(x - r);
+            }
+        }
+    }
+    if !closed {
+        for i in 0..n {
+            back[i] = back[i].min(i);
+            ahead[i] = ahead[i].min(n - 1 - i);
+        }
+    }
+    let mut out = pts.to_vec();
+    for i in 0..n {
+        let w = m.min(back[i]).min(ahead[i]);
+        if w == 0 {
+            continue;
+        }
+        // quadratic SG weights for a symmetric window of half-width w
+        let wf = w as f64;
+        let s2: f64 = (1..=w).map(|k| 2.0 * (k as f64).powi(2)).sum();
+        let s4: f64 = (1..=w).map(|k| 2.0 * (k as f64).powi(4)).sum();
+        let n0 = 2.0 * wf + 1.0;
+        let den = n0 * s4 - s2 * s2;
+        if den.abs() < 1e-12 {
+            continue;
+        }
+        let mut acc = DVec2::ZERO;
+        for k in -(w as isize)..=(w as isize) {
+            let kk = (k * k) as f64;
+            let c = (s4 - s2 * kk) / den;
+            acc += at(pts, i as isize + k, closed) * c;
+        }
+        out[i] = acc;
+    }
+    out
+}
+
 fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let l2 = ab.length_squared();
@@ -538,6 +608,49 @@ mod tests {
         centre(&mut s, &pts, &grid, 0.5, 0.1, false, &fixed);
         for p in &s[2..58] {
             assert!(p.y.abs() < 0.02, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn smoothing_keeps_circles_and_corners() {
+        let mut rng = super::super::tests::Rng::new(4);
+        let r = 10.0;
+        let noisy: Vec<DVec2> = (0..200)
+            .map(|i| {
+                let a = i as f64 / 200.0 * std::f64::consts::TAU;
+                DVec2::new(a.cos(), a.sin()) * (r + 0.02 * rng.normal())
+            })
+            .collect();
+        let s = smooth(&noisy, &vec![false; 200], 4, true);
+        let rms = |v: &[DVec2]| {
+            (v.iter().map(|p| (p.length() - r).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+        };
+        assert!(rms(&s) < 0.6 * rms(&noisy), "{} {}", rms(&s), rms(&noisy));
+        let mean: f64 = s.iter().map(|p| p.length()).sum::<f64>() / 200.0;
+        assert!((mean - r).abs() < 0.002, "shrinks: {mean}");
+        // a corner stays where it is
+        let sq = resample(
+            &[
+                DVec2::ZERO,
+                DVec2::new(4.0, 0.0),
+                DVec2::new(4.0, 4.0),
+                DVec2::new(0.0, 4.0),
+            ],
+            0.25,
+            true,
+        );
+        let flags: Vec<bool> = sq
+            .iter()
+            .map(|p| {
+                p.x.fract() == 0.0
+                    && p.y.fract() == 0.0
+                    && (p.x == 0.0 || p.x == 4.0)
+                    && (p.y == 0.0 || p.y == 4.0)
+            })
+            .collect();
+        let out = smooth(&sq, &flags, 4, true);
+        for (a, b) in sq.iter().zip(&out) {
+            assert!(a.distance(*b) < 1e-9);
         }
     }
 

@@ -48,7 +48,9 @@ pub fn filter(
     let points = &points[..n];
     let (hmin, hmax) = heights[..n]
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &h| (a.min(h), b.max(h)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &h| {
+            (a.min(h), b.max(h))
+        });
     let s_wall = (hmax - hmin) / 12f64.sqrt();
     if s_wall.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return (keep, stats);
@@ -59,11 +61,7 @@ pub fn filter(
         if members.is_empty() {
             return;
         }
-        let c = members
-            .iter()
-            .map(|&i| points[i as usize])
-            .sum::<DVec2>()
-            / members.len() as f64;
+        let c = members.iter().map(|&i| points[i as usize]).sum::<DVec2>() / members.len() as f64;
         let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0usize, 0usize);
         query.for_each_within(points, c, radius, |j, _| {
             let h = heights[j];
