@@ -621,7 +621,7 @@ mod tests {
                 DVec2::new(a.cos(), a.sin()) * (r + 0.02 * rng.normal())
             })
             .collect();
-        let s = smooth(&noisy, &vec![false; 200], 4, true);
+        let s = smooth(&noisy, &[false; 200], 4, true);
         let rms = |v: &[DVec2]| {
             (v.iter().map(|p| (p.length() - r).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
         };
