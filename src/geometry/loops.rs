@@ -64,6 +64,119 @@ pub fn close_open(mut l: RawLoop, closure_roundness: f64) -> RawLoop {
     l
 }
 
+/// Joins open pieces (walls broken by occlusion gaps or sparse scan lines)
+/// into loops: the closest pair of free piece ends not farther apart than
+/// `max_gap` is bridged first, each end at most once (a piece's own two ends
+/// may close it), until no pair is left. A chain that comes back to its
+/// start is a closed loop with every bridge flagged in `gaps`; a chain that
+/// does not is closed by [`close_open`] when plausible, else stays open.
+pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) -> Vec<RawLoop> {
+    let m = pieces.len();
+    if m == 0 {
+        return pieces;
+    }
+    // end 2i = start of piece i, end 2i+1 = its last point
+    let end_pt = |e: usize| {
+        let p = &pieces[e / 2].points;
+        if e % 2 == 0 {
+            p[0]
+        } else {
+            p[p.len() - 1]
+        }
+    };
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for a in 0..2 * m {
+        for b in a + 1..2 * m {
+            let d = end_pt(a).distance(end_pt(b));
+            if d <= max_gap {
+                pairs.push((d, a, b));
+            }
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut link = vec![usize::MAX; 2 * m];
+    for (_, a, b) in pairs {
+        if link[a] == usize::MAX && link[b] == usize::MAX {
+            link[a] = b;
+            link[b] = a;
+        }
+    }
+    let mut used = vec![false; m];
+    let mut out = Vec::new();
+    // walk chains: start at pieces with a free end first, then cycles
+    let mut order: Vec<usize> = (0..m)
+        .filter(|&i| link[2 * i] == usize::MAX || link[2 * i + 1] == usize::MAX)
+        .collect();
+    order.extend(0..m);
+    for start in order {
+        if used[start] {
+            continue;
+        }
+        // enter at the free end if any, so the chain runs to the other end
+        let mut entry = if link[2 * start] == usize::MAX || link[2 * start + 1] != usize::MAX {
+            2 * start
+        } else {
+            2 * start + 1
+        };
+        let mut acc = RawLoop {
+            points: Vec::new(),
+            corners: Vec::new(),
+            closed: false,
+            gaps: Vec::new(),
+            support: 0,
+        };
+        let first = entry;
+        let mut closed = false;
+        loop {
+            let i = entry / 2;
+            used[i] = true;
+            let p = &pieces[i];
+            let (mut pts, mut cs) = (p.points.clone(), p.corners.clone());
+            if entry % 2 == 1 {
+                pts.reverse();
+                cs.reverse();
+            }
+            if !acc.points.is_empty() {
+                let from = acc.points.len() - 1;
+                acc.corners[from] = true;
+                cs[0] = true;
+                acc.gaps.push(GapSpan {
+                    after_feature: from,
+                    length: acc.points[from].distance(pts[0]),
+                });
+            }
+            acc.support += p.support;
+            acc.points.extend(pts);
+            acc.corners.extend(cs);
+            let next = link[entry ^ 1];
+            if next == first {
+                let last = acc.points.len() - 1;
+                acc.corners[last] = true;
+                acc.corners[0] = true;
+                acc.gaps.push(GapSpan {
+                    after_feature: last,
+                    length: acc.points[last].distance(acc.points[0]),
+                });
+                closed = true;
+                break;
+            }
+            if next == usize::MAX || used[next / 2] {
+                break;
+            }
+            entry = next;
+        }
+        acc.closed = closed;
+        if acc.points.len() >= 3 {
+            out.push(if closed {
+                acc
+            } else {
+                close_open(acc, closure_roundness)
+            });
+        }
+    }
+    out
+}
+
 fn reverse(l: &mut RawLoop) {
     let n = l.points.len();
     l.points.reverse();
@@ -226,6 +339,40 @@ mod tests {
             support: 10,
         };
         assert!(!close_open(l, 0.2).closed);
+    }
+
+    #[test]
+    fn broken_rectangle_is_chained_back_together() {
+        // a 20 x 10 rectangle wall in 4 pieces, gaps of 2 at each corner,
+        // pieces in random directions
+        let piece = |a: DVec2, b: DVec2| {
+            let pts: Vec<DVec2> = (0..=10).map(|i| a + (b - a) * (i as f64 / 10.0)).collect();
+            RawLoop {
+                corners: vec![false; pts.len()],
+                points: pts,
+                closed: false,
+                gaps: vec![],
+                support: 11,
+            }
+        };
+        let pieces = vec![
+            piece(DVec2::new(1.0, 0.0), DVec2::new(19.0, 0.0)),
+            piece(DVec2::new(9.0, 10.0), DVec2::new(9.0, 10.0).with_x(1.0)).clone(),
+            piece(DVec2::new(20.0, 9.0), DVec2::new(20.0, 1.0)),
+            piece(DVec2::new(0.0, 1.0), DVec2::new(0.0, 9.0)),
+            piece(DVec2::new(19.0, 10.0), DVec2::new(11.0, 10.0)),
+        ];
+        let out = chain_open(pieces, 5.0, 0.2);
+        assert_eq!(out.len(), 1, "{out:?}");
+        let l = &out[0];
+        assert!(l.closed);
+        assert_eq!(l.gaps.len(), 5);
+        assert_eq!(l.support, 55);
+        let a = signed_area(&l.points).abs();
+        assert!((a - 200.0).abs() < 10.0, "{a}");
+        for g in &l.gaps {
+            assert!(g.length < 2.5, "{g:?}");
+        }
     }
 
     #[test]

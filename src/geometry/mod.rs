@@ -81,8 +81,13 @@ pub struct ExtractParams {
     pub smooth: usize,
     /// Douglas–Peucker tolerance, × ε.
     pub simplify: f64,
+    /// A run between two corners within this distance (× ε) of its chord
+    /// is a straight edge.
+    pub straight_tol: f64,
     /// Segments longer than this (× ε) are kept exactly straight.
     pub straight: f64,
+    /// Longest occlusion gap bridged between open pieces, × ε.
+    pub max_gap: f64,
     /// Minimum roundness `4πA/P²` for closing an open piece over its gap.
     pub closure_roundness: f64,
     /// Cap-face test of [`slab`]: local height spread below this × the
@@ -110,7 +115,9 @@ impl Default for ExtractParams {
             corner_angle_deg: 35.0,
             smooth: 4,
             simplify: 0.01,
+            straight_tol: 0.05,
             straight: 5.0,
+            max_gap: 20.0,
             closure_roundness: 0.2,
             face_std: 0.35,
             cross_fraction: 0.05,
@@ -194,7 +201,13 @@ pub fn extract_outline_slab(
         .filter(|(_, k)| **k)
         .map(|(p, _)| *p)
         .collect();
-    let mut out = extract_outline(&kept, params);
+    let kept_h: Vec<f64> = hs
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(h, _)| *h)
+        .collect();
+    let mut out = extract(&kept, Some(&kept_h), params);
     if stats.face_points > 0 {
         out.notes.push(format!(
             "{} points of faces parallel to the plane left out",
@@ -212,8 +225,29 @@ pub fn extract_outline_slab(
 
 /// Finds every boundary loop of one slice's projected points.
 pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline {
+    extract(points, None, params)
+}
+
+/// The extraction, with optional heights (finite, one per point) for the
+/// centring step.
+fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) -> SliceOutline {
     let mut out = SliceOutline::default();
-    let pts: Vec<DVec2> = points.iter().copied().filter(|p| p.is_finite()).collect();
+    let (pts, heights): (Vec<DVec2>, Option<Vec<f64>>) = match heights {
+        Some(h) if h.len() == points.len() => {
+            let (p, h): (Vec<DVec2>, Vec<f64>) = points
+                .iter()
+                .zip(h)
+                .filter(|(p, h)| p.is_finite() && h.is_finite())
+                .map(|(p, h)| (*p, *h))
+                .unzip();
+            (p, Some(h))
+        }
+        _ => (
+            points.iter().copied().filter(|p| p.is_finite()).collect(),
+            None,
+        ),
+    };
+    let heights = heights.as_deref();
     if pts.len() < points.len() {
         out.notes.push(format!(
             "{} non-finite points ignored",
@@ -278,6 +312,7 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
 
     let raw_grid = Grid::new(&pts, eps * params.centre_radius);
     let mut raw_loops: Vec<RawLoop> = Vec::new();
+    let mut open_pieces: Vec<RawLoop> = Vec::new();
     let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); count];
     for (wi, w) in walks.iter().enumerate() {
         if let Some(&v) = w.vertices.first() {
@@ -317,7 +352,9 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
         if width < params.band_width * eps {
             let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
             if biggest >= params.hollow_fraction * outer_area {
-                if let Some(l) = boundary_loop(&poly(outer), true, &pts, &raw_grid, eps, params) {
+                if let Some(l) =
+                    boundary_loop(&poly(outer), true, &pts, heights, &raw_grid, eps, params)
+                {
                     raw_loops.push(RawLoop { support, ..l });
                 }
             } else {
@@ -328,27 +365,34 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
                 let g = regions::eps_graph(&mpts, eps);
                 let path = regions::farthest_pair_path(&g, 0);
                 let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
-                if let Some(l) = boundary_loop(&line, false, &pts, &raw_grid, eps, params) {
-                    raw_loops.push(loops::close_open(
-                        RawLoop { support, ..l },
-                        params.closure_roundness,
-                    ));
+                if let Some(l) = boundary_loop(&line, false, &pts, heights, &raw_grid, eps, params)
+                {
+                    open_pieces.push(RawLoop { support, ..l });
                 }
             }
         } else {
-            if let Some(l) = boundary_loop(&poly(outer), true, &pts, &raw_grid, eps, params) {
+            if let Some(l) =
+                boundary_loop(&poly(outer), true, &pts, heights, &raw_grid, eps, params)
+            {
                 raw_loops.push(RawLoop { support, ..l });
             }
             for &h in &holes {
                 if walks[h].area < params.min_hole_area * eps * eps {
                     continue;
                 }
-                if let Some(l) = boundary_loop(&poly(h), true, &pts, &raw_grid, eps, params) {
+                if let Some(l) =
+                    boundary_loop(&poly(h), true, &pts, heights, &raw_grid, eps, params)
+                {
                     raw_loops.push(RawLoop { support: 0, ..l });
                 }
             }
         }
     }
+    raw_loops.extend(loops::chain_open(
+        open_pieces,
+        params.max_gap * eps,
+        params.closure_roundness,
+    ));
     out.loops = loops::assemble(raw_loops);
     out
 }
@@ -359,6 +403,7 @@ fn boundary_loop(
     poly: &[DVec2],
     closed: bool,
     pts: &[DVec2],
+    heights: Option<&[f64]>,
     grid: &Grid,
     eps: f64,
     params: &ExtractParams,
@@ -372,6 +417,7 @@ fn boundary_loop(
     refine::centre(
         &mut s,
         pts,
+        heights,
         grid,
         params.centre_radius * eps,
         params.bandwidth * eps,
@@ -381,6 +427,7 @@ fn boundary_loop(
     let (s, flags) =
         refine::find_corners(&s, step, eps, params.corner_angle_deg.to_radians(), closed);
     let s = refine::smooth(&s, &flags, params.smooth, closed);
+    let (s, flags) = refine::collapse_straight_runs(&s, &flags, params.straight_tol * eps, closed);
     let (points, mut corners) = refine::simplify(&s, &flags, params.simplify * eps, closed);
     if points.len() < 3 {
         return None;

@@ -85,9 +85,11 @@ pub fn tangent(poly: &[DVec2], i: usize, k: usize, closed: bool) -> DVec2 {
 /// Moves each sample to the median normal offset of the `points` within
 /// `radius` (see the module doc for the termination rule). Samples flagged
 /// in `fixed` stay. Returns the number of passes made.
+#[allow(clippy::too_many_arguments)]
 pub fn centre(
     samples: &mut [DVec2],
     points: &[DVec2],
+    heights: Option<&[f64]>,
     grid: &Grid,
     radius: f64,
     bandwidth: f64,
@@ -100,6 +102,7 @@ pub fn centre(
     }
     let k = 2;
     let mut offs: Vec<f64> = Vec::new();
+    let mut hs: Vec<f64> = Vec::new();
     let mut passes = 0;
     for _ in 0..CENTRE_PASSES {
         passes += 1;
@@ -113,10 +116,19 @@ pub fn centre(
             let nrm = t.perp();
             let b = prev[i];
             offs.clear();
+            hs.clear();
             grid.for_each_within(points, b, radius, |j, _| {
                 offs.push((points[j] - b).dot(nrm));
+                if let Some(h) = heights {
+                    hs.push(h[j]);
+                }
             });
-            let Some(shift) = density_peak(&mut offs, bandwidth) else {
+            let peak = if heights.is_some() {
+                wall_at_mid_plane(&offs, &hs, bandwidth)
+            } else {
+                density_peak(&mut offs, bandwidth)
+            };
+            let Some(shift) = peak else {
                 continue;
             };
             samples[i] = b + nrm * shift;
@@ -160,6 +172,59 @@ pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
         }
     }
     Some(m)
+}
+
+/// Like [`density_peak`] for points with heights `hs` above the mid-plane:
+/// the band is modelled as `offset = a + b·height` (a wall inclined to the
+/// plane shifts across the slab) and `a`, the wall at the mid-plane, is
+/// returned. Robust weighted least squares with Gaussian weights of
+/// bandwidth `h`, started from the plain least-squares slope and the outer
+/// edge of the de-sloped offsets.
+pub fn wall_at_mid_plane(offsets: &[f64], hs: &[f64], h: f64) -> Option<f64> {
+    let n = offsets.len().min(hs.len());
+    if n < 3 || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let fit = |w: &dyn Fn(usize) -> f64| -> Option<(f64, f64)> {
+        let (mut sw, mut sh, mut shh, mut so, mut sho) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for j in 0..n {
+            let wj = w(j);
+            sw += wj;
+            sh += wj * hs[j];
+            shh += wj * hs[j] * hs[j];
+            so += wj * offsets[j];
+            sho += wj * hs[j] * offsets[j];
+        }
+        if sw < 1e-9 {
+            return None;
+        }
+        let den = sw * shh - sh * sh;
+        let b = if den > 1e-9 * sw * sw {
+            (sw * sho - sh * so) / den
+        } else {
+            0.0
+        };
+        Some(((so - b * sh) / sw, b))
+    };
+    let (_, b0) = fit(&|_| 1.0)?;
+    let mut r: Vec<f64> = (0..n).map(|j| offsets[j] - b0 * hs[j]).collect();
+    let q = n / 20;
+    let (_, start, _) = r.select_nth_unstable_by(q, f64::total_cmp);
+    let (mut a, mut b) = (*start, b0);
+    let inv = 1.0 / (2.0 * h * h);
+    for _ in 0..12 {
+        let (a1, b1) = fit(&|j| {
+            let e = offsets[j] - a - b * hs[j];
+            (-e * e * inv).exp()
+        })?;
+        let done = (a1 - a).abs() < 1e-3 * h;
+        a = a1;
+        b = b1;
+        if done {
+            break;
+        }
+    }
+    Some(a)
 }
 
 fn turn(poly: &[DVec2], i: usize, k: usize, closed: bool) -> f64 {
@@ -493,6 +558,50 @@ pub fn simplify(pts: &[DVec2], flags: &[bool], tol: f64, closed: bool) -> (Vec<D
     (out, f)
 }
 
+/// Collapses every run between two consecutive corners that is straight
+/// within `tol` (largest distance from the fitted line) to its two corner
+/// points, so a straight edge comes back exactly straight. Returns the new
+/// polyline and flags.
+pub fn collapse_straight_runs(
+    pts: &[DVec2],
+    flags: &[bool],
+    tol: f64,
+    closed: bool,
+) -> (Vec<DVec2>, Vec<bool>) {
+    let n = pts.len();
+    let corners: Vec<usize> = (0..n).filter(|&i| flags[i]).collect();
+    if corners.len() < 2 || n < 3 {
+        return (pts.to_vec(), flags.to_vec());
+    }
+    let mut drop = vec![false; n];
+    let runs = if closed {
+        corners.len()
+    } else {
+        corners.len() - 1
+    };
+    for r in 0..runs {
+        let a = corners[r];
+        let b = if r + 1 < corners.len() {
+            corners[r + 1]
+        } else {
+            corners[0] + n
+        };
+        if b <= a + 1 {
+            continue;
+        }
+        let (pa, pb) = (pts[a % n], pts[b % n]);
+        let straight = (a + 1..b).all(|j| seg_dist(pts[j % n], pa, pb) <= tol);
+        if straight {
+            for j in a + 1..b {
+                drop[j % n] = true;
+            }
+        }
+    }
+    let out: Vec<DVec2> = (0..n).filter(|&i| !drop[i]).map(|i| pts[i]).collect();
+    let f: Vec<bool> = (0..n).filter(|&i| !drop[i]).map(|i| flags[i]).collect();
+    (out, f)
+}
+
 /// Marks both ends of every segment longer than `min_len` as corners, so
 /// the spline keeps long straight runs exactly straight.
 pub fn mark_straight_runs(pts: &[DVec2], flags: &mut [bool], min_len: f64, closed: bool) {
@@ -605,7 +714,7 @@ mod tests {
             .map(|i| DVec2::new(2.0 + i as f64 * 0.25, -0.1))
             .collect();
         let fixed = vec![false; s.len()];
-        centre(&mut s, &pts, &grid, 0.5, 0.1, false, &fixed);
+        centre(&mut s, &pts, None, &grid, 0.5, 0.1, false, &fixed);
         for p in &s[2..58] {
             assert!(p.y.abs() < 0.02, "{p:?}");
         }
