@@ -66,7 +66,7 @@ pub fn close_open(mut l: RawLoop, closure_roundness: f64) -> RawLoop {
 
 /// Joins open pieces (walls broken by occlusion gaps or sparse scan lines)
 /// into loops: the closest pair of free piece ends not farther apart than
-/// `max_gap` is bridged first, each end at most once (a piece's own two ends
+/// `max_gap` nor than the shorter of the two pieces is bridged first, each end at most once (a piece's own two ends
 /// may close it), until no pair is left. A chain that comes back to its
 /// start is a closed loop with every bridge flagged in `gaps`; a chain that
 /// does not is closed by [`close_open`] when plausible, else stays open.
@@ -84,11 +84,17 @@ pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) ->
             p[p.len() - 1]
         }
     };
+    let length: Vec<f64> = pieces
+        .iter()
+        .map(|p| p.points.windows(2).map(|w| w[0].distance(w[1])).sum())
+        .collect();
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for a in 0..2 * m {
         for b in a + 1..2 * m {
             let d = end_pt(a).distance(end_pt(b));
-            if d <= max_gap {
+            // a bridge is never longer than the pieces it joins: stray
+            // fragments cannot string themselves across a slice
+            if d <= max_gap && d <= length[a / 2].min(length[b / 2]) {
                 pairs.push((d, a, b));
             }
         }

@@ -123,8 +123,16 @@ pub fn centre(
                     hs.push(h[j]);
                 }
             });
+            // with heights: the inclined-wall model where it explains more
+            // points than the flat one (a face remnant next to a wall must
+            // not tilt it)
             let peak = if heights.is_some() {
-                wall_at_mid_plane(&offs, &hs, bandwidth)
+                let sloped = wall_at_mid_plane_support(&offs, &hs, bandwidth);
+                let flat = density_peak_support(&mut offs, bandwidth);
+                match (sloped, flat) {
+                    (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
+                    (s, f) => f.or(s).map(|x| x.0),
+                }
             } else {
                 density_peak(&mut offs, bandwidth)
             };
@@ -147,6 +155,11 @@ pub fn centre(
 /// of samples, or the peak of the wall band at the edge of a filled face
 /// (where a plain median would be pulled into the face).
 pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
+    density_peak_support(offsets, h).map(|x| x.0)
+}
+
+/// [`density_peak`] and its support (the sum of the final kernel weights).
+pub fn density_peak_support(offsets: &mut [f64], h: f64) -> Option<(f64, f64)> {
     if offsets.is_empty() || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
@@ -154,6 +167,7 @@ pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
     let q = offsets.len() / 20;
     let (_, start, _) = offsets.select_nth_unstable_by(q, f64::total_cmp);
     let mut m = *start;
+    let mut support = 0.0;
     for _ in 0..12 {
         let (mut sw, mut swo) = (0.0, 0.0);
         for &o in offsets.iter() {
@@ -164,6 +178,7 @@ pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
         if sw < 1e-9 {
             return None;
         }
+        support = sw;
         let next = swo / sw;
         let done = (next - m).abs() < 1e-3 * h;
         m = next;
@@ -171,7 +186,7 @@ pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
             break;
         }
     }
-    Some(m)
+    Some((m, support))
 }
 
 /// Like [`density_peak`] for points with heights `hs` above the mid-plane:
@@ -181,11 +196,16 @@ pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
 /// bandwidth `h`, started from the plain least-squares slope and the outer
 /// edge of the de-sloped offsets.
 pub fn wall_at_mid_plane(offsets: &[f64], hs: &[f64], h: f64) -> Option<f64> {
+    wall_at_mid_plane_support(offsets, hs, h).map(|x| x.0)
+}
+
+/// [`wall_at_mid_plane`] and its support (sum of the final weights).
+pub fn wall_at_mid_plane_support(offsets: &[f64], hs: &[f64], h: f64) -> Option<(f64, f64)> {
     let n = offsets.len().min(hs.len());
     if n < 3 || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let fit = |w: &dyn Fn(usize) -> f64| -> Option<(f64, f64)> {
+    let fit = |w: &dyn Fn(usize) -> f64| -> Option<(f64, f64, f64)> {
         let (mut sw, mut sh, mut shh, mut so, mut sho) = (0.0, 0.0, 0.0, 0.0, 0.0);
         for j in 0..n {
             let wj = w(j);
@@ -204,27 +224,29 @@ pub fn wall_at_mid_plane(offsets: &[f64], hs: &[f64], h: f64) -> Option<f64> {
         } else {
             0.0
         };
-        Some(((so - b * sh) / sw, b))
+        Some(((so - b * sh) / sw, b, sw))
     };
-    let (_, b0) = fit(&|_| 1.0)?;
+    let (_, b0, _) = fit(&|_| 1.0)?;
     let mut r: Vec<f64> = (0..n).map(|j| offsets[j] - b0 * hs[j]).collect();
     let q = n / 20;
     let (_, start, _) = r.select_nth_unstable_by(q, f64::total_cmp);
     let (mut a, mut b) = (*start, b0);
+    let mut support = 0.0;
     let inv = 1.0 / (2.0 * h * h);
     for _ in 0..12 {
-        let (a1, b1) = fit(&|j| {
+        let (a1, b1, sw) = fit(&|j| {
             let e = offsets[j] - a - b * hs[j];
             (-e * e * inv).exp()
         })?;
         let done = (a1 - a).abs() < 1e-3 * h;
         a = a1;
         b = b1;
+        support = sw;
         if done {
             break;
         }
     }
-    Some(a)
+    Some((a, support))
 }
 
 fn turn(poly: &[DVec2], i: usize, k: usize, closed: bool) -> f64 {
