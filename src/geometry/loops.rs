@@ -1,0 +1,397 @@
+//! Loops of a slice: nesting by containment, orientation, open/closed, gap
+//! spans, and the spline through each loop's feature points.
+//!
+//! * **Holes**: a loop's depth is the number of other closed loops that
+//!   contain it (tested at a point of the loop); odd depth is a hole, at any
+//!   nesting depth (an island in a hole is an outer loop again).
+//! * **Orientation**: outer loops counter-clockwise, holes clockwise.
+//! * **Closure**: an open piece (a wall with an occlusion gap) is closed by
+//!   a straight span between its ends when the closed shape is plausible —
+//!   its roundness `4πA/P²` is at least `closure_roundness` (a half circle
+//!   closed by its diameter has 0.75, an L closed by its diagonal 0.54, a
+//!   straight wall ~0) and the span is no longer than the piece itself.
+//!   The span is flagged in `gaps`; otherwise the loop is `closed: false`.
+
+use glam::DVec2;
+
+use super::hull::{contains, signed_area};
+use super::spline::{interpolate_closed, BSpline2, Parametrization};
+use super::{GapSpan, Loop2};
+
+/// A loop before nesting: feature points, their C0 flags and gaps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawLoop {
+    /// Ordered feature points.
+    pub points: Vec<DVec2>,
+    /// C0 (corner) flag per feature point.
+    pub corners: Vec<bool>,
+    /// Closed (possibly through flagged gaps) or open.
+    pub closed: bool,
+    /// Bridged gaps.
+    pub gaps: Vec<GapSpan>,
+    /// Input points of the component.
+    pub support: usize,
+}
+
+/// Roundness `4πA/P²` of a closed polygon (1 for a circle).
+pub fn roundness(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    let per: f64 = (0..n).map(|i| poly[i].distance(poly[(i + 1) % n])).sum();
+    if per <= 0.0 {
+        return 0.0;
+    }
+    4.0 * std::f64::consts::PI * signed_area(poly).abs() / (per * per)
+}
+
+/// Closes an open piece by a straight span from its last point to its first
+/// when plausible (module doc); marks the span's ends as corners.
+pub fn close_open(mut l: RawLoop, closure_roundness: f64) -> RawLoop {
+    let n = l.points.len();
+    if l.closed || n < 3 {
+        return l;
+    }
+    let span = l.points[n - 1].distance(l.points[0]);
+    let arc: f64 = l.points.windows(2).map(|w| w[0].distance(w[1])).sum();
+    if span <= arc && roundness(&l.points) >= closure_roundness {
+        l.closed = true;
+        l.corners[0] = true;
+        l.corners[n - 1] = true;
+        l.gaps.push(GapSpan {
+            after_feature: n - 1,
+            length: span,
+        });
+    }
+    l
+}
+
+/// Joins open pieces (walls broken by occlusion gaps or sparse scan lines)
+/// into loops: the closest pair of free piece ends not farther apart than
+/// `max_gap` nor than the shorter of the two pieces is bridged first, each end at most once (a piece's own two ends
+/// may close it), until no pair is left. A chain that comes back to its
+/// start is a closed loop with every bridge flagged in `gaps`; a chain that
+/// does not is closed by [`close_open`] when plausible, else stays open.
+pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) -> Vec<RawLoop> {
+    let m = pieces.len();
+    if m == 0 {
+        return pieces;
+    }
+    // end 2i = start of piece i, end 2i+1 = its last point
+    let end_pt = |e: usize| {
+        let p = &pieces[e / 2].points;
+        if e % 2 == 0 {
+            p[0]
+        } else {
+            p[p.len() - 1]
+        }
+    };
+    let length: Vec<f64> = pieces
+        .iter()
+        .map(|p| p.points.windows(2).map(|w| w[0].distance(w[1])).sum())
+        .collect();
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for a in 0..2 * m {
+        for b in a + 1..2 * m {
+            let d = end_pt(a).distance(end_pt(b));
+            // a bridge is never longer than the pieces it joins: stray
+            // fragments cannot string themselves across a slice
+            if d <= max_gap && d <= length[a / 2].min(length[b / 2]) {
+                pairs.push((d, a, b));
+            }
+        }
+    }
+    pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut link = vec![usize::MAX; 2 * m];
+    for (_, a, b) in pairs {
+        if link[a] == usize::MAX && link[b] == usize::MAX {
+            link[a] = b;
+            link[b] = a;
+        }
+    }
+    let mut used = vec![false; m];
+    let mut out = Vec::new();
+    // walk chains: start at pieces with a free end first, then cycles
+    let mut order: Vec<usize> = (0..m)
+        .filter(|&i| link[2 * i] == usize::MAX || link[2 * i + 1] == usize::MAX)
+        .collect();
+    order.extend(0..m);
+    for start in order {
+        if used[start] {
+            continue;
+        }
+        // enter at the free end if any, so the chain runs to the other end
+        let mut entry = if link[2 * start] == usize::MAX || link[2 * start + 1] != usize::MAX {
+            2 * start
+        } else {
+            2 * start + 1
+        };
+        let mut acc = RawLoop {
+            points: Vec::new(),
+            corners: Vec::new(),
+            closed: false,
+            gaps: Vec::new(),
+            support: 0,
+        };
+        let first = entry;
+        let mut closed = false;
+        loop {
+            let i = entry / 2;
+            used[i] = true;
+            let p = &pieces[i];
+            let (mut pts, mut cs) = (p.points.clone(), p.corners.clone());
+            if entry % 2 == 1 {
+                pts.reverse();
+                cs.reverse();
+            }
+            if !acc.points.is_empty() {
+                let from = acc.points.len() - 1;
+                acc.corners[from] = true;
+                cs[0] = true;
+                acc.gaps.push(GapSpan {
+                    after_feature: from,
+                    length: acc.points[from].distance(pts[0]),
+                });
+            }
+            acc.support += p.support;
+            acc.points.extend(pts);
+            acc.corners.extend(cs);
+            let next = link[entry ^ 1];
+            if next == first {
+                let last = acc.points.len() - 1;
+                acc.corners[last] = true;
+                acc.corners[0] = true;
+                acc.gaps.push(GapSpan {
+                    after_feature: last,
+                    length: acc.points[last].distance(acc.points[0]),
+                });
+                closed = true;
+                break;
+            }
+            if next == usize::MAX || used[next / 2] {
+                break;
+            }
+            entry = next;
+        }
+        acc.closed = closed;
+        if acc.points.len() >= 3 {
+            out.push(if closed {
+                acc
+            } else {
+                close_open(acc, closure_roundness)
+            });
+        }
+    }
+    out
+}
+
+fn reverse(l: &mut RawLoop) {
+    let n = l.points.len();
+    l.points.reverse();
+    l.corners.reverse();
+    for g in &mut l.gaps {
+        g.after_feature = (2 * n - 2 - g.after_feature) % n;
+    }
+}
+
+/// Nests, orients and splines the loops; outer loops come before holes.
+pub fn assemble(raw: Vec<RawLoop>) -> Vec<Loop2> {
+    let polys: Vec<&[DVec2]> = raw.iter().map(|l| l.points.as_slice()).collect();
+    let depth: Vec<usize> = (0..raw.len())
+        .map(|i| {
+            let probe = raw[i].points[0];
+            (0..raw.len())
+                .filter(|&j| j != i && raw[j].closed && contains(polys[j], probe))
+                .count()
+        })
+        .collect();
+    let mut out: Vec<(usize, Loop2)> = Vec::with_capacity(raw.len());
+    for (mut l, d) in raw.into_iter().zip(depth) {
+        let hole = l.closed && d % 2 == 1;
+        if l.closed {
+            let ccw = signed_area(&l.points) > 0.0;
+            if ccw == hole {
+                reverse(&mut l);
+            }
+        }
+        let spline = fit_spline(&l.points, &l.corners, l.closed);
+        out.push((
+            d,
+            Loop2 {
+                closed: l.closed,
+                hole,
+                feature_points: l.points,
+                spline,
+                gaps: l.gaps,
+                points: l.support,
+            },
+        ));
+    }
+    out.sort_by_key(|(d, _)| *d);
+    out.into_iter().map(|(_, l)| l).collect()
+}
+
+/// The curve through a loop's feature points: for a closed loop the closed
+/// cubic B-spline of [`interpolate_closed`] (centripetal parameters, C0 at
+/// the corners, exact straight segments between consecutive corners); an
+/// open loop, or a closed one the interpolation rejects, gets the exact
+/// degree-1 B-spline of its feature polyline.
+pub fn fit_spline(points: &[DVec2], corners: &[bool], closed: bool) -> BSpline2 {
+    if closed {
+        if let Ok(s) = interpolate_closed(points, corners, Parametrization::Centripetal) {
+            return s;
+        }
+    }
+    polyline_spline(points, closed)
+}
+
+/// The feature polyline as a degree-1 B-spline with chord-length knots
+/// (`len(knots) == len(control_points) + 2`).
+pub fn polyline_spline(points: &[DVec2], closed: bool) -> BSpline2 {
+    let mut ctrl = points.to_vec();
+    if closed && !points.is_empty() {
+        ctrl.push(points[0]);
+    }
+    let mut knots = Vec::with_capacity(ctrl.len() + 2);
+    let mut t = 0.0;
+    knots.push(0.0);
+    knots.push(0.0);
+    for w in ctrl.windows(2) {
+        t += w[0].distance(w[1]).max(1e-12);
+        knots.push(t);
+    }
+    if let Some(&last) = knots.last() {
+        knots.push(last);
+    }
+    if ctrl.len() < 2 {
+        knots.truncate(ctrl.len() + 2);
+    }
+    BSpline2 {
+        degree: 1,
+        knots,
+        control_points: ctrl,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(c: DVec2, h: f64, ccw: bool) -> RawLoop {
+        let mut p = vec![
+            c + DVec2::new(-h, -h),
+            c + DVec2::new(h, -h),
+            c + DVec2::new(h, h),
+            c + DVec2::new(-h, h),
+        ];
+        if !ccw {
+            p.reverse();
+        }
+        RawLoop {
+            points: p,
+            corners: vec![true; 4],
+            closed: true,
+            gaps: vec![],
+            support: 100,
+        }
+    }
+
+    #[test]
+    fn nesting_three_deep() {
+        let raw = vec![
+            square(DVec2::ZERO, 1.0, true),
+            square(DVec2::ZERO, 10.0, false),
+            square(DVec2::ZERO, 5.0, true),
+            square(DVec2::new(30.0, 0.0), 2.0, false),
+        ];
+        let loops = assemble(raw);
+        let holes: Vec<bool> = loops.iter().map(|l| l.hole).collect();
+        // depths 0 (two outers), 1 (the 5-square), 2 (the 1-square island)
+        assert_eq!(holes, vec![false, false, true, false]);
+        for l in &loops {
+            let a = signed_area(&l.feature_points);
+            assert_eq!(a > 0.0, !l.hole, "orientation");
+            let s = &l.spline;
+            assert_eq!(s.knots.len(), s.control_points.len() + s.degree + 1);
+            assert_eq!(s.control_points[0], *s.control_points.last().unwrap());
+        }
+    }
+
+    #[test]
+    fn open_piece_closure() {
+        let half: Vec<DVec2> = (0..=20)
+            .map(|i| {
+                let a = i as f64 / 20.0 * std::f64::consts::PI;
+                DVec2::new(a.cos(), a.sin()) * 10.0
+            })
+            .collect();
+        let l = RawLoop {
+            corners: vec![false; half.len()],
+            points: half,
+            closed: false,
+            gaps: vec![],
+            support: 10,
+        };
+        let c = close_open(l, 0.2);
+        assert!(c.closed);
+        assert_eq!(c.gaps.len(), 1);
+        assert!((c.gaps[0].length - 20.0).abs() < 1e-9);
+        let wall: Vec<DVec2> = (0..=20)
+            .map(|i| DVec2::new(i as f64, 0.01 * (i % 2) as f64))
+            .collect();
+        let l = RawLoop {
+            corners: vec![false; wall.len()],
+            points: wall,
+            closed: false,
+            gaps: vec![],
+            support: 10,
+        };
+        assert!(!close_open(l, 0.2).closed);
+    }
+
+    #[test]
+    fn broken_rectangle_is_chained_back_together() {
+        // a 20 x 10 rectangle wall in 4 pieces, gaps of 2 at each corner,
+        // pieces in random directions
+        let piece = |a: DVec2, b: DVec2| {
+            let pts: Vec<DVec2> = (0..=10).map(|i| a + (b - a) * (i as f64 / 10.0)).collect();
+            RawLoop {
+                corners: vec![false; pts.len()],
+                points: pts,
+                closed: false,
+                gaps: vec![],
+                support: 11,
+            }
+        };
+        let pieces = vec![
+            piece(DVec2::new(1.0, 0.0), DVec2::new(19.0, 0.0)),
+            piece(DVec2::new(9.0, 10.0), DVec2::new(9.0, 10.0).with_x(1.0)).clone(),
+            piece(DVec2::new(20.0, 9.0), DVec2::new(20.0, 1.0)),
+            piece(DVec2::new(0.0, 1.0), DVec2::new(0.0, 9.0)),
+            piece(DVec2::new(19.0, 10.0), DVec2::new(11.0, 10.0)),
+        ];
+        let out = chain_open(pieces, 5.0, 0.2);
+        assert_eq!(out.len(), 1, "{out:?}");
+        let l = &out[0];
+        assert!(l.closed);
+        assert_eq!(l.gaps.len(), 5);
+        assert_eq!(l.support, 55);
+        let a = signed_area(&l.points).abs();
+        assert!((a - 200.0).abs() < 10.0, "{a}");
+        for g in &l.gaps {
+            assert!(g.length < 2.5, "{g:?}");
+        }
+    }
+
+    #[test]
+    fn reversing_keeps_gap_segments() {
+        let mut l = square(DVec2::ZERO, 1.0, false);
+        l.gaps.push(GapSpan {
+            after_feature: 1,
+            length: 2.0,
+        });
+        let (a, b) = (l.points[1], l.points[2]);
+        reverse(&mut l);
+        let g = l.gaps[0].after_feature;
+        let (c, d) = (l.points[g], l.points[(g + 1) % 4]);
+        assert!((c == b && d == a) || (c == a && d == b));
+    }
+}
