@@ -1,21 +1,133 @@
-//! `xsect export`: convert an existing `curves.jsonl`.
+//! `xsect export`: convert an existing `curves.jsonl` through the same
+//! streaming writers as `xsect run` (one record in memory at a time).
 
-use std::path::PathBuf;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
 
 use crate::cli::Outcome;
-use crate::Result;
+use crate::error::Location;
+use crate::output::cad::Curve3;
+use crate::output::{create, CurveSink, OutputFormat, OutputOptions};
+use crate::record::SliceRecord;
+use crate::{Error, Result};
 
 /// Arguments of `xsect export`.
 #[derive(Debug, clap::Args)]
 pub struct ExportArgs {
     /// The `curves.jsonl` of a finished run.
     pub curves: PathBuf,
+    /// Formats to write (comma-separated): dxf, step, iges, svg, html.
+    #[arg(long = "format", short = 'f', value_delimiter = ',', required = true)]
+    pub formats: Vec<OutputFormat>,
+    /// Output directory (default: the directory of the curves file).
+    #[arg(long = "out", short = 'o')]
+    pub out: Option<PathBuf>,
+    /// Length unit of the coordinates: um, mm, cm, m, km, in, ft.
+    #[arg(long, default_value = "mm")]
+    pub units: String,
+    /// DXF: also write each loop's feature points as a 3D polyline (layer FEATURES).
+    #[arg(long)]
+    pub feature_polylines: bool,
 }
 
 /// Runs `xsect export`.
 pub fn main(args: &ExportArgs) -> Result<Outcome> {
-    Err(crate::Error::usage(
-        format!("export is not built yet ({})", args.curves.display()),
-        "development build",
-    ))
+    let dir = match &args.out {
+        Some(d) => d.clone(),
+        None => args
+            .curves
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from(".")),
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        dir
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let options = OutputOptions {
+        units: args.units.clone(),
+        feature_polylines: args.feature_polylines,
+    };
+    let written = export(&args.curves, &dir, &args.formats, &options)?;
+    for (path, slices) in written {
+        eprintln!("xsect export: {} ({slices} slices)", path.display());
+    }
+    Ok(Outcome::Done)
+}
+
+/// Streams every record of `curves` into a writer per format in `dir`.
+/// Returns each writer's main path and the number of slices written.
+pub fn export(
+    curves: &Path,
+    dir: &Path,
+    formats: &[OutputFormat],
+    options: &OutputOptions,
+) -> Result<Vec<(PathBuf, u64)>> {
+    let mut formats = formats.to_vec();
+    formats.dedup();
+    if formats.contains(&OutputFormat::Jsonl) {
+        let target = dir.join(OutputFormat::Jsonl.file_name());
+        let same = match (target.canonicalize(), curves.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        };
+        if same {
+            return Err(Error::usage(
+                format!("export would overwrite its input {}", curves.display()),
+                "choose another --out directory, or leave jsonl out of --format",
+            ));
+        }
+    }
+    let file = std::fs::File::open(curves).map_err(|e| Error::io(curves, e))?;
+    let mut sinks: Vec<Box<dyn CurveSink>> = formats
+        .iter()
+        .map(|f| create(*f, dir, options, None))
+        .collect::<Result<_>>()?;
+    let mut reader = BufReader::with_capacity(1 << 20, file);
+    let mut line = String::new();
+    let mut line_no = 0u64;
+    let mut slices = 0u64;
+    loop {
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .map_err(|e| Error::io(curves, e))?;
+        if n == 0 {
+            break;
+        }
+        line_no += 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let record: SliceRecord = serde_json::from_str(&line).map_err(|e| {
+            Error::bad_input(
+                curves,
+                Some(Location::Line(line_no)),
+                format!("not a curves.jsonl record: {e}"),
+                "the file must be the curves.jsonl written by `xsect run` (one JSON object per line)",
+            )
+        })?;
+        for (li, l) in record.loops.iter().enumerate() {
+            Curve3::from_loop(l).map_err(|e| {
+                Error::bad_input(
+                    curves,
+                    Some(Location::Line(line_no)),
+                    format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
+                    "check the file with ../shared/eval/validate.py; rerun `xsect run` to regenerate it",
+                )
+            })?;
+        }
+        for s in sinks.iter_mut() {
+            s.write_slice(&record, &[])?;
+        }
+        slices += 1;
+    }
+    let mut out = Vec::with_capacity(sinks.len());
+    for mut s in sinks {
+        s.finish()?;
+        out.push((s.path().to_path_buf(), slices));
+    }
+    Ok(out)
 }

@@ -9,9 +9,17 @@
 //! state; the writer truncates its file to the recorded length and continues,
 //! which makes resumed outputs byte-identical to uninterrupted ones.
 
+pub mod cad;
+pub mod dxf;
 pub mod export;
+pub mod html;
+pub mod iges;
 pub mod jsonl;
 pub mod preview;
+pub mod spool;
+pub mod step;
+pub mod svg;
+pub mod units;
 
 use std::path::{Path, PathBuf};
 
@@ -72,6 +80,16 @@ pub trait CurveSink: Send {
 pub enum OutputFormat {
     /// `curves.jsonl`: the native record, one JSON line per slice.
     Jsonl,
+    /// `curves.dxf`: ASCII DXF (AC1015), one SPLINE per loop.
+    Dxf,
+    /// `curves.step`: ISO 10303-21 (AP214), one B_SPLINE_CURVE_WITH_KNOTS per loop.
+    Step,
+    /// `curves.igs`: IGES 5.3, one rational B-spline curve (entity 126) per loop.
+    Iges,
+    /// `svg/`: one SVG drawing per slice.
+    Svg,
+    /// `curves.html`: a self-contained 3D viewer of every curve.
+    Html,
 }
 
 impl OutputFormat {
@@ -79,21 +97,42 @@ impl OutputFormat {
     pub fn file_name(self) -> &'static str {
         match self {
             OutputFormat::Jsonl => "curves.jsonl",
+            OutputFormat::Dxf => "curves.dxf",
+            OutputFormat::Step => "curves.step",
+            OutputFormat::Iges => "curves.igs",
+            OutputFormat::Svg => "svg",
+            OutputFormat::Html => "curves.html",
         }
     }
+
+    /// Every format, in the order of the documentation.
+    pub const ALL: [OutputFormat; 6] = [
+        OutputFormat::Jsonl,
+        OutputFormat::Dxf,
+        OutputFormat::Step,
+        OutputFormat::Iges,
+        OutputFormat::Svg,
+        OutputFormat::Html,
+    ];
 }
 
 /// Options shared by the writers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OutputOptions {
-    /// Length unit name of the input coordinates (e.g. "mm", "m").
+    /// Length unit name of the input coordinates (e.g. "mm", "m"); see
+    /// [`units::LengthUnit`] for the names accepted.
     pub units: String,
+    /// DXF: also write each loop's feature points as a closed 3D polyline
+    /// (layer `FEATURES`).
+    #[serde(default)]
+    pub feature_polylines: bool,
 }
 
 impl Default for OutputOptions {
     fn default() -> Self {
         OutputOptions {
             units: "mm".to_string(),
+            feature_polylines: false,
         }
     }
 }
@@ -107,10 +146,15 @@ pub fn create(
     resume: Option<&SinkState>,
 ) -> Result<Box<dyn CurveSink>> {
     let path: PathBuf = dir.join(format.file_name());
-    let _ = options;
-    match format {
-        OutputFormat::Jsonl => Ok(Box::new(jsonl::JsonlSink::open(&path, resume)?)),
-    }
+    let unit = units::LengthUnit::parse(&options.units)?;
+    Ok(match format {
+        OutputFormat::Jsonl => Box::new(jsonl::JsonlSink::open(&path, resume)?),
+        OutputFormat::Dxf => Box::new(dxf::DxfSink::open(&path, options, resume)?),
+        OutputFormat::Step => Box::new(step::StepSink::open(&path, unit, resume)?),
+        OutputFormat::Iges => Box::new(iges::IgesSink::open(&path, unit, resume)?),
+        OutputFormat::Svg => Box::new(svg::SvgSink::open(&path, unit, resume)?),
+        OutputFormat::Html => Box::new(html::HtmlSink::open(&path, unit, resume)?),
+    })
 }
 
 /// Opens `path` for writing: created fresh, or (with `resume`) truncated to

@@ -1,0 +1,130 @@
+//! Append-only, resumable files, and the writers' resume state.
+//!
+//! DXF and IGES put tables (layers, the directory entries) before the data
+//! they describe, which a streaming writer only knows at the end. Those
+//! writers stream each section into a *spool* file beside the output
+//! (`curves.dxf.part`, …) and assemble the final file from the spools in
+//! `finish` (a sequential copy: memory stays bounded). A spool is truncated to
+//! its checkpoint on resume, exactly like a direct output file.
+
+use std::fs::File;
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+use super::{open_output_file, SinkState};
+use crate::{Error, Result};
+
+/// A file written front to back that can be reopened at a checkpoint.
+pub struct Spool {
+    path: PathBuf,
+    out: BufWriter<File>,
+    bytes: u64,
+}
+
+impl Spool {
+    /// Creates `path`, or reopens it truncated to `resume_bytes`.
+    pub fn open(path: &Path, resume_bytes: Option<u64>) -> Result<Self> {
+        let state = resume_bytes.map(|bytes| SinkState {
+            bytes,
+            state: Vec::new(),
+        });
+        let file = open_output_file(path, state.as_ref())?;
+        Ok(Spool {
+            path: path.to_path_buf(),
+            out: BufWriter::with_capacity(1 << 16, file),
+            bytes: resume_bytes.unwrap_or(0),
+        })
+    }
+
+    /// Appends `s`.
+    pub fn write(&mut self, s: &str) -> Result<()> {
+        self.out
+            .write_all(s.as_bytes())
+            .map_err(|e| Error::io(&self.path, e))?;
+        self.bytes += s.len() as u64;
+        Ok(())
+    }
+
+    /// Bytes written so far (the checkpoint length after [`Spool::flush`]).
+    pub fn len(&self) -> u64 {
+        self.bytes
+    }
+
+    /// True when nothing has been written.
+    pub fn is_empty(&self) -> bool {
+        self.bytes == 0
+    }
+
+    /// Flushes buffered bytes to the file.
+    pub fn flush(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Flushes and syncs the file to disk.
+    pub fn sync(&mut self) -> Result<()> {
+        self.flush()?;
+        self.out
+            .get_ref()
+            .sync_all()
+            .map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Flushes, then copies the whole spool onto `dest` (sequentially, with a
+    /// fixed buffer).
+    pub fn copy_into(&mut self, dest: &mut Spool) -> Result<()> {
+        self.flush()?;
+        let mut f = File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
+        let mut buf = vec![0u8; 1 << 16];
+        loop {
+            let n = f.read(&mut buf).map_err(|e| Error::io(&self.path, e))?;
+            if n == 0 {
+                break;
+            }
+            dest.out
+                .write_all(&buf[..n])
+                .map_err(|e| Error::io(&dest.path, e))?;
+            dest.bytes += n as u64;
+        }
+        Ok(())
+    }
+
+    /// Deletes the spool file (after the final file is assembled).
+    pub fn remove(self) -> Result<()> {
+        let Spool { path, out, .. } = self;
+        drop(out);
+        std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))
+    }
+}
+
+/// Encodes a writer's counters for [`SinkState::state`] (bincode 2).
+pub fn encode_state<T: bincode::Encode>(state: &T) -> Vec<u8> {
+    // Encoding plain integers into a Vec cannot fail.
+    bincode::encode_to_vec(state, bincode::config::standard()).unwrap_or_default()
+}
+
+/// Decodes what [`encode_state`] wrote; a clear resume error otherwise.
+pub fn decode_state<T: bincode::Decode<()>>(bytes: &[u8], path: &Path) -> Result<T> {
+    bincode::decode_from_slice(bytes, bincode::config::standard())
+        .map(|(s, _)| s)
+        .map_err(|e| Error::Resume {
+            what: format!("the checkpoint of {} is unreadable ({e})", path.display()),
+            hint: "rerun with --force to start over".into(),
+        })
+}
+
+/// Writes `tmp` as `path` atomically (rename).
+pub fn rename_into_place(tmp: &Path, path: &Path) -> Result<()> {
+    std::fs::rename(tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// `path` with `suffix` appended to the file name (`curves.dxf` → `curves.dxf.part`).
+pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
+    let mut s = path.as_os_str().to_os_string();
+    s.push(suffix);
+    PathBuf::from(s)
+}
