@@ -1,0 +1,230 @@
+//! Shared fixtures of the output tests: generated scenes with known geometry,
+//! xsect's own evaluation of every loop, and running the Python checkers.
+#![allow(dead_code)]
+
+use std::f64::consts::TAU;
+use std::path::Path;
+use std::process::Command;
+
+use glam::{DVec2, DVec3};
+use serde_json::{json, Value};
+use xsect::geometry::spline::{interpolate_closed, BSpline2, Parametrization};
+use xsect::geometry::{Loop2, SliceOutline};
+use xsect::record::SliceRecord;
+use xsect::slicing::SliceFrame;
+
+/// Parameters per curve at which readers are compared with xsect.
+pub const N_PARAMS: usize = 1000;
+
+fn circle(c: DVec2, r: f64, n: usize, cw: bool) -> Vec<DVec2> {
+    (0..n)
+        .map(|i| {
+            let a = TAU * i as f64 / n as f64;
+            let a = if cw { -a } else { a };
+            c + DVec2::new(a.cos(), a.sin()) * r
+        })
+        .collect()
+}
+
+fn loop2(points: Vec<DVec2>, corners: &[bool], hole: bool) -> Loop2 {
+    let spline = interpolate_closed(&points, corners, Parametrization::Centripetal)
+        .expect("test loop interpolates");
+    Loop2 {
+        closed: true,
+        hole,
+        points: points.len() * 10,
+        feature_points: points,
+        spline,
+        gaps: Vec::new(),
+    }
+}
+
+/// The z-slices of a 100 × 80 × 20 plate with four holes (r = 6, growing a
+/// little with height so every slice differs), offset to `origin`:
+/// the outer rectangle has corners (exact straight edges, multiplicity-3
+/// knots), the holes are periodic C² splines with unclamped knot vectors.
+/// Returns the records and a preview-point set per slice.
+pub fn plate_scene(slices: usize, origin: DVec3) -> Vec<(SliceRecord, Vec<DVec2>)> {
+    let thickness = 20.0 / slices as f64;
+    (0..slices)
+        .map(|i| {
+            let t = origin.z + (i as f64 + 0.5) * thickness;
+            let mut frame = SliceFrame::new(DVec3::Z, t);
+            frame.origin = DVec3::new(origin.x, origin.y, t);
+            let r = 6.0 + 0.05 * i as f64;
+            let rect = vec![
+                DVec2::new(0.0, 0.0),
+                DVec2::new(50.0, 0.0),
+                DVec2::new(100.0, 0.0),
+                DVec2::new(100.0, 80.0),
+                DVec2::new(0.0, 80.0),
+            ];
+            let corners = [true, false, true, true, true];
+            let mut loops = vec![loop2(rect, &corners, false)];
+            for c in [(20.0, 20.0), (80.0, 20.0), (80.0, 60.0), (20.0, 60.0)] {
+                loops.push(loop2(circle(DVec2::from(c), r, 24, true), &[], true));
+            }
+            let outline = SliceOutline {
+                loops,
+                outlier_points: 0,
+                epsilon: 0.5,
+                notes: Vec::new(),
+            };
+            let rec = SliceRecord::from_outline(
+                i as u64,
+                &frame,
+                [t - thickness / 2.0, t + thickness / 2.0],
+                5000,
+                &outline,
+            );
+            // preview points: on the outline
+            let mut pts = Vec::new();
+            for k in 0..400 {
+                let s = k as f64 / 400.0 * 360.0;
+                pts.push(if s < 100.0 {
+                    DVec2::new(s, 0.0)
+                } else if s < 180.0 {
+                    DVec2::new(100.0, s - 100.0)
+                } else if s < 280.0 {
+                    DVec2::new(280.0 - s, 80.0)
+                } else {
+                    DVec2::new(0.0, 360.0 - s)
+                });
+            }
+            for c in [(20.0, 20.0), (80.0, 20.0), (80.0, 60.0), (20.0, 60.0)] {
+                pts.extend(circle(DVec2::from(c), r, 60, false));
+            }
+            (rec, pts)
+        })
+        .collect()
+}
+
+/// Slices of a smooth squashed blob along an oblique axis: periodic
+/// splines with non-uniform (centripetal) knots in tilted planes.
+pub fn oblique_scene(slices: usize) -> Vec<(SliceRecord, Vec<DVec2>)> {
+    let n = DVec3::new(0.3, -0.2, 1.0).normalize();
+    (0..slices)
+        .map(|i| {
+            let t = 5.0 + 3.0 * i as f64;
+            let frame = SliceFrame::new(n, t);
+            let pts: Vec<DVec2> = (0..37)
+                .map(|k| {
+                    let a = TAU * (k as f64 + 0.3 * (k as f64 * 1.7).sin()) / 37.0;
+                    let r = 30.0 + 6.0 * (3.0 * a).sin() + i as f64;
+                    DVec2::new(a.cos() * r * 1.4, a.sin() * r)
+                })
+                .collect();
+            let outline = SliceOutline {
+                loops: vec![loop2(pts.clone(), &[], false)],
+                outlier_points: 0,
+                epsilon: 0.5,
+                notes: Vec::new(),
+            };
+            let rec =
+                SliceRecord::from_outline(i as u64 + 7, &frame, [t - 1.5, t + 1.5], 3000, &outline);
+            (rec, pts)
+        })
+        .collect()
+}
+
+/// xsect's own evaluation of every loop: the record's world control points
+/// taken back to the slice plane, [`BSpline2::eval`] at `N_PARAMS` parameters
+/// spanning the domain (ends included), lifted to world coordinates.
+pub fn expected(records: &[SliceRecord]) -> Value {
+    let mut curves = Vec::new();
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for r in records {
+        let frame = r.plane.frame();
+        for (li, l) in r.loops.iter().enumerate() {
+            let s = BSpline2 {
+                degree: l.degree,
+                knots: l.knots.clone(),
+                control_points: l
+                    .control_points
+                    .iter()
+                    .map(|p| frame.project(DVec3::from_array(*p)))
+                    .collect(),
+            };
+            let (a, b) = s.domain();
+            let params: Vec<f64> = (0..N_PARAMS)
+                .map(|i| a + (b - a) * i as f64 / (N_PARAMS - 1) as f64)
+                .collect();
+            let points: Vec<[f64; 3]> = params
+                .iter()
+                .map(|&t| {
+                    let p = frame.lift(s.eval(t));
+                    lo = lo.min(p);
+                    hi = hi.max(p);
+                    p.to_array()
+                })
+                .collect();
+            curves.push(json!({
+                "slice": r.slice, "loop": li, "hole": l.hole,
+                "domain": [a, b], "params": params, "points": points,
+            }));
+        }
+    }
+    json!({ "model_size": hi.distance(lo), "curves": curves })
+}
+
+/// The Python interpreter of the checks (`$XSECT_PYTHON`, default `python3`).
+pub fn python() -> String {
+    std::env::var("XSECT_PYTHON").unwrap_or_else(|_| "python3".to_string())
+}
+
+/// Ok when `python` imports every module; Err(message) to print when skipping.
+pub fn python_has(modules: &[&str]) -> Result<(), String> {
+    let py = python();
+    let code = format!("import {}", modules.join(", "));
+    match Command::new(&py).args(["-c", &code]).output() {
+        Err(e) => Err(format!("cannot run {py}: {e}")),
+        Ok(o) if !o.status.success() => Err(format!(
+            "{py} cannot import {}: {}",
+            modules.join(", "),
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        )),
+        Ok(_) => Ok(()),
+    }
+}
+
+/// Runs `tests/py/check_cad.py FORMAT FILE EXPECTED` and returns its JSON report.
+pub fn check_cad(format: &str, file: &Path, expected: &Value, dir: &Path) -> Value {
+    let exp = dir.join(format!("expected_{format}.json"));
+    std::fs::write(&exp, expected.to_string()).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_cad.py");
+    let out = Command::new(python())
+        .arg(&script)
+        .arg(format)
+        .arg(file)
+        .arg(&exp)
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "check_cad.py {format} failed:\n{stdout}\n{stderr}"
+    );
+    let last = stdout.lines().last().unwrap_or("");
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("bad report {e}: {stdout}\n{stderr}"))
+}
+
+/// Writes every record through a fresh writer of `format` into `dir`.
+pub fn write_all(
+    format: xsect::output::OutputFormat,
+    dir: &Path,
+    options: &xsect::output::OutputOptions,
+    scene: &[(SliceRecord, Vec<DVec2>)],
+) -> std::path::PathBuf {
+    let mut sink = xsect::output::create(format, dir, options, None).unwrap();
+    for (r, p) in scene {
+        sink.write_slice(r, p).unwrap();
+        sink.checkpoint().unwrap();
+    }
+    sink.finish().unwrap();
+    sink.path().to_path_buf()
+}
