@@ -171,7 +171,7 @@
   window.addEventListener("resize", function () { resize(); redraw(); });
   resize();
   draw();
-  status.textContent = slices.length + " slices, " + nCurves + " curves (" + nHoles + " holes). " +
-    "Drag to rotate, shift/right-drag to pan, wheel to zoom, hover for the slice.";
+  status.textContent = slices.length + " slices, " + nCurves + " curves (" + nHoles + " holes)";
+  status.title = "drag: rotate, shift/right-drag: pan, wheel: zoom, hover: slice, click: select its points";
   document.body.setAttribute("data-xsect", "rendered " + nCurves + " curves");
 })();
