@@ -1,0 +1,170 @@
+//! `xsect preview`: one slab of a cloud rendered to SVG without a run.
+
+use std::f64::consts::TAU;
+use std::path::Path;
+use std::process::Command;
+
+fn xsect() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_xsect"))
+}
+
+/// A 100 × 80 plate (z in [0, 20)) with a hole of radius 6 at (30, 40): the
+/// points on its side walls, written as XYZ text. Returns the z values.
+fn plate_xyz(path: &Path) -> Vec<f64> {
+    let mut text = String::new();
+    let mut zs = Vec::new();
+    for k in 0..200 {
+        let z = 20.0 * (k as f64 + 0.37) / 200.0;
+        for i in 0..90 {
+            let s = 360.0 * i as f64 / 90.0;
+            let (x, y) = if s < 100.0 {
+                (s, 0.0)
+            } else if s < 180.0 {
+                (100.0, s - 100.0)
+            } else if s < 280.0 {
+                (280.0 - s, 80.0)
+            } else {
+                (0.0, 360.0 - s)
+            };
+            text.push_str(&format!("{x} {y} {z}\n"));
+            zs.push(z);
+        }
+        for i in 0..30 {
+            let a = TAU * i as f64 / 30.0;
+            text.push_str(&format!(
+                "{} {} {z}\n",
+                30.0 + 6.0 * a.cos(),
+                40.0 + 6.0 * a.sin()
+            ));
+            zs.push(z);
+        }
+    }
+    std::fs::write(path, text).unwrap();
+    zs
+}
+
+#[test]
+fn preview_renders_the_slab_of_a_generated_plate() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("plate.xyz");
+    let zs = plate_xyz(&input);
+    let out = dir.path().join("slice.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--at", "10", "--thickness", "0.5", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let inside = zs.iter().filter(|&&z| (9.75..10.25).contains(&z)).count();
+    assert!(inside > 0);
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        svg.contains(&format!("t in [9.75, 10.25) mm \u{2014} {inside} points")),
+        "{svg:.300}"
+    );
+    let dots = svg.split("id=\"points\"").nth(1).unwrap();
+    let dots = dots.split("\"/>").next().unwrap().matches('M').count();
+    assert_eq!(
+        dots, inside,
+        "every slab point drawn (fewer than --max-points)"
+    );
+    assert!(
+        err.contains(&format!("{inside} of {} points", zs.len())),
+        "{err}"
+    );
+    // --max-points thins the drawing evenly
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args([
+            "--at",
+            "10",
+            "--thickness",
+            "0.5",
+            "--max-points",
+            "100",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let svg = std::fs::read_to_string(&out).unwrap();
+    let dots = svg.split("id=\"points\"").nth(1).unwrap();
+    let dots = dots.split("\"/>").next().unwrap().matches('M').count();
+    assert!(dots <= 100 && dots >= 50, "{dots}");
+    // default thickness: 1/100 of the extent along the axis
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--at", "50", "--axis", "x", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("thickness 1 "), "{err}");
+}
+
+#[test]
+fn preview_errors_are_clear() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope.las");
+    let o = xsect()
+        .arg("preview")
+        .arg(&missing)
+        .args(["--at", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope.las"));
+    let input = dir.path().join("plate.xyz");
+    plate_xyz(&input);
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--at", "1", "--axis", "sideways"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("sideways"));
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--at", "1", "--thickness", "-2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn preview_reads_a_real_las_file() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/las/laspy/simple.las");
+    if !data.exists() {
+        eprintln!("SKIP real-file preview: {} is absent", data.display());
+        return;
+    }
+    let src = xsect::source::open(&data).unwrap();
+    let b = src.info().bounds.unwrap();
+    let mid = (b.min[2] + b.max[2]) / 2.0;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&data)
+        .args(["--at", &mid.to_string(), "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.contains("<title>xsect slice 0"));
+    assert!(
+        svg.contains("id=\"points\""),
+        "the middle slab of simple.las has points"
+    );
+}
