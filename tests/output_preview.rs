@@ -95,7 +95,7 @@ fn preview_renders_the_slab_of_a_generated_plate() {
     let svg = std::fs::read_to_string(&out).unwrap();
     let dots = svg.split("id=\"points\"").nth(1).unwrap();
     let dots = dots.split("\"/>").next().unwrap().matches('M').count();
-    assert!(dots <= 100 && dots >= 50, "{dots}");
+    assert!((50..=100).contains(&dots), "{dots}");
     // default thickness: 1/100 of the extent along the axis
     let o = xsect()
         .arg("preview")
