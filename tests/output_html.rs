@@ -105,6 +105,32 @@ fn chromium_renders_every_curve_without_console_errors() {
     );
     assert!(dom.contains("12 slices, 60 curves (48 holes)"));
 
+    // interaction, driven by the page's own self-test (synthetic events)
+    let mut url = page.clone().into_os_string();
+    url.push("#selftest");
+    let (dom_t, stderr_t) = run_chromium(
+        &bin,
+        &dir.path().join("profile4"),
+        &["--dump-dom".into()],
+        Path::new(&url),
+    );
+    assert!(console_errors(&stderr_t).is_empty(), "{stderr_t}");
+    let st = dom_t
+        .split("data-selftest=\"")
+        .nth(1)
+        .and_then(|s| s.split('"').next())
+        .unwrap_or_else(|| panic!("no self-test result: {stderr_t}"));
+    eprintln!("self-test: {st}");
+    assert!(
+        st.contains("hover=6;tip=slice 6  t in [50, 51.66667) mm  5 loop(s)"),
+        "{st}"
+    );
+    assert!(
+        st.contains("rotated=true") && st.contains("zoomed=true"),
+        "{st}"
+    );
+    assert!(st.contains("points=6:640"), "{st}");
+
     // negative control: the detectors do catch a failing page
     let broken = dir.path().join("broken.html");
     std::fs::write(

@@ -125,6 +125,29 @@ fn resumed_outputs_are_byte_identical() {
 }
 
 #[test]
+fn writer_state_stays_small_however_many_slices() {
+    // the resume state is counters only: it does not grow with the slices
+    let base = plate_scene(2, DVec3::ZERO);
+    for format in OutputFormat::ALL {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = create(format, dir.path(), &options(), None).unwrap();
+        let mut sizes = Vec::new();
+        for i in 0..1200u64 {
+            let (mut r, p) = base[(i % 2) as usize].clone();
+            r.slice = i;
+            sink.write_slice(&r, if i % 100 == 0 { &p } else { &[] })
+                .unwrap();
+            if i == 1 || i == 1199 {
+                sizes.push(sink.checkpoint().unwrap().state.len());
+            }
+        }
+        sink.finish().unwrap();
+        assert!(sizes[1] <= 64, "{format:?}: state of {} bytes", sizes[1]);
+        assert!(sizes[1] <= sizes[0] + 8, "{format:?}: state grew {sizes:?}");
+    }
+}
+
+#[test]
 fn resuming_from_a_shortened_file_is_refused_clearly() {
     let s = scene();
     let dir = tempfile::tempdir().unwrap();

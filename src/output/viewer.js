@@ -134,16 +134,30 @@
       redraw();
       return;
     }
+    hoverAt(e.clientX, e.clientY, mx, my);
+  });
+  // hover search is throttled to one per animation frame
+  var hoverPending = null;
+  function hoverAt(cx, cy, mx, my) {
+    var first = hoverPending === null;
+    hoverPending = [cx, cy, mx, my];
+    if (first) requestAnimationFrame(function () {
+      var q = hoverPending; hoverPending = null;
+      hoverNow(q[0], q[1], q[2], q[3]);
+    });
+  }
+  function short(x) { return String(+x.toPrecision(7)); }
+  function hoverNow(cx, cy, mx, my) {
     var h = nearest(mx, my);
-    if (h !== hover) { hover = h; redraw(); }
+    if (h !== hover) { hover = h; draw(); }
     if (h >= 0) {
       var s = slices[h];
       tip.style.display = "block";
-      tip.style.left = (e.clientX + 14) + "px"; tip.style.top = (e.clientY + 10) + "px";
-      tip.textContent = "slice " + s.s + "  t in [" + s.r[0] + ", " + s.r[1] + ") " + (window.XU || "") +
+      tip.style.left = (cx + 14) + "px"; tip.style.top = (cy + 10) + "px";
+      tip.textContent = "slice " + s.s + "  t in [" + short(s.r[0]) + ", " + short(s.r[1]) + ") " + (window.XU || "") +
         "  " + s.L.length + " loop(s)";
     } else tip.style.display = "none";
-  });
+  }
   canvas.addEventListener("mouseleave", function () { tip.style.display = "none"; hover = -1; redraw(); });
   canvas.addEventListener("wheel", function (e) {
     e.preventDefault();
@@ -174,4 +188,29 @@
   status.textContent = slices.length + " slices, " + nCurves + " curves (" + nHoles + " holes)";
   status.title = "drag: rotate, shift/right-drag: pan, wheel: zoom, hover: slice, click: select its points";
   document.body.setAttribute("data-xsect", "rendered " + nCurves + " curves");
+
+  // "#selftest": drive hover, rotation, zoom and the points toggle with
+  // synthetic events and report the outcome in the DOM (used by the tests).
+  if (location.hash === "#selftest" && slices.length) {
+    var out = [], si = Math.floor(slices.length / 2), l0 = slices[si].L[0];
+    if (l0) {
+      var rc = canvas.getBoundingClientRect(), q0 = px(l0.smp[0], l0.smp[1], l0.smp[2]);
+      hoverNow(rc.left + q0[0], rc.top + q0[1], q0[0], q0[1]);
+      out.push("hover=" + (hover >= 0 ? slices[hover].s : "none"));
+      out.push("tip=" + tip.textContent);
+    }
+    var y0 = yaw;
+    canvas.dispatchEvent(new MouseEvent("mousedown", { clientX: 100, clientY: 100, bubbles: true }));
+    canvas.dispatchEvent(new MouseEvent("mousemove", { clientX: 160, clientY: 100, bubbles: true }));
+    window.dispatchEvent(new MouseEvent("mouseup", {}));
+    out.push("rotated=" + (yaw !== y0));
+    var z0 = zoom;
+    canvas.dispatchEvent(new WheelEvent("wheel", { deltaY: -100, bubbles: true, cancelable: true }));
+    out.push("zoomed=" + (zoom > z0));
+    var box = document.getElementById("pts");
+    box.checked = true; box.dispatchEvent(new Event("change"));
+    out.push("points=" + (pointsOf >= 0 ? slices[pointsOf].s + ":" + slices[pointsOf].P.length / 2 : "none"));
+    draw();
+    document.body.setAttribute("data-selftest", out.join(";"));
+  }
 })();
