@@ -57,6 +57,20 @@ pub fn main(args: &ExportArgs) -> Result<Outcome> {
     Ok(Outcome::Done)
 }
 
+/// Parses one curves.jsonl line. Records of other tools that follow the
+/// curves.jsonl contract (e.g. the evaluation harness's baseline) may leave
+/// out a loop's `points` (the size of its component), which the writers do
+/// not need: it is read as 0 where missing.
+pub fn parse_record(line: &str) -> serde_json::Result<SliceRecord> {
+    let mut value: serde_json::Value = serde_json::from_str(line)?;
+    if let Some(loops) = value.get_mut("loops").and_then(|l| l.as_array_mut()) {
+        for l in loops.iter_mut().filter_map(|l| l.as_object_mut()) {
+            l.entry("points").or_insert(serde_json::Value::from(0));
+        }
+    }
+    serde_json::from_value(value)
+}
+
 /// Streams every record of `curves` into a writer per format in `dir`.
 /// Returns each writer's main path and the number of slices written.
 pub fn export(
@@ -101,14 +115,15 @@ pub fn export(
         if line.trim().is_empty() {
             continue;
         }
-        let record: SliceRecord = serde_json::from_str(&line).map_err(|e| {
+        let bad = |e: serde_json::Error| {
             Error::bad_input(
                 curves,
                 Some(Location::Line(line_no)),
                 format!("not a curves.jsonl record: {e}"),
-                "the file must be the curves.jsonl written by `xsect run` (one JSON object per line)",
+                "the file must be a curves.jsonl (one JSON object per line), as `xsect run` writes it",
             )
-        })?;
+        };
+        let record = parse_record(&line).map_err(bad)?;
         for (li, l) in record.loops.iter().enumerate() {
             Curve3::from_loop(l).map_err(|e| {
                 Error::bad_input(
