@@ -64,6 +64,7 @@ pub struct DxfSink {
     unit: LengthUnit,
     features: bool,
     buf: String,
+    finished: bool,
 }
 
 impl DxfSink {
@@ -88,6 +89,7 @@ impl DxfSink {
             unit,
             features: options.feature_polylines,
             buf: String::new(),
+            finished: false,
         })
     }
 
@@ -533,8 +535,14 @@ fn tag(buf: &mut String, code: u32, value: &str) {
 }
 
 impl CurveSink for DxfSink {
+    /// The spool (`curves.dxf.part`) while the run goes on, `curves.dxf`
+    /// once finished.
     fn path(&self) -> &Path {
-        &self.path
+        if self.finished {
+            &self.path
+        } else {
+            self.entities.path()
+        }
     }
 
     fn write_slice(&mut self, record: &SliceRecord, _preview_points: &[DVec2]) -> Result<()> {
@@ -566,7 +574,7 @@ impl CurveSink for DxfSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.entities.flush()?;
+        self.entities.sync_data()?;
         Ok(SinkState {
             bytes: self.entities.len(),
             state: encode_state(&self.st),
@@ -597,6 +605,7 @@ impl CurveSink for DxfSink {
         // The spool stays until the final file is in place; removing it is
         // best effort (a leftover `.part` is harmless).
         let _ = std::fs::remove_file(self.entities.path());
+        self.finished = true;
         Ok(())
     }
 }

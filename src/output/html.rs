@@ -171,7 +171,7 @@ impl CurveSink for HtmlSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.out.flush()?;
+        self.out.sync_data()?;
         Ok(SinkState {
             bytes: self.out.len(),
             state: encode_state(&self.st),

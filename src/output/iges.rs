@@ -50,6 +50,7 @@ pub struct IgesSink {
     d: Spool,
     p: Spool,
     st: IgesState,
+    finished: bool,
 }
 
 impl IgesSink {
@@ -72,6 +73,7 @@ impl IgesSink {
             d,
             p,
             st,
+            finished: false,
         })
     }
 
@@ -216,8 +218,14 @@ fn section(lines: &[String], letter: char) -> String {
 }
 
 impl CurveSink for IgesSink {
+    /// The directory-entry spool (`curves.igs.d.part`) while the run goes
+    /// on, `curves.igs` once finished.
     fn path(&self) -> &Path {
-        &self.path
+        if self.finished {
+            &self.path
+        } else {
+            self.d.path()
+        }
     }
 
     fn write_slice(&mut self, record: &SliceRecord, _preview_points: &[DVec2]) -> Result<()> {
@@ -236,8 +244,8 @@ impl CurveSink for IgesSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.d.flush()?;
-        self.p.flush()?;
+        self.d.sync_data()?;
+        self.p.sync_data()?;
         self.st.p_bytes = self.p.len();
         Ok(SinkState {
             bytes: self.d.len(),
@@ -270,6 +278,7 @@ impl CurveSink for IgesSink {
         rename_into_place(&tmp, &self.path)?;
         let _ = std::fs::remove_file(self.d.path());
         let _ = std::fs::remove_file(self.p.path());
+        self.finished = true;
         Ok(())
     }
 }

@@ -60,6 +60,15 @@ impl Spool {
         self.out.flush().map_err(|e| Error::io(&self.path, e))
     }
 
+    /// Flushes and syncs the file's data to disk (what a checkpoint needs).
+    pub fn sync_data(&mut self) -> Result<()> {
+        self.flush()?;
+        self.out
+            .get_ref()
+            .sync_data()
+            .map_err(|e| Error::io(&self.path, e))
+    }
+
     /// Flushes and syncs the file to disk.
     pub fn sync(&mut self) -> Result<()> {
         self.flush()?;

@@ -209,7 +209,7 @@ impl CurveSink for StepSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.out.flush()?;
+        self.out.sync_data()?;
         Ok(SinkState {
             bytes: self.out.len(),
             state: encode_state(&self.st),
