@@ -168,3 +168,40 @@ fn preview_reads_a_real_las_file() {
         "the middle slab of simple.las has points"
     );
 }
+
+#[test]
+fn preview_finds_the_plate_holes_of_a_generated_cloud() {
+    // xsect-gen's plate: 100 x 80 x 20 with four through holes r = 6
+    let dir = tempfile::tempdir().unwrap();
+    let las = dir.path().join("plate.las");
+    let st = Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
+        .args([
+            "cloud",
+            "--shape",
+            "plate_holes",
+            "--points",
+            "200000",
+            "--noise",
+            "0.02",
+            "-q",
+            "-o",
+        ])
+        .arg(&las)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = dir.path().join("slice.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&las)
+        .args(["--at", "10", "--thickness", "0.5", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("5 loops (4 holes)"), "{err}");
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(svg.matches("class=\"hole\"").count(), 4);
+    assert_eq!(svg.matches("class=\"outer\"").count(), 1);
+}

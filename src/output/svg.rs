@@ -154,6 +154,19 @@ pub fn render_slice(
         }
         s.push_str("\"/>\n");
     }
+    for (_, feats, _, _) in &loops {
+        if feats.is_empty() {
+            continue;
+        }
+        let _ = write!(
+            s,
+            r##"<path class="features" fill="none" stroke="#222" stroke-width="2.6" stroke-linecap="round" d=""##
+        );
+        for p in feats {
+            let _ = write!(s, "M{:.2} {:.2}h0", x(*p), y(*p));
+        }
+        s.push_str("\"/>\n");
+    }
     for (i, (chain, _, hole, closed)) in loops.iter().enumerate() {
         let colour = if *hole { HOLE_COLOUR } else { OUTER_COLOUR };
         let dash = if *closed {
@@ -179,19 +192,6 @@ pub fn render_slice(
                 x(c[2]),
                 y(c[2])
             );
-        }
-        s.push_str("\"/>\n");
-    }
-    for (_, feats, _, _) in &loops {
-        if feats.is_empty() {
-            continue;
-        }
-        let _ = write!(
-            s,
-            r##"<path class="features" fill="none" stroke="#000" stroke-width="3.2" stroke-linecap="round" d=""##
-        );
-        for p in feats {
-            let _ = write!(s, "M{:.2} {:.2}h0", x(*p), y(*p));
         }
         s.push_str("\"/>\n");
     }
