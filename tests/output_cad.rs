@@ -43,13 +43,24 @@ fn run_scaled(
         eprintln!("SKIP {kind} reader check: {why}");
         return;
     }
+    let gen = tempfile::tempdir().unwrap();
     for (name, scene) in [
         (
             "plate",
             plate_scene(12, DVec3::new(352_000.0, 5_621_000.0, 40.0)),
         ),
         ("oblique", oblique_scene(4)),
+        (
+            "extracted plate_holes",
+            extracted_scene("plate_holes", &[3.0, 10.0, 17.0], 0.5, gen.path()),
+        ),
+        (
+            "extracted torus",
+            extracted_scene("torus", &[30.0, 48.0, 80.0], 0.5, gen.path()),
+        ),
     ] {
+        let loops: usize = scene.iter().map(|(r, _)| r.loops.len()).sum();
+        assert!(loops >= 3, "{name}: only {loops} loops extracted");
         let dir = tempfile::tempdir().unwrap();
         let path = write_all(format, dir.path(), options, &scene);
         let mut exp = expected(&records(&scene));

@@ -4,7 +4,8 @@
 //!
 //! One streaming pass over the cloud keeps the points of the slab
 //! `[at - thickness/2, at + thickness/2)` along the axis (only those are held
-//! in memory), runs the same feature extraction as `xsect run` on them and
+//! in memory), runs the feature extraction on them (with each point's height
+//! above the mid-plane, so cap faces inside the slab are dropped) and
 //! draws the result with the SVG writer. Without `--thickness`, the slab is
 //! 1/100 of the cloud's extent along the axis (from the header bounds, or
 //! from an extra pass when the file has none).
@@ -14,7 +15,7 @@ use std::path::PathBuf;
 use glam::{DVec2, DVec3};
 
 use crate::cli::Outcome;
-use crate::geometry::{extract_outline, ExtractParams};
+use crate::geometry::{extract_outline_slab, ExtractParams};
 use crate::output::svg::render_slice;
 use crate::output::units::LengthUnit;
 use crate::record::SliceRecord;
@@ -144,6 +145,7 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
     let t1 = args.at + thickness / 2.0;
     let frame = SliceFrame::new(n, args.at);
     let mut pts: Vec<DVec2> = Vec::new();
+    let mut heights: Vec<f64> = Vec::new();
     let mut total = 0u64;
     source.read(1 << 16, &mut |chunk| {
         for p in chunk {
@@ -151,11 +153,12 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
             let t = p.dot(n);
             if t >= t0 && t < t1 {
                 pts.push(frame.project(*p));
+                heights.push(t - args.at);
             }
         }
         Ok(())
     })?;
-    let outline = extract_outline(&pts, &ExtractParams::default());
+    let outline = extract_outline_slab(&pts, &heights, &ExtractParams::default());
     let record = SliceRecord::from_outline(0, &frame, [t0, t1], pts.len() as u64, &outline);
     let step = pts.len().div_ceil(args.max_points.max(1)).max(1);
     let shown: Vec<DVec2> = pts.iter().step_by(step).copied().collect();

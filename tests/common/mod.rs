@@ -228,3 +228,59 @@ pub fn write_all(
     sink.finish().unwrap();
     sink.path().to_path_buf()
 }
+
+/// Slices of a cloud sampled by `xsect-gen` from one of its shapes, run
+/// through xsect's own extraction (`extract_outline_slab`): real curves,
+/// with whatever knots and corners the geometry produces.
+pub fn extracted_scene(
+    shape: &str,
+    ats: &[f64],
+    thickness: f64,
+    dir: &Path,
+) -> Vec<(SliceRecord, Vec<DVec2>)> {
+    let las = dir.join(format!("{shape}.las"));
+    let st = Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
+        .args([
+            "cloud", "--shape", shape, "--points", "300000", "--noise", "0.02", "-q", "-o",
+        ])
+        .arg(&las)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let src = xsect::source::open(&las).unwrap();
+    let mut slabs: Vec<(Vec<DVec2>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); ats.len()];
+    let frames: Vec<SliceFrame> = ats.iter().map(|&t| SliceFrame::new(DVec3::Z, t)).collect();
+    src.read(1 << 16, &mut |chunk| {
+        for p in chunk {
+            for (i, &t) in ats.iter().enumerate() {
+                if p.z >= t - thickness / 2.0 && p.z < t + thickness / 2.0 {
+                    slabs[i].0.push(frames[i].project(*p));
+                    slabs[i].1.push(p.z - t);
+                }
+            }
+        }
+        Ok(())
+    })
+    .unwrap();
+    slabs
+        .into_iter()
+        .enumerate()
+        .map(|(i, (pts, hs))| {
+            let outline = xsect::geometry::extract_outline_slab(&pts, &hs, &Default::default());
+            let t = ats[i];
+            let rec = SliceRecord::from_outline(
+                i as u64,
+                &frames[i],
+                [t - thickness / 2.0, t + thickness / 2.0],
+                pts.len() as u64,
+                &outline,
+            );
+            let shown = pts
+                .iter()
+                .step_by(pts.len().div_ceil(2000).max(1))
+                .copied()
+                .collect();
+            (rec, shown)
+        })
+        .collect()
+}
