@@ -205,3 +205,55 @@ fn preview_finds_the_plate_holes_of_a_generated_cloud() {
     assert_eq!(svg.matches("class=\"hole\"").count(), 4);
     assert_eq!(svg.matches("class=\"outer\"").count(), 1);
 }
+
+#[test]
+fn preview_of_a_run_slice_uses_its_axis_and_range() {
+    use xsect::geometry::SliceOutline;
+    use xsect::record::SliceRecord;
+    use xsect::slicing::SliceFrame;
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("plate.xyz");
+    let zs = plate_xyz(&input);
+    // a run's curves.jsonl: slices of thickness 2 along z
+    let run = dir.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let mut text = String::new();
+    for k in 0..10u64 {
+        let (t0, t1) = (2.0 * k as f64, 2.0 * k as f64 + 2.0);
+        let f = SliceFrame::new(glam::DVec3::Z, (t0 + t1) / 2.0);
+        text.push_str(
+            &SliceRecord::from_outline(k, &f, [t0, t1], 0, &SliceOutline::default()).to_json_line(),
+        );
+    }
+    std::fs::write(run.join("curves.jsonl"), text).unwrap();
+    let out = dir.path().join("s.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--slice", "4", "--run"])
+        .arg(&run)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let inside = zs.iter().filter(|&&z| (8.0..10.0).contains(&z)).count();
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        svg.contains(&format!(
+            "xsect slice 4 \u{2014} t in [8, 10) mm \u{2014} {inside} points"
+        )),
+        "{svg:.300}"
+    );
+    // a slice the run does not have
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--slice", "40", "--run"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("slice 40"));
+}

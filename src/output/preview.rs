@@ -29,8 +29,15 @@ pub struct PreviewArgs {
     /// The point-cloud file.
     pub input: PathBuf,
     /// Height of the slice's mid-plane along the axis (t = p · axis).
-    #[arg(long, allow_hyphen_values = true)]
-    pub at: f64,
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "slice")]
+    pub at: Option<f64>,
+    /// Slice index of a finished run: its axis and range are read from
+    /// `--run OUTDIR`'s curves.jsonl (instead of --at/--thickness/--axis).
+    #[arg(long, requires = "run", conflicts_with_all = ["at", "thickness"])]
+    pub slice: Option<u64>,
+    /// Output directory of the run `--slice` refers to.
+    #[arg(long)]
+    pub run: Option<PathBuf>,
     /// Slab thickness (default: 1/100 of the cloud's extent along the axis).
     #[arg(long)]
     pub thickness: Option<f64>,
@@ -97,15 +104,57 @@ fn extent_along(b: &Bounds, n: DVec3) -> (f64, f64) {
     (lo, hi)
 }
 
+/// The normal and range `[t0, t1)` of slice `k` in a run's curves.jsonl.
+fn slice_of_run(dir: &std::path::Path, k: u64) -> Result<(DVec3, f64, f64)> {
+    use std::io::BufRead;
+    let path = dir.join("curves.jsonl");
+    let file = std::fs::File::open(&path).map_err(|e| Error::io(&path, e))?;
+    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(|e| Error::io(&path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let r = super::export::parse_record(&line).map_err(|e| {
+            Error::bad_input(
+                &path,
+                Some(crate::error::Location::Line(i as u64 + 1)),
+                format!("not a curves.jsonl record: {e}"),
+                "give the output directory of an `xsect run`",
+            )
+        })?;
+        if r.slice == k {
+            return Ok((DVec3::from_array(r.plane.normal), r.range[0], r.range[1]));
+        }
+    }
+    Err(Error::usage(
+        format!("slice {k} is not in {}", path.display()),
+        "choose a slice index the run wrote (see its summary.json)",
+    ))
+}
+
 /// Runs `xsect preview`.
 pub fn main(args: &PreviewArgs) -> Result<Outcome> {
     let unit = LengthUnit::parse(&args.units)?;
-    let n = parse_axis(&args.axis)?;
-    if !args.at.is_finite() {
+    let source = crate::source::open(&args.input)?;
+    let mut run_range = None;
+    let (n, at, given_thickness) = match (args.slice, &args.run, args.at) {
+        (Some(k), Some(dir), _) => {
+            let (n, t0, t1) = slice_of_run(dir, k)?;
+            run_range = Some((t0, t1));
+            (n, (t0 + t1) / 2.0, Some(t1 - t0))
+        }
+        (_, _, Some(at)) => (parse_axis(&args.axis)?, at, args.thickness),
+        _ => {
+            return Err(Error::usage(
+                "give --at T, or --slice K with --run OUTDIR",
+                "e.g. xsect preview scan.las --at 10 --thickness 0.5",
+            ))
+        }
+    };
+    if !at.is_finite() {
         return Err(Error::usage("--at must be a finite number", "e.g. --at 10"));
     }
-    let source = crate::source::open(&args.input)?;
-    let thickness = match args.thickness {
+    let thickness = match given_thickness {
         Some(w) if w.is_finite() && w > 0.0 => w,
         Some(w) => {
             return Err(Error::usage(
@@ -141,9 +190,8 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
             w
         }
     };
-    let t0 = args.at - thickness / 2.0;
-    let t1 = args.at + thickness / 2.0;
-    let frame = SliceFrame::new(n, args.at);
+    let (t0, t1) = run_range.unwrap_or((at - thickness / 2.0, at + thickness / 2.0));
+    let frame = SliceFrame::new(n, at);
     let mut pts: Vec<DVec2> = Vec::new();
     let mut heights: Vec<f64> = Vec::new();
     let mut total = 0u64;
@@ -153,13 +201,19 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
             let t = p.dot(n);
             if t >= t0 && t < t1 {
                 pts.push(frame.project(*p));
-                heights.push(t - args.at);
+                heights.push(t - at);
             }
         }
         Ok(())
     })?;
     let outline = extract_outline_slab(&pts, &heights, &ExtractParams::default());
-    let record = SliceRecord::from_outline(0, &frame, [t0, t1], pts.len() as u64, &outline);
+    let record = SliceRecord::from_outline(
+        args.slice.unwrap_or(0),
+        &frame,
+        [t0, t1],
+        pts.len() as u64,
+        &outline,
+    );
     let step = pts.len().div_ceil(args.max_points.max(1)).max(1);
     let shown: Vec<DVec2> = pts.iter().step_by(step).copied().collect();
     let svg = render_slice(&record, &shown, unit)?;
