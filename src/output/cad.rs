@@ -283,6 +283,21 @@ pub fn knot_multiplicities(knots: &[f64]) -> (Vec<f64>, Vec<usize>) {
     (values, mults)
 }
 
+/// `s` reduced to at most `max` printable ASCII characters (others become
+/// `_`), for names inside STEP and IGES headers.
+pub fn ascii_name(s: &str, max: usize) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_graphic() || c == ' ' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(max)
+        .collect()
+}
+
 /// A real number in the shortest form that reads back to the same `f64`,
 /// always with a decimal point and an upper-case `E` exponent when one is
 /// needed (`1.0`, `-0.25`, `1.5E-7`): valid in DXF, STEP and IGES alike.
@@ -441,6 +456,12 @@ mod tests {
             let back: f64 = s.parse().unwrap();
             assert_eq!(back, x, "{s}");
         }
+    }
+
+    #[test]
+    fn names_are_short_printable_ascii() {
+        assert_eq!(ascii_name("Bogen\u{e4}.igs", 5), "Bogen");
+        assert_eq!(ascii_name("a\u{e4}\tb", 10), "a__b");
     }
 
     #[test]

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
 
-use super::cad::{cad_form, real, Curve3};
+use super::cad::{ascii_name, cad_form, real, Curve3};
 use super::spool::{decode_state, encode_state, rename_into_place, with_suffix, Spool};
 use super::units::LengthUnit;
 use super::{CurveSink, SinkState};
@@ -146,10 +146,11 @@ impl IgesSink {
     }
 
     fn global(&self) -> Vec<String> {
+        // a Hollerith string must fit one 72-column line: short ASCII
         let name = self
             .path
             .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
+            .map(|n| ascii_name(&n.to_string_lossy(), 48))
             .unwrap_or_default();
         let version = format!("xsect {}", env!("CARGO_PKG_VERSION"));
         let (flag, unit_name) = self.unit.iges_flag();

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec2;
 
-use super::cad::{cad_form, knot_multiplicities, real, Curve3};
+use super::cad::{ascii_name, cad_form, knot_multiplicities, real, Curve3};
 use super::spool::{decode_state, encode_state, Spool};
 use super::units::LengthUnit;
 use super::{CurveSink, SinkState};
@@ -58,9 +58,10 @@ impl StepSink {
         };
         let mut out = Spool::open(path, resume.map(|s| s.bytes))?;
         if resume.is_none() {
+            // a STEP string: ASCII, quotes doubled
             let name = path
                 .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
+                .map(|n| ascii_name(&n.to_string_lossy(), 200).replace('\'', "''"))
                 .unwrap_or_default();
             out.write(&preamble(&name, unit))?;
         }
