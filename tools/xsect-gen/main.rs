@@ -23,6 +23,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use glam::DVec3;
 use xsect::{Error, Result};
 
 use crate::sampling::{GenParams, Generator, Order};
@@ -84,7 +85,11 @@ enum Command {
         /// Slice axis.
         #[arg(long, value_enum, default_value = "z")]
         axis: AxisArg,
-        /// Plane position along the axis (model units, before --translate).
+        /// Oblique plane instead of --axis: normal NX,NY,NZ (normalized), the
+        /// pipeline's frame (`SliceFrame::new`).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        normal: Option<Vec<f64>>,
+        /// Plane position along the axis / unit normal (model units, before --translate).
         #[arg(long, allow_hyphen_values = true)]
         at: f64,
         /// Boundary sampling step in model units (straight runs are merged).
@@ -108,31 +113,35 @@ struct CloudArgs {
     #[arg(long, default_value_t = 1)]
     point_format: u8,
     /// LAS/LAZ coordinate scale (all three axes).
-    #[arg(long, default_value_t = 0.0001)]
+    #[arg(long, default_value_t = 0.0001, allow_hyphen_values = true)]
     scale: f64,
     /// Gaussian noise sigma per axis, absolute model units.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     noise: f64,
     /// Fraction of the points that are outliers (uniform in the bbox grown 10 % per side).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     outliers: f64,
     /// Point order.
     #[arg(long, value_enum, default_value = "shuffled")]
     order: Order,
+    /// With an ordered --order: write exactly the same points, in a
+    /// pseudo-random order (compare runs on ordered vs shuffled input).
+    #[arg(long)]
+    permute: bool,
     /// Random seed (same seed and options: byte-identical file).
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Ordered modes: cells are at most this many units across.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     cell: f64,
     /// `tiles` order: tile edge length.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     tile: f64,
     /// `scanlines` order: line spacing along z.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     line: f64,
     /// Translate the cloud, e.g. 500000,4000000,100 (UTM-like coordinates).
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     translate: Option<Vec<f64>>,
     /// PLY encoding.
     #[arg(long, value_enum, default_value = "binary-little-endian")]
@@ -146,9 +155,19 @@ struct CloudArgs {
     /// XYZ: digits after the decimal point.
     #[arg(long, default_value_t = 6)]
     decimals: usize,
+    /// XYZ: separate values with commas instead of spaces.
+    #[arg(long)]
+    xyz_comma: bool,
+    /// XYZ: start with an `x y z` header line.
+    #[arg(long)]
+    xyz_header: bool,
     /// Output file.
     #[arg(short, long)]
     output: PathBuf,
+    /// LAS: write through the `las` crate instead of the built-in writer
+    /// (slower; kept for comparison).
+    #[arg(long, hide = true)]
+    las_crate: bool,
     /// No summary on stderr.
     #[arg(short, long)]
     quiet: bool,
@@ -173,7 +192,7 @@ fn format_from_path(path: &Path) -> Result<OutFormat> {
         Some("las") => Ok(OutFormat::Las),
         Some("laz") => Ok(OutFormat::Laz),
         Some("ply") => Ok(OutFormat::Ply),
-        Some("xyz" | "txt" | "pts") => Ok(OutFormat::Xyz),
+        Some("xyz" | "txt" | "pts" | "csv") => Ok(OutFormat::Xyz),
         _ => Err(Error::usage(
             format!("cannot tell the output format from '{}'", path.display()),
             "name the file .las/.laz/.ply/.xyz or pass --format",
@@ -209,6 +228,12 @@ fn check_args(a: &CloudArgs) -> Result<()> {
             "use 0..10",
         );
     }
+    if a.permute && a.order == Order::Shuffled {
+        return bad(
+            "--permute needs an ordered --order".into(),
+            "use e.g. --order sorted-z --permute (the same points as --order sorted-z, shuffled)",
+        );
+    }
     if a.decimals > 17 {
         return bad(
             format!("--decimals {} is too many", a.decimals),
@@ -216,7 +241,7 @@ fn check_args(a: &CloudArgs) -> Result<()> {
         );
     }
     if let Some(t) = &a.translate {
-        if t.iter().any(|v| !v.is_finite()) {
+        if t.len() != 3 || t.iter().any(|v| !v.is_finite()) {
             return bad(
                 format!("--translate {t:?} is not finite"),
                 "use three numbers, e.g. 500000,4000000,0",
@@ -256,6 +281,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
         tile: a.tile,
         line: a.line,
         translate,
+        permute: a.permute,
     };
     // LAS offset: floor of the outlier box (which holds all points but noise tails)
     let (olo, _) = sampling::outlier_box(&shape);
@@ -275,8 +301,15 @@ fn cloud(a: CloudArgs) -> Result<()> {
         a.seed
     );
     let t0 = Instant::now();
-    let mut gen = Generator::new(shape, params);
+    let mut gen = Generator::new(shape, params)?;
     let mut writer: Box<dyn PointWriter> = match format {
+        OutFormat::Las if a.las_crate => Box::new(writers::laz::LazWriter::create(
+            &a.output,
+            a.point_format,
+            scale,
+            offset,
+            false,
+        )?),
         OutFormat::Las => Box::new(writers::las::LasWriter::create(
             &a.output,
             a.point_format,
@@ -289,6 +322,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
             a.point_format,
             scale,
             offset,
+            true,
         )?),
         OutFormat::Ply => Box::new(writers::ply::PlyWriter::create(
             &a.output,
@@ -298,20 +332,40 @@ fn cloud(a: CloudArgs) -> Result<()> {
             a.points,
             &comment,
         )?),
-        OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(&a.output, a.decimals)?),
+        OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(
+            &a.output,
+            a.decimals,
+            if a.xyz_comma { ',' } else { ' ' },
+            a.xyz_header,
+        )?),
     };
-    let mut chunk = Vec::with_capacity(1 << 16);
-    let mut index = 0u64;
-    loop {
-        chunk.clear();
-        let n = gen.fill(&mut chunk, 1 << 16);
-        if n == 0 {
-            break;
+    let written = (|| {
+        let mut chunk = Vec::with_capacity(1 << 16);
+        let mut index = 0u64;
+        loop {
+            chunk.clear();
+            let n = gen.fill(&mut chunk, 1 << 16);
+            if n == 0 {
+                break;
+            }
+            writer.write(&chunk, index)?;
+            index += n as u64;
         }
-        writer.write(&chunk, index)?;
-        index += n as u64;
-    }
-    let bytes = writer.finish()?;
+        Ok::<_, Error>((index, writer.finish()?))
+    })();
+    let (index, bytes) = match written {
+        Ok(v) => v,
+        Err(e) => {
+            // an incomplete regular file is worse than none (never touch devices)
+            if std::fs::metadata(&a.output)
+                .map(|m| m.is_file())
+                .unwrap_or(false)
+            {
+                let _ = std::fs::remove_file(&a.output);
+            }
+            return Err(e);
+        }
+    };
     let secs = t0.elapsed().as_secs_f64();
     if !a.quiet {
         eprintln!(
@@ -370,6 +424,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Truth {
             shape,
             axis,
+            normal,
             at,
             resolution,
         } => {
@@ -386,12 +441,37 @@ fn run(cli: Cli) -> Result<()> {
                     "use 0.001..5 model units (default 0.05)",
                 ));
             }
-            let axis = match axis {
-                AxisArg::X => 0,
-                AxisArg::Y => 1,
-                AxisArg::Z => 2,
+            let n = match normal {
+                Some(n) => {
+                    let ok = n.len() == 3 && n.iter().all(|v| v.is_finite());
+                    let v = if ok {
+                        DVec3::new(n[0], n[1], n[2])
+                    } else {
+                        DVec3::ZERO
+                    };
+                    if !v.length().is_finite() || v.length() <= 1e-9 {
+                        return Err(Error::usage(
+                            format!("--normal {n:?} is not a direction"),
+                            "give three numbers, not all zero, e.g. --normal 0.3,0,1",
+                        ));
+                    }
+                    v
+                }
+                None => match axis {
+                    AxisArg::X => DVec3::X,
+                    AxisArg::Y => DVec3::Y,
+                    AxisArg::Z => DVec3::Z,
+                },
             };
-            let section = truth::section(kind, axis, at, resolution);
+            let frame = xsect::slicing::SliceFrame::new(n, at);
+            let nodes = truth::grid_nodes(kind, &frame, resolution);
+            if nodes > 4e8 {
+                return Err(Error::usage(
+                    format!("--resolution {resolution} needs a grid of {nodes:.0} nodes"),
+                    "use a coarser --resolution (0.05 samples arcs densely; straight edges are exact anyway)",
+                ));
+            }
+            let section = truth::section(kind, &frame, resolution);
             let mut out = std::io::stdout().lock();
             writeln!(out, "{}", section.to_json(kind))
                 .map_err(|e| Error::io(Path::new("<stdout>"), e))
