@@ -257,3 +257,40 @@ fn preview_of_a_run_slice_uses_its_axis_and_range() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("slice 40"));
 }
+
+#[test]
+fn preview_of_the_bundled_sample_shows_the_plate_and_its_holes() {
+    // the README picture: docs/formats.md gives the command
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sample.las");
+    if !sample.exists() {
+        eprintln!(
+            "SKIP bundled-sample preview: {} is absent",
+            sample.display()
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sample_slice.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&sample)
+        .args([
+            "--at",
+            "10",
+            "--thickness",
+            "1",
+            "--max-points",
+            "2000",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("5 loops (4 holes)"), "{err}");
+    assert!(
+        std::fs::metadata(&out).unwrap().len() < 60_000,
+        "a small picture"
+    );
+}
