@@ -1,2 +1,97 @@
-//! The out-of-core run: histogram pass, binning, spilling, workers, writer, resume.
+//! The out-of-core run behind `xsect run`.
+//!
+//! Stages, one module each, meeting through one narrow type each:
+//!
+//! ```text
+//! PointSource --point chunk (Vec<DVec3>)--> binning (+ spill)
+//!   --FinishedSlice--> workers (SliceProcessor) --SliceResult--> writer --> CurveSink(s)
+//! ```
+//!
+//! * [`stats`] (pass 0, only when needed): bounds, moments for `--axis pca`,
+//!   a sample for the default thickness.
+//! * [`histogram`] (pass 1): how many points each slice receives.
+//! * [`binning`] (pass 2): routes points into per-slice buffers and hands a
+//!   slice to the workers the moment its last point arrives (count-based
+//!   completion); [`spill`] moves partial slices to disk to stay under the
+//!   memory budget ([`memory`]).
+//! * [`workers`]: N threads running a [`SliceProcessor`] per slice; a failure
+//!   (error or panic) becomes a failed record, and the run goes on.
+//! * [`writer`]: a reorder buffer that emits records in slice order to every
+//!   sink and checkpoints them into the [`journal`] for `--resume`.
+//! * [`cache`]: the raw decoded-point file, so LAZ / text inputs are decoded once.
+//! * [`progress`], [`summary`]: what the user sees.
+//!
+//! Every channel between stages is a bounded `crossbeam-channel`.
+
+pub mod binning;
+pub mod cache;
+pub mod histogram;
+pub mod journal;
+pub mod memory;
+pub mod progress;
 pub mod run;
+pub mod spill;
+pub mod stats;
+pub mod summary;
+pub mod workers;
+pub mod writer;
+
+use glam::DVec2;
+
+use crate::geometry::{extract_outline, ExtractParams};
+use crate::record::SliceRecord;
+use crate::slicing::SliceFrame;
+use crate::Result;
+
+/// Points handed from the reader to the binner in one message.
+pub const CHUNK_POINTS: usize = 32 * 1024;
+
+/// A slice whose last point has arrived: the unit of work for the workers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedSlice {
+    /// Slice index along the axis, from 0.
+    pub index: u64,
+    /// The slice's mid-plane frame.
+    pub frame: SliceFrame,
+    /// The slab `[t0, t1)` (the last slab closed).
+    pub range: [f64; 2],
+    /// The slice's points in plane coordinates (`frame.project`), in file order.
+    pub points: Vec<DVec2>,
+}
+
+/// What a worker hands to the writer: the record plus a bounded preview of
+/// the slice's points for the visual sinks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SliceResult {
+    /// The finished record (possibly a failed one).
+    pub record: SliceRecord,
+    /// At most [`workers::PREVIEW_POINTS`] of the slice's points (empty unless a sink wants them).
+    pub preview: Vec<DVec2>,
+}
+
+/// The per-slice work. The real implementation is [`GeometryProcessor`];
+/// tests plug in simpler ones.
+pub trait SliceProcessor: Send + Sync {
+    /// Turns one slice's points into its record.
+    fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord>;
+}
+
+/// The real per-slice work: [`extract_outline`] and [`SliceRecord::from_outline`].
+#[derive(Debug, Clone, Default)]
+pub struct GeometryProcessor {
+    /// Extraction parameters.
+    pub params: ExtractParams,
+}
+
+impl SliceProcessor for GeometryProcessor {
+    fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord> {
+        let outline = extract_outline(&slice.points, &self.params);
+        Ok(SliceRecord::from_outline(
+            slice.index,
+            &slice.frame,
+            slice.range,
+            slice.points.len() as u64,
+            &outline,
+        ))
+    }
+}

@@ -1,24 +1,939 @@
-//! `xsect run`: slice a cloud and write curves.
+//! `xsect run INPUT -o OUTDIR`: the command line and the job that joins the
+//! stages (see the [module overview](super) and `docs/run.md`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
+use crossbeam_channel::bounded;
+use glam::DVec3;
+
+use super::binning::{BinPlan, BinStats, Binner};
+use super::cache::{open_input, RawPointFile, RawPointWriter};
+use super::histogram::Histogram;
+use super::journal::{journal_path, Fingerprint, JobParams, Journal, Plan, Totals, VERSION};
+use super::memory::{default_budget, human_bytes, parse_size, peak_rss, Ledger};
+use super::progress::{Progress, ProgressMode};
+use super::spill::Spill;
+use super::stats::CloudStats;
+use super::summary::Summary;
+use super::workers::{run_worker, WorkerCtx};
+use super::writer::Writer;
+use super::{GeometryProcessor, SliceProcessor, CHUNK_POINTS};
 use crate::cli::Outcome;
-use crate::Result;
+use crate::geometry::ExtractParams;
+use crate::output::{self, OutputFormat, OutputOptions};
+use crate::slicing::{Axis, AxisRange, Tiling};
+use crate::source::{Format, PointSource};
+use crate::{Error, Result};
+
+/// Working memory a worker is charged per point of a slice it holds, on top
+/// of the 16 bytes of the point itself (triangulation, graphs, copies).
+pub const WORKER_BYTES_PER_POINT: u64 = 240;
+/// The default thickness is this many estimated point spacings.
+pub const DEFAULT_SPACINGS_PER_SLICE: f64 = 4.0;
+/// The default thickness never gives more slices than this.
+pub const MAX_DEFAULT_SLICES: f64 = 10_000.0;
+/// Default seconds between checkpoints (`XSECT_CHECKPOINT_MS` overrides, for tests).
+pub const CHECKPOINT_EVERY: Duration = Duration::from_secs(1);
+
+fn parse_memory(s: &str) -> std::result::Result<u64, String> {
+    parse_size(s)
+}
+
+fn parse_thickness(s: &str) -> std::result::Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t > 0.0 && t.is_finite() => Ok(t),
+        _ => Err(format!("'{s}' is not a positive thickness")),
+    }
+}
 
 /// Arguments of `xsect run`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
-    /// The point-cloud file.
+    /// The point-cloud file (LAS, LAZ, PLY, XYZ text).
     pub input: PathBuf,
-    /// Output directory.
+    /// Output directory (created if missing).
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
+    /// Slicing direction: x, y, z, pca (the cloud's longest axis) or a vector NX,NY,NZ.
+    #[arg(long, default_value = "z", allow_hyphen_values = true)]
+    pub axis: Axis,
+    /// Slice thickness in model units [default: 4 × the estimated point spacing].
+    #[arg(long, conflicts_with = "slices", value_parser = parse_thickness)]
+    pub thickness: Option<f64>,
+    /// Number of slices of equal thickness over the range (instead of --thickness).
+    #[arg(long)]
+    pub slices: Option<u64>,
+    /// Adapt the thickness: split slices that tangle features, merge thin or redundant ones.
+    #[arg(long)]
+    pub adaptive: bool,
+    /// Slice only A..B along the axis (points outside are dropped and counted).
+    #[arg(long, allow_hyphen_values = true)]
+    pub range: Option<AxisRange>,
+    /// Worker threads [default: the number of cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Memory budget, e.g. 256MiB, 2G [default: a quarter of RAM].
+    #[arg(long, value_parser = parse_memory)]
+    pub memory: Option<u64>,
+    /// Continue an interrupted run in OUTDIR.
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
+    /// Discard any earlier run in OUTDIR and start over.
+    #[arg(long)]
+    pub force: bool,
+    /// Output formats, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "jsonl")]
+    pub formats: Vec<OutputFormat>,
+    /// Progress display.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: ProgressMode,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
-    Err(crate::Error::usage(
-        format!("run is not built yet ({})", args.input.display()),
-        "development build",
-    ))
+    let progress = Progress::new(args.progress, args.quiet);
+    let job = Job::from_args(args);
+    let report = job.run(&GeometryProcessor::default(), &progress)?;
+    Ok(report.outcome())
+}
+
+/// A fully specified run (the library entry point; the CLI builds one from [`RunArgs`]).
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Input file.
+    pub input: PathBuf,
+    /// Output directory.
+    pub outdir: PathBuf,
+    /// Slicing direction.
+    pub axis: Axis,
+    /// Thickness, if given.
+    pub thickness: Option<f64>,
+    /// Slice count, if given.
+    pub slices: Option<u64>,
+    /// Adaptive thickness.
+    pub adaptive: bool,
+    /// Range along the axis.
+    pub range: Option<AxisRange>,
+    /// Worker threads.
+    pub threads: usize,
+    /// Memory budget in bytes.
+    pub memory: u64,
+    /// Continue an earlier run.
+    pub resume: bool,
+    /// Discard an earlier run.
+    pub force: bool,
+    /// Output formats.
+    pub formats: Vec<OutputFormat>,
+    /// Writer options.
+    pub output: OutputOptions,
+    /// Geometry parameters.
+    pub extract: ExtractParams,
+    /// Time between checkpoints.
+    pub checkpoint_every: Duration,
+    /// Worker memory charged per point in flight.
+    pub worker_bytes_per_point: u64,
+}
+
+/// What a finished job reports.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// The summary (also in `summary.json`).
+    pub summary: Summary,
+    /// Binning statistics of this invocation.
+    pub bin: BinStats,
+}
+
+impl RunReport {
+    /// Done, or finished with failed slices.
+    pub fn outcome(&self) -> Outcome {
+        if self.summary.failed_slices > 0 {
+            Outcome::FailedSlices
+        } else {
+            Outcome::Done
+        }
+    }
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(2, |n| n.get())
+}
+
+/// Timing of one stage, summed over its threads.
+#[derive(Default)]
+struct StageClock(AtomicU64);
+
+impl StageClock {
+    fn add(&self, d: Duration) {
+        self.0.fetch_add(d.as_nanos() as u64, Ordering::Relaxed);
+    }
+    fn secs(&self) -> f64 {
+        self.0.load(Ordering::Relaxed) as f64 * 1e-9
+    }
+}
+
+/// The first real error of any stage, plus the cancel flag the stages poll.
+#[derive(Default)]
+struct Failure {
+    first: Mutex<Option<Error>>,
+    cancel: AtomicBool,
+}
+
+impl Failure {
+    fn set(&self, e: Error) {
+        if let Ok(mut f) = self.first.lock() {
+            if f.is_none() {
+                *f = Some(e);
+            }
+        }
+        self.cancel.store(true, Ordering::SeqCst);
+    }
+    fn take(&self) -> Option<Error> {
+        self.first.lock().ok().and_then(|mut f| f.take())
+    }
+}
+
+fn stopped() -> Error {
+    Error::usage("stopped", "another stage failed")
+}
+
+impl Job {
+    /// A job from the command line, with the documented defaults.
+    pub fn from_args(a: &RunArgs) -> Self {
+        let checkpoint_every = std::env::var("XSECT_CHECKPOINT_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+            .map_or(CHECKPOINT_EVERY, Duration::from_millis);
+        let mut formats = Vec::new();
+        for f in &a.formats {
+            if !formats.contains(f) {
+                formats.push(*f);
+            }
+        }
+        Job {
+            input: a.input.clone(),
+            outdir: a.out.clone(),
+            axis: a.axis,
+            thickness: a.thickness,
+            slices: a.slices,
+            adaptive: a.adaptive,
+            range: a.range,
+            threads: a.threads.unwrap_or_else(cores).max(1),
+            memory: a.memory.unwrap_or_else(default_budget),
+            resume: a.resume,
+            force: a.force,
+            formats,
+            output: OutputOptions::default(),
+            extract: ExtractParams::default(),
+            checkpoint_every,
+            worker_bytes_per_point: WORKER_BYTES_PER_POINT,
+        }
+    }
+
+    /// A job with defaults for everything but input, output and slicing
+    /// (library and test use).
+    pub fn new(input: &Path, outdir: &Path, axis: Axis, thickness: Option<f64>) -> Self {
+        Job {
+            input: input.to_path_buf(),
+            outdir: outdir.to_path_buf(),
+            axis,
+            thickness,
+            slices: None,
+            adaptive: false,
+            range: None,
+            threads: cores(),
+            memory: default_budget(),
+            resume: false,
+            force: false,
+            formats: vec![OutputFormat::Jsonl],
+            output: OutputOptions::default(),
+            extract: ExtractParams::default(),
+            checkpoint_every: CHECKPOINT_EVERY,
+            worker_bytes_per_point: WORKER_BYTES_PER_POINT,
+        }
+    }
+
+    fn params(&self) -> JobParams {
+        JobParams {
+            input: self.input.display().to_string(),
+            axis: self.axis.to_string(),
+            thickness: self.thickness,
+            slices: self.slices,
+            range: self.range.map(|r| [r.lo, r.hi]),
+            adaptive: self.adaptive,
+            formats: self.formats.clone(),
+            extract: serde_json::to_string(&self.extract).unwrap_or_default(),
+            output: serde_json::to_string(&self.output).unwrap_or_default(),
+        }
+    }
+
+    fn state_dir(&self) -> PathBuf {
+        self.outdir.join(".xsect")
+    }
+
+    fn tmp_dir(&self) -> PathBuf {
+        self.state_dir().join("tmp")
+    }
+
+    /// Creates OUTDIR and its state directory, with errors that say what to do.
+    fn prepare_outdir(&self) -> Result<()> {
+        if self.outdir.exists() && !self.outdir.is_dir() {
+            return Err(Error::usage(
+                format!("{} exists and is not a directory", self.outdir.display()),
+                "choose another -o OUTDIR",
+            ));
+        }
+        for d in [&self.outdir, &self.state_dir()] {
+            std::fs::create_dir_all(d).map_err(|e| Error::Io {
+                path: d.to_path_buf(),
+                hint: format!(
+                    "cannot create the output directory ({}); choose a writable -o OUTDIR",
+                    e.kind()
+                ),
+                source: e,
+            })?;
+        }
+        // prove it is writable now rather than after an hour of reading
+        let probe = self.state_dir().join("write-test");
+        std::fs::write(&probe, b"ok")
+            .and_then(|_| std::fs::remove_file(&probe))
+            .map_err(|e| Error::Io {
+                path: self.outdir.clone(),
+                hint: "the output directory is not writable; fix its permissions or choose another -o OUTDIR".into(),
+                source: e,
+            })
+    }
+
+    fn output_paths(&self) -> Vec<PathBuf> {
+        self.formats
+            .iter()
+            .map(|f| self.outdir.join(f.file_name()))
+            .collect()
+    }
+
+    /// Decides between a fresh run and a resumed one; returns the journal to continue.
+    fn open_journal(
+        &self,
+        fp: &Fingerprint,
+        params: &JobParams,
+        progress: &Progress,
+    ) -> Result<Journal> {
+        let jpath = journal_path(&self.outdir);
+        let fresh = Journal {
+            version: VERSION,
+            fingerprint: fp.clone(),
+            params: params.clone(),
+            plan: None,
+            written: 0,
+            sinks: Vec::new(),
+            totals: Totals::default(),
+            finished: false,
+        };
+        if self.force {
+            for p in self.output_paths() {
+                if p.is_dir() {
+                    let _ = std::fs::remove_dir_all(&p);
+                } else if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+                }
+            }
+            let _ = std::fs::remove_file(self.outdir.join("summary.json"));
+            let _ = std::fs::remove_dir_all(self.tmp_dir());
+            fresh.save(&jpath)?;
+            return Ok(fresh);
+        }
+        // an unreadable journal is an error even without --resume: never clobber silently
+        let existing = Journal::load(&jpath)?;
+        match existing {
+            Some(j) if !self.resume => {
+                let total = j.plan.as_ref().map_or(0, |p| p.counts.len());
+                Err(Error::Resume {
+                    what: format!(
+                        "{} already holds {} run of xsect ({} of {} slices written)",
+                        self.outdir.display(),
+                        if j.finished { "a finished" } else { "an unfinished" },
+                        j.written,
+                        total
+                    ),
+                    hint: "add --resume to continue it, or --force to discard it and start over (or choose another -o OUTDIR)".into(),
+                })
+            }
+            Some(j) => {
+                let mut changes = fp.changes(&j.fingerprint);
+                changes.extend(params.changes(&j.params));
+                if !changes.is_empty() {
+                    return Err(Error::Resume {
+                        what: format!(
+                            "cannot resume the run in {}: {}",
+                            self.outdir.display(),
+                            changes.join("; ")
+                        ),
+                        hint: "resume with the same input and parameters, or use --force to start over".into(),
+                    });
+                }
+                Ok(j)
+            }
+            None => {
+                if self.resume {
+                    progress.message(&format!(
+                        "xsect: no checkpoint in {}; starting a new run",
+                        self.outdir.display()
+                    ));
+                }
+                for p in self.output_paths() {
+                    let used = std::fs::metadata(&p)
+                        .map(|m| m.len() > 0 || m.is_dir())
+                        .unwrap_or(false);
+                    if used && !self.resume {
+                        return Err(Error::Resume {
+                            what: format!(
+                                "{} exists but {} holds no xsect journal for it",
+                                p.display(),
+                                self.outdir.display()
+                            ),
+                            hint: "use --force to overwrite it, or choose another -o OUTDIR".into(),
+                        });
+                    }
+                }
+                fresh.save(&jpath)?;
+                Ok(fresh)
+            }
+        }
+    }
+
+    /// Runs the job with `processor` for the per-slice work.
+    pub fn run(&self, processor: &dyn SliceProcessor, progress: &Progress) -> Result<RunReport> {
+        let t_start = Instant::now();
+        if self.formats.is_empty() {
+            return Err(Error::usage(
+                "no output format given",
+                "use --formats jsonl[,…]",
+            ));
+        }
+        let source = open_input(&self.input)?;
+        self.prepare_outdir()?;
+        let fp = Fingerprint::of(&self.input)?;
+        let params = self.params();
+        let mut journal = self.open_journal(&fp, &params, progress)?;
+        let jpath = journal_path(&self.outdir);
+        if journal.finished {
+            progress.message(&format!(
+                "xsect: the run in {} is already finished; nothing to do",
+                self.outdir.display()
+            ));
+            let summary = self.summary(&journal, &BinStats::default(), t_start, Vec::new());
+            return Ok(RunReport {
+                summary,
+                bin: BinStats::default(),
+            });
+        }
+        std::fs::create_dir_all(self.tmp_dir()).map_err(|e| Error::io(&self.tmp_dir(), e))?;
+
+        let mut stages: Vec<(String, f64)> = Vec::new();
+        // the source later passes read: the original, or the decoded cache
+        let mut reread: Option<RawPointFile> = None;
+        let plan = match journal.plan.clone() {
+            Some(p) => p,
+            None => {
+                let p = self.make_plan(source.as_ref(), &mut reread, progress, &mut stages)?;
+                journal.plan = Some(p.clone());
+                journal.save(&jpath)?;
+                p
+            }
+        };
+        let tiling =
+            Tiling::from_parts(plan.edges.clone(), plan.uniform).map_err(|e| Error::Resume {
+                what: format!("the journal's slicing plan is unusable: {e}"),
+                hint: "rerun with --force".into(),
+            })?;
+        let normal = DVec3::from_array(plan.normal);
+        let total_slices = plan.counts.len() as u64;
+        {
+            progress.message(&format!(
+                "xsect: slicing along ({:.6}, {:.6}, {:.6}): {} slices over [{}, {}]; {}",
+                normal.x,
+                normal.y,
+                normal.z,
+                total_slices,
+                tiling.span()[0],
+                tiling.span()[1],
+                plan.thickness_note
+            ));
+        }
+        if journal.written > 0 {
+            progress.message(&format!(
+                "xsect: resuming: {} of {} slices already written",
+                journal.written, total_slices
+            ));
+        }
+
+        let bin_plan = BinPlan {
+            normal,
+            tiling,
+            counts: plan.counts.clone(),
+            clamp: plan.clamp,
+            skip_below: journal.written,
+            budget: self.memory,
+            worker_bytes_per_point: self.worker_bytes_per_point,
+        };
+        let (big, cost) = bin_plan.largest_slice();
+        if cost > self.memory {
+            let th = bin_plan.tiling.range(big);
+            let suggest = (th[1] - th[0]) * self.memory as f64 / cost as f64 * 0.8;
+            return Err(Error::usage(
+                format!(
+                    "slice {big} holds {} points and needs about {} while it is processed, more than --memory {}",
+                    bin_plan.counts[big],
+                    human_bytes(cost),
+                    human_bytes(self.memory)
+                ),
+                format!("use thinner slices (e.g. --thickness {suggest:.4}) or a larger --memory"),
+            ));
+        }
+
+        // sinks: fresh, or reopened at their checkpoints
+        let mut sinks = Vec::new();
+        for (k, f) in self.formats.iter().enumerate() {
+            let state = if journal.sinks.len() == self.formats.len() {
+                Some(&journal.sinks[k])
+            } else {
+                None
+            };
+            sinks.push(output::create(*f, &self.outdir, &self.output, state)?);
+        }
+        let want_preview = sinks.iter().any(|s| s.wants_points());
+        progress.set_slices(total_slices, journal.written);
+
+        let spill = Spill::new(&self.tmp_dir().join("spill"), plan.counts.len())?;
+        let pass_source: &dyn PointSource = match &reread {
+            Some(r) => r,
+            None => source.as_ref(),
+        };
+        let t_pass = Instant::now();
+        let (journal, bin) = self.bin_and_extract(
+            pass_source,
+            bin_plan,
+            spill,
+            processor,
+            sinks,
+            journal,
+            want_preview,
+            progress,
+            &mut stages,
+        )?;
+        stages.push((
+            "pass 2 total (bin + extract + write)".into(),
+            t_pass.elapsed().as_secs_f64(),
+        ));
+        let _ = std::fs::remove_dir_all(self.tmp_dir());
+        progress.clear();
+        let summary = self.summary(&journal, &bin, t_start, stages);
+        summary.write(&self.outdir)?;
+        if !progress.is_quiet() {
+            for l in summary.lines() {
+                eprintln!("{l}");
+            }
+        }
+        Ok(RunReport { summary, bin })
+    }
+
+    fn summary(
+        &self,
+        j: &Journal,
+        bin: &BinStats,
+        t_start: Instant,
+        stages: Vec<(String, f64)>,
+    ) -> Summary {
+        let wall = t_start.elapsed().as_secs_f64();
+        let plan = j.plan.as_ref();
+        Summary {
+            input: self.input.display().to_string(),
+            outdir: self.outdir.display().to_string(),
+            outputs: self
+                .output_paths()
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect(),
+            normal: plan.map_or([0.0; 3], |p| p.normal),
+            thickness: plan.map_or(String::new(), |p| p.thickness_note.clone()),
+            points: j.totals.points,
+            points_outside_range: plan.map_or(0, |p| p.outside),
+            points_nonfinite: plan.map_or(0, |p| p.skipped_nonfinite),
+            slices: plan.map_or(0, |p| p.counts.len() as u64),
+            loops: j.totals.loops,
+            holes: j.totals.holes,
+            outliers_dropped: j.totals.outliers,
+            failed_slices: j.totals.failed,
+            failed_slice_indices: j.totals.failed_slices.clone(),
+            resumed_from_slice: 0,
+            wall_seconds: wall,
+            points_per_second: bin.points as f64 / wall.max(1e-9),
+            stage_seconds: stages,
+            peak_rss_bytes: peak_rss().unwrap_or(0),
+            memory_budget_bytes: self.memory,
+            spilled_bytes: bin.spilled_bytes,
+            threads: self.threads,
+        }
+    }
+
+    /// One read pass over `src`, feeding chunks to `f`, optionally teeing them
+    /// into the decoded-point cache.
+    fn read_pass(
+        &self,
+        src: &dyn PointSource,
+        name: &str,
+        tee: Option<&mut RawPointWriter>,
+        progress: &Progress,
+        f: &mut dyn FnMut(&[DVec3]),
+    ) -> Result<crate::source::ReadStats> {
+        let info = src.info();
+        let bpp = match info.point_count {
+            Some(n) if n > 0 => info.file_size as f64 / n as f64,
+            _ => 0.0,
+        };
+        progress.begin_pass(name, info.point_count, bpp);
+        let mut tee = tee;
+        let st = src.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
+            if let Some(w) = tee.as_deref_mut() {
+                w.write(c)?;
+            }
+            f(c);
+            progress.advance(c.len() as u64);
+            Ok(())
+        })?;
+        progress.end_pass();
+        Ok(st)
+    }
+
+    /// Passes 0 and 1: direction, tiling and per-slice counts.
+    fn make_plan(
+        &self,
+        source: &dyn PointSource,
+        reread: &mut Option<RawPointFile>,
+        progress: &Progress,
+        stages: &mut Vec<(String, f64)>,
+    ) -> Result<Plan> {
+        let info = source.info().clone();
+        let decode_once = matches!(info.format, Format::Laz | Format::Xyz)
+            && !super::cache::is_raw_point_file(&self.input);
+        let cache_path = self.tmp_dir().join("decoded.pts");
+        let mut tee = if decode_once {
+            Some(RawPointWriter::create(&cache_path)?)
+        } else {
+            None
+        };
+        let need_stats = matches!(self.axis, Axis::Pca)
+            || (self.range.is_none() && info.bounds.is_none())
+            || (self.thickness.is_none() && self.slices.is_none());
+        let mut stats: Option<CloudStats> = None;
+        let mut skipped = 0;
+        if need_stats {
+            let t = Instant::now();
+            let mut cs = CloudStats::default();
+            let st = self.read_pass(source, "pass 0 scan", tee.as_mut(), progress, &mut |c| {
+                cs.add(c)
+            })?;
+            skipped = st.skipped_nonfinite;
+            stats = Some(cs);
+            stages.push(("pass 0 scan".into(), t.elapsed().as_secs_f64()));
+            if let Some(w) = tee.take() {
+                w.finish()?;
+                *reread = Some(RawPointFile::open(&cache_path)?);
+            }
+        }
+        let normal = match self.axis.fixed_normal() {
+            Some(n) => n,
+            None => stats
+                .as_ref()
+                .and_then(|s| s.moments.principal_axis())
+                .ok_or_else(|| {
+                    Error::bad_input(
+                        &self.input,
+                        None,
+                        "--axis pca needs at least two distinct points",
+                        "give an explicit --axis",
+                    )
+                })?,
+        };
+        let bounds = stats.as_ref().map(|s| s.bounds).or(info.bounds);
+        let (lo, hi) = match (self.range, bounds) {
+            (Some(r), _) => (r.lo, r.hi),
+            (None, Some(b)) if !b.is_empty() => {
+                let mut lo = f64::INFINITY;
+                let mut hi = f64::NEG_INFINITY;
+                for k in 0..8 {
+                    let c = DVec3::new(
+                        if k & 1 == 0 { b.min[0] } else { b.max[0] },
+                        if k & 2 == 0 { b.min[1] } else { b.max[1] },
+                        if k & 4 == 0 { b.min[2] } else { b.max[2] },
+                    );
+                    let t = c.dot(normal);
+                    lo = lo.min(t);
+                    hi = hi.max(t);
+                }
+                (lo, hi)
+            }
+            _ => {
+                return Err(Error::bad_input(
+                    &self.input,
+                    None,
+                    "the cloud has no points",
+                    "check the file; xsect needs at least a few points to slice",
+                ))
+            }
+        };
+        let usage = |e: String| Error::usage(e, "choose a larger --thickness or fewer --slices");
+        let (tiling, note) = if let Some(t) = self.thickness {
+            (
+                Tiling::uniform(lo, hi, t).map_err(usage)?,
+                format!("thickness {t} (given)"),
+            )
+        } else if let Some(n) = self.slices {
+            let t = Tiling::with_count(lo, hi, n).map_err(usage)?;
+            let th = (hi - lo) / n as f64;
+            (t, format!("thickness {th} ({n} slices given)"))
+        } else {
+            let spacing = stats.as_ref().and_then(|s| s.spacing());
+            let span = (hi - lo).max(f64::MIN_POSITIVE);
+            let (th, why) = match spacing {
+                Some(s) => {
+                    let th = (s * DEFAULT_SPACINGS_PER_SLICE).max(span / MAX_DEFAULT_SLICES);
+                    (th, format!("default: {DEFAULT_SPACINGS_PER_SLICE} × estimated point spacing {s:.4}, at most {MAX_DEFAULT_SLICES} slices"))
+                }
+                None => (
+                    span / 100.0,
+                    "default: 100 slices (spacing unknown)".to_string(),
+                ),
+            };
+            let th = th.max(span * 1e-12).max(f64::MIN_POSITIVE);
+            (
+                Tiling::uniform(lo, hi, th).map_err(usage)?,
+                format!("thickness {th:.6} ({why}; set --thickness or --slices to choose)"),
+            )
+        };
+        // pass 1: the histogram
+        let t = Instant::now();
+        let clamp = self.range.is_none();
+        let mut h = Histogram::new(&tiling, clamp);
+        let st = {
+            let src: &dyn PointSource = match reread.as_ref() {
+                Some(r) => r,
+                None => source,
+            };
+            self.read_pass(src, "pass 1 count", tee.as_mut(), progress, &mut |c| {
+                h.add(&tiling, normal, c)
+            })?
+        };
+        if !need_stats {
+            skipped = st.skipped_nonfinite;
+        }
+        if let Some(w) = tee.take() {
+            w.finish()?;
+            *reread = Some(RawPointFile::open(&cache_path)?);
+        }
+        stages.push(("pass 1 count".into(), t.elapsed().as_secs_f64()));
+        if h.total() == 0 {
+            return Err(Error::bad_input(
+                &self.input,
+                None,
+                if clamp {
+                    "the cloud has no (finite) points".to_string()
+                } else {
+                    format!(
+                        "no points fall inside --range {}",
+                        self.range.map(|r| r.to_string()).unwrap_or_default()
+                    )
+                },
+                "check the file and the --axis / --range",
+            ));
+        }
+        let outside = h.outside;
+        let (tiling, counts) = if clamp {
+            h.finish_clamped(tiling).map_err(usage)?
+        } else {
+            (tiling, h.counts)
+        };
+        let src: &dyn PointSource = match reread.as_ref() {
+            Some(r) => r,
+            None => source,
+        };
+        let (tiling, counts, note) = if self.adaptive {
+            let (t, c, n) =
+                crate::slicing::adaptive::adapt(src, &tiling, &counts, normal, clamp, progress)?;
+            (t, c, format!("{note}; {n}"))
+        } else {
+            (tiling, counts, note)
+        };
+        Ok(Plan {
+            normal: normal.to_array(),
+            edges: tiling.edges().to_vec(),
+            uniform: tiling.uniform_hint(),
+            counts,
+            clamp,
+            outside,
+            skipped_nonfinite: skipped,
+            thickness_note: note,
+        })
+    }
+
+    /// Pass 2: reader → binner → workers → writer, all bounded channels.
+    #[allow(clippy::too_many_arguments)]
+    fn bin_and_extract(
+        &self,
+        source: &dyn PointSource,
+        plan: BinPlan,
+        spill: Spill,
+        processor: &dyn SliceProcessor,
+        sinks: Vec<Box<dyn output::CurveSink>>,
+        journal: Journal,
+        want_preview: bool,
+        progress: &Progress,
+        stages: &mut Vec<(String, f64)>,
+    ) -> Result<(Journal, BinStats)> {
+        let total = plan.counts.len() as u64;
+        let threads = self.threads;
+        let ledger = Ledger::default();
+        let failure = Failure::default();
+        let (read_clock, bin_clock, work_clock, write_clock) = (
+            StageClock::default(),
+            StageClock::default(),
+            StageClock::default(),
+            StageClock::default(),
+        );
+        let (chunk_tx, chunk_rx) = bounded::<Vec<DVec3>>(4);
+        let (recycle_tx, recycle_rx) = bounded::<Vec<DVec3>>(6);
+        let (work_tx, work_rx) = bounded(threads);
+        let (result_tx, result_rx) = bounded(2 * threads);
+        let info = source.info();
+        let bpp = match info.point_count {
+            Some(n) if n > 0 => info.file_size as f64 / n as f64,
+            _ => 0.0,
+        };
+        progress.begin_pass("pass 2 slice", info.point_count, bpp);
+        let jpath = journal_path(&self.outdir);
+        let mut writer = Writer::new(
+            sinks,
+            journal,
+            jpath,
+            total,
+            self.checkpoint_every,
+            progress,
+        );
+        let mut bin_stats = BinStats::default();
+        let ctx = WorkerCtx {
+            processor,
+            ledger: &ledger,
+            bytes_per_point: self.worker_bytes_per_point,
+            want_preview,
+        };
+        std::thread::scope(|s| {
+            // reader
+            let reader = s.spawn(|| {
+                let chunk_tx = chunk_tx;
+                let mut t = Instant::now();
+                let r = source.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
+                    let mut v = recycle_rx.try_recv().unwrap_or_default();
+                    v.clear();
+                    v.extend_from_slice(c);
+                    progress.advance(c.len() as u64);
+                    read_clock.add(t.elapsed());
+                    chunk_tx.send(v).map_err(|_| stopped())?;
+                    t = Instant::now();
+                    Ok(())
+                });
+                if let Err(e) = r {
+                    if !failure.cancel.load(Ordering::SeqCst) {
+                        failure.set(e);
+                    }
+                }
+            });
+            // binner
+            let binner = s.spawn(|| {
+                let work_tx = work_tx;
+                let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
+                for chunk in chunk_rx.iter() {
+                    let t = Instant::now();
+                    let r = b.push(&chunk);
+                    bin_clock.add(t.elapsed());
+                    match r {
+                        Ok(Ok(())) => {}
+                        Ok(Err(_stopped)) => return None,
+                        Err(e) => {
+                            failure.set(e);
+                            return None;
+                        }
+                    }
+                    let _ = recycle_tx.try_send(chunk);
+                }
+                drop(chunk_rx);
+                if failure.cancel.load(Ordering::SeqCst) {
+                    return None;
+                }
+                match b.finish() {
+                    Ok((st, spill)) => {
+                        let _ = spill.remove();
+                        Some(st)
+                    }
+                    Err(e) => {
+                        failure.set(e);
+                        None
+                    }
+                }
+            });
+            // workers
+            let mut hs = Vec::new();
+            for _ in 0..threads {
+                let rx = work_rx.clone();
+                let tx = result_tx.clone();
+                let ctx = &ctx;
+                let clock = &work_clock;
+                hs.push(s.spawn(move || clock.add(run_worker(ctx, rx, tx))));
+            }
+            drop(work_rx);
+            drop(result_tx);
+            // writer, on this thread
+            for r in result_rx.iter() {
+                let t = Instant::now();
+                let res = writer.accept(r);
+                write_clock.add(t.elapsed());
+                if let Err(e) = res {
+                    failure.set(e);
+                    break;
+                }
+            }
+            drop(result_rx);
+            let _ = reader.join();
+            if let Ok(Some(st)) = binner.join() {
+                bin_stats = st;
+            }
+            for h in hs {
+                if h.join().is_err() {
+                    failure.set(Error::usage(
+                        "internal: a worker thread died",
+                        "please report this bug",
+                    ));
+                }
+            }
+        });
+        progress.end_pass();
+        stages.push(("pass 2 read (reader busy)".into(), read_clock.secs()));
+        stages.push(("pass 2 bin (binner busy)".into(), bin_clock.secs()));
+        stages.push((
+            format!("pass 2 extract (workers busy, sum over {threads} threads)"),
+            work_clock.secs(),
+        ));
+        stages.push(("pass 2 write (writer busy)".into(), write_clock.secs()));
+        if let Some(e) = failure.take() {
+            // keep what is written resumable
+            let _ = writer.abandon();
+            return Err(e);
+        }
+        let journal = writer.finish()?;
+        Ok((journal, bin_stats))
+    }
 }

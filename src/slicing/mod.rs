@@ -1,5 +1,12 @@
 //! Slice geometry in 3D: the slicing direction, the slice frames and the slab tiling.
 
+pub mod adaptive;
+pub mod direction;
+pub mod tiling;
+
+pub use direction::{Axis, Moments};
+pub use tiling::{AxisRange, Tiling};
+
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 

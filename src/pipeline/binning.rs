@@ -1,0 +1,385 @@
+//! Pass 2: route points into per-slice buffers and hand each slice to the
+//! workers the moment its last point arrives (count-based completion, using
+//! the counts of [`super::histogram`]).
+//!
+//! Memory: the binner keeps `resident` (bytes of point buffers it holds)
+//! plus the [`Ledger`]'s bytes in flight (slices queued for or inside the
+//! workers, each charged `points × (16 + worker_bytes_per_point)`) under the
+//! budget. When it would go over, it spills the largest buffers to disk
+//! ([`Spill`]) down to half the budget; when a finished slice does not fit
+//! next to the slices in flight, it waits for workers to finish (the reader
+//! waits behind it: back-pressure all the way to the file). Finished slices
+//! are dispatched in index order, so the writer's reorder buffer stays short.
+
+use std::collections::BTreeSet;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use crossbeam_channel::Sender;
+use glam::{DVec2, DVec3};
+
+use super::memory::Ledger;
+use super::spill::Spill;
+use super::FinishedSlice;
+use crate::slicing::{SliceFrame, Tiling};
+use crate::{Error, Result};
+
+/// Bytes of one buffered point (u, v as f64).
+pub const POINT_BYTES: u64 = 16;
+
+/// What the binner needs to know.
+#[derive(Debug, Clone)]
+pub struct BinPlan {
+    /// Unit slicing direction.
+    pub normal: DVec3,
+    /// The slabs.
+    pub tiling: Tiling,
+    /// Points per slab, from the histogram pass.
+    pub counts: Vec<u64>,
+    /// Heights outside the tiling go to the end slabs (whole-cloud tilings).
+    pub clamp: bool,
+    /// Slices below this index are already written (resume): their points are dropped.
+    pub skip_below: u64,
+    /// The memory budget for buffers plus slices in flight, in bytes.
+    pub budget: u64,
+    /// Worker working memory charged per point of a slice in flight.
+    pub worker_bytes_per_point: u64,
+}
+
+impl BinPlan {
+    /// Bytes charged while slice `i` is in flight.
+    pub fn inflight_cost(&self, i: usize) -> u64 {
+        self.counts[i] * (POINT_BYTES + self.worker_bytes_per_point)
+    }
+
+    /// The largest slice, and the memory it needs in flight.
+    pub fn largest_slice(&self) -> (usize, u64) {
+        let i = (0..self.counts.len())
+            .max_by_key(|&i| self.counts[i])
+            .unwrap_or(0);
+        (i, self.inflight_cost(i))
+    }
+}
+
+/// What binning did (reported in the summary).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BinStats {
+    /// Points routed into slices this run.
+    pub points: u64,
+    /// Bytes written to spill files.
+    pub spilled_bytes: u64,
+    /// Buffer writes to spill files.
+    pub spill_writes: u64,
+    /// Largest bytes of point buffers held at once.
+    pub peak_resident: u64,
+    /// Slices handed to the workers.
+    pub dispatched: u64,
+}
+
+/// The binning stage; feed it chunks with [`Binner::push`], then call [`Binner::finish`].
+pub struct Binner<'a> {
+    plan: BinPlan,
+    u: DVec3,
+    v: DVec3,
+    received: Vec<u64>,
+    buffers: Vec<Vec<DVec2>>,
+    resident: u64,
+    spill: Spill,
+    ledger: &'a Ledger,
+    ready: BTreeSet<usize>,
+    tx: Sender<FinishedSlice>,
+    cancel: &'a AtomicBool,
+    stats: BinStats,
+}
+
+/// Returned when the downstream stages stopped (their error is reported by them).
+#[derive(Debug)]
+pub struct Stopped;
+
+impl<'a> Binner<'a> {
+    /// A binner for `plan`, spilling into `spill`, sending finished slices on `tx`.
+    pub fn new(
+        plan: BinPlan,
+        spill: Spill,
+        ledger: &'a Ledger,
+        tx: Sender<FinishedSlice>,
+        cancel: &'a AtomicBool,
+    ) -> Self {
+        let n = plan.counts.len();
+        let frame = SliceFrame::new(plan.normal, 0.0);
+        // slices with no points (or nothing left to receive) are ready at once
+        let ready = (plan.skip_below as usize..n)
+            .filter(|&i| plan.counts[i] == 0)
+            .collect();
+        Binner {
+            u: frame.u,
+            v: frame.v,
+            received: vec![0; n],
+            buffers: (0..n).map(|_| Vec::new()).collect(),
+            resident: 0,
+            spill,
+            ledger,
+            ready,
+            tx,
+            cancel,
+            stats: BinStats::default(),
+            plan,
+        }
+    }
+
+    /// Routes one chunk of points; dispatches slices that completed.
+    pub fn push(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
+        let skip = self.plan.skip_below as usize;
+        for p in chunk {
+            let t = p.dot(self.plan.normal);
+            let i = if self.plan.clamp {
+                self.plan.tiling.slab_of_clamped(t)
+            } else {
+                match self.plan.tiling.slab_of(t) {
+                    Some(i) => i,
+                    None => continue,
+                }
+            };
+            if i < skip {
+                continue;
+            }
+            let want = self.plan.counts[i];
+            let got = self.received[i];
+            if got >= want {
+                return Err(input_changed(i, want, got + 1));
+            }
+            if self.buffers[i].len() == self.buffers[i].capacity() {
+                // grow geometrically but never past what the slice will hold,
+                // and spill first if the growth would break the budget
+                let remaining = (want - got) as usize;
+                let add = self.buffers[i].capacity().max(64).min(remaining);
+                let need = add as u64 * POINT_BYTES;
+                if self.resident + need + self.ledger.inflight() > self.plan.budget {
+                    self.enforce_budget(None, self.plan.budget / 2, need)?;
+                }
+                let buf = &mut self.buffers[i];
+                let add = buf.capacity().max(64).min(remaining);
+                let before = buf.capacity();
+                buf.reserve_exact(add);
+                self.resident += (buf.capacity() - before) as u64 * POINT_BYTES;
+                self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
+            }
+            self.buffers[i].push(DVec2::new(p.dot(self.u), p.dot(self.v)));
+            self.received[i] = got + 1;
+            self.stats.points += 1;
+            if got + 1 == want {
+                self.ready.insert(i);
+            }
+        }
+        self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
+        if let Err(s) = self.dispatch_ready()? {
+            return Ok(Err(s));
+        }
+        self.enforce_budget(None, self.plan.budget / 2, 0)?;
+        Ok(Ok(()))
+    }
+
+    /// Spills buffers (largest first, never `keep`) while resident + in flight
+    /// + `extra` exceeds the budget, until resident + in flight is at most `target`.
+    fn enforce_budget(&mut self, keep: Option<usize>, target: u64, extra: u64) -> Result<()> {
+        if self.resident + self.ledger.inflight() + extra <= self.plan.budget {
+            return Ok(());
+        }
+        let mut order: Vec<usize> = (0..self.buffers.len())
+            .filter(|&i| Some(i) != keep && self.buffers[i].capacity() > 0)
+            .collect();
+        order.sort_by_key(|&i| std::cmp::Reverse(self.buffers[i].capacity()));
+        for i in order {
+            if self.resident + self.ledger.inflight() <= target {
+                break;
+            }
+            let buf = std::mem::take(&mut self.buffers[i]);
+            self.spill.append(i, &buf)?;
+            self.resident -= buf.capacity() as u64 * POINT_BYTES;
+        }
+        self.stats.spilled_bytes = self.spill.bytes_written;
+        self.stats.spill_writes = self.spill.writes;
+        Ok(())
+    }
+
+    /// Sends every ready slice, lowest index first, as memory allows.
+    fn dispatch_ready(&mut self) -> Result<Result<(), Stopped>> {
+        while let Some(&i) = self.ready.first() {
+            let cost = self.plan.inflight_cost(i);
+            let own = self.buffers[i].capacity() as u64 * POINT_BYTES;
+            loop {
+                if self.cancel.load(Ordering::Relaxed) {
+                    return Ok(Err(Stopped));
+                }
+                let others = self.resident - own;
+                let inflight = self.ledger.inflight();
+                if others + inflight + cost <= self.plan.budget || inflight == 0 {
+                    break;
+                }
+                // make room: first spill other buffers, then wait for workers
+                if others > 0 {
+                    self.enforce_budget(Some(i), self.plan.budget.saturating_sub(cost) / 2, cost)?;
+                    continue;
+                }
+                let limit = self.plan.budget.saturating_sub(cost).max(1);
+                self.ledger.wait_below(limit, Duration::from_millis(50));
+            }
+            self.ready.remove(&i);
+            let tail = std::mem::take(&mut self.buffers[i]);
+            self.resident -= tail.capacity() as u64 * POINT_BYTES;
+            let points = self.spill.reload(i, tail, self.plan.counts[i] as usize)?;
+            let frame = SliceFrame::new(self.plan.normal, self.plan.tiling.mid(i));
+            let slice = FinishedSlice {
+                index: i as u64,
+                frame,
+                range: self.plan.tiling.range(i),
+                points,
+            };
+            self.ledger.add(cost);
+            self.stats.dispatched += 1;
+            if self.tx.send(slice).is_err() {
+                self.ledger.release(cost);
+                return Ok(Err(Stopped));
+            }
+        }
+        Ok(Ok(()))
+    }
+
+    /// After the last chunk: checks every slice got all its points, sends
+    /// the rest, and returns the stats (and the spill area, to remove).
+    pub fn finish(mut self) -> Result<(BinStats, Spill)> {
+        let skip = self.plan.skip_below as usize;
+        for i in skip..self.plan.counts.len() {
+            if self.received[i] != self.plan.counts[i] {
+                return Err(input_changed(i, self.plan.counts[i], self.received[i]));
+            }
+        }
+        let _ = self.dispatch_ready()?;
+        self.stats.spilled_bytes = self.spill.bytes_written;
+        self.stats.spill_writes = self.spill.writes;
+        Ok((self.stats, self.spill))
+    }
+}
+
+fn input_changed(slice: usize, want: u64, got: u64) -> Error {
+    Error::Resume {
+        what: format!(
+            "the input changed while it was read: slice {slice} was counted with {want} points in the first pass but receives {got}"
+        ),
+        hint: "make sure nothing writes the input file during the run, then rerun with --force".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crossbeam_channel::bounded;
+
+    fn plan(counts: Vec<u64>, budget: u64) -> BinPlan {
+        let n = counts.len();
+        BinPlan {
+            normal: DVec3::Z,
+            tiling: Tiling::uniform(0.0, n as f64, 1.0).unwrap(),
+            counts,
+            clamp: true,
+            skip_below: 0,
+            budget,
+            worker_bytes_per_point: 0,
+        }
+    }
+
+    /// A shuffled cloud: 20 slices × 500 points, interleaved.
+    fn shuffled() -> Vec<DVec3> {
+        let mut v = Vec::new();
+        for k in 0..500 {
+            for s in 0..20 {
+                v.push(DVec3::new(k as f64, s as f64, s as f64 + 0.5));
+            }
+        }
+        v
+    }
+
+    fn run(points: &[DVec3], budget: u64, skip: u64) -> (Vec<FinishedSlice>, BinStats) {
+        let dir = tempfile::tempdir().unwrap();
+        let mut p = plan(vec![500; 20], budget);
+        p.skip_below = skip;
+        let spill = Spill::new(&dir.path().join("spill"), 20).unwrap();
+        let ledger = Ledger::default();
+        let cancel = AtomicBool::new(false);
+        let (tx, rx) = bounded(1);
+        let mut got = Vec::new();
+        let stats = std::thread::scope(|s| {
+            let h = s.spawn(|| {
+                let mut b = Binner::new(p, spill, &ledger, tx, &cancel);
+                for c in points.chunks(333) {
+                    b.push(c).unwrap().unwrap();
+                }
+                b.finish().unwrap().0
+            });
+            for sl in rx.iter() {
+                ledger.release(sl.points.len() as u64 * 16);
+                got.push(sl);
+            }
+            h.join().unwrap()
+        });
+        (got, stats)
+    }
+
+    #[test]
+    fn every_slice_completes_once_in_file_order() {
+        let pts = shuffled();
+        let (big, s_big) = run(&pts, 1 << 30, 0);
+        assert_eq!(s_big.spilled_bytes, 0);
+        assert_eq!(big.len(), 20);
+        // a tight budget spills but hands over identical slices
+        let (small, s_small) = run(&pts, 60_000, 0);
+        assert!(s_small.spilled_bytes > 0);
+        assert!(s_small.peak_resident <= 60_000, "{s_small:?}");
+        let mut a = big.clone();
+        let mut b = small.clone();
+        a.sort_by_key(|s| s.index);
+        b.sort_by_key(|s| s.index);
+        assert_eq!(a, b);
+        for s in &a {
+            assert_eq!(s.points.len(), 500);
+            // file order preserved: x runs 0..500
+            assert!(s.points.windows(2).all(|w| w[0].x < w[1].x));
+            assert_eq!(s.range, [s.index as f64, s.index as f64 + 1.0]);
+        }
+    }
+
+    #[test]
+    fn ordered_input_completes_slices_early() {
+        let mut pts = shuffled();
+        pts.sort_by(|a, b| a.z.total_cmp(&b.z));
+        let (got, st) = run(&pts, 40_000, 0);
+        assert_eq!(st.spilled_bytes, 0, "ordered input needs no spill");
+        let idx: Vec<u64> = got.iter().map(|s| s.index).collect();
+        assert_eq!(idx, (0..20).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn resume_skips_written_slices() {
+        let (got, st) = run(&shuffled(), 1 << 30, 15);
+        assert_eq!(
+            got.iter().map(|s| s.index).collect::<Vec<_>>(),
+            vec![15, 16, 17, 18, 19]
+        );
+        assert_eq!(st.points, 2500);
+    }
+
+    #[test]
+    fn more_points_than_counted_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let spill = Spill::new(&dir.path().join("s"), 2).unwrap();
+        let ledger = Ledger::default();
+        let cancel = AtomicBool::new(false);
+        let (tx, _rx) = bounded(10);
+        let mut b = Binner::new(plan(vec![1, 1], 1 << 20), spill, &ledger, tx, &cancel);
+        let e = b
+            .push(&[DVec3::new(0.0, 0.0, 0.5), DVec3::new(0.0, 0.0, 0.6)])
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("input changed"), "{e}");
+    }
+}

@@ -1,0 +1,109 @@
+//! Pass 1: how many points each slice receives, and the measured extent
+//! along the axis. The counts drive count-based completion in
+//! [`super::binning`].
+
+use glam::DVec3;
+
+use crate::slicing::Tiling;
+
+/// What the histogram pass counts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Histogram {
+    /// Points per slice.
+    pub counts: Vec<u64>,
+    /// Points outside an explicit `--range` (dropped).
+    pub outside: u64,
+    /// Smallest and largest height seen (`[inf, -inf]` when empty).
+    pub extent: [f64; 2],
+    /// Whether heights outside the tiling were clamped to the end slabs
+    /// (whole-cloud tilings) rather than dropped (explicit `--range`).
+    pub clamp: bool,
+}
+
+impl Histogram {
+    /// An empty histogram over `tiling`.
+    pub fn new(tiling: &Tiling, clamp: bool) -> Self {
+        Histogram {
+            counts: vec![0; tiling.len()],
+            outside: 0,
+            extent: [f64::INFINITY, f64::NEG_INFINITY],
+            clamp,
+        }
+    }
+
+    /// Counts a chunk of points.
+    pub fn add(&mut self, tiling: &Tiling, normal: DVec3, points: &[DVec3]) {
+        for p in points {
+            let t = p.dot(normal);
+            self.extent[0] = self.extent[0].min(t);
+            self.extent[1] = self.extent[1].max(t);
+            let slot = if self.clamp {
+                Some(tiling.slab_of_clamped(t))
+            } else {
+                tiling.slab_of(t)
+            };
+            match slot {
+                Some(i) => self.counts[i] += 1,
+                None => self.outside += 1,
+            }
+        }
+    }
+
+    /// Points counted into slices.
+    pub fn total(&self) -> u64 {
+        self.counts.iter().sum()
+    }
+
+    /// Finishes a whole-cloud tiling: extends the end slabs to the measured
+    /// extent (the clamped points are already counted there) and drops empty
+    /// slabs at both ends (a header's bounds may be looser than the points).
+    pub fn finish_clamped(mut self, mut tiling: Tiling) -> Result<(Tiling, Vec<u64>), String> {
+        if self.total() == 0 {
+            return Ok((tiling, self.counts));
+        }
+        tiling.extend_to(self.extent[0], self.extent[1]);
+        let first = self.counts.iter().position(|&c| c > 0).unwrap_or(0);
+        let last = self.counts.iter().rposition(|&c| c > 0).unwrap_or(0);
+        if first == 0 && last + 1 == self.counts.len() {
+            return Ok((tiling, self.counts));
+        }
+        // the new end slabs still hold the extreme points: they are the first
+        // and last non-empty slabs, and the extension above reached them
+        // only if they were the original ends; extend again to be sure.
+        let mut t = tiling.trim(first, last);
+        t.extend_to(self.extent[0], self.extent[1]);
+        self.counts = self.counts[first..=last].to_vec();
+        Ok((t, self.counts))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_with_boundary_points_and_clamping() {
+        let tiling = Tiling::uniform(0.0, 4.0, 1.0).unwrap();
+        let mut h = Histogram::new(&tiling, true);
+        let pts: Vec<DVec3> = [1.0, 1.0, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5]
+            .iter()
+            .map(|&z| DVec3::new(0.0, 0.0, z))
+            .collect();
+        h.add(&tiling, DVec3::Z, &pts);
+        assert_eq!(h.counts, vec![0, 2, 2, 4]);
+        let (t, c) = h.finish_clamped(tiling).unwrap();
+        // leading empty slab dropped, last slab extended to 4.5
+        assert_eq!(c, vec![2, 2, 4]);
+        assert_eq!(t.edges(), &[1.0, 2.0, 3.0, 4.5]);
+        for p in &pts {
+            let i = t.slab_of(p.z).unwrap();
+            let [a, b] = t.range(i);
+            assert!(a <= p.z && p.z <= b);
+        }
+
+        let mut h = Histogram::new(&Tiling::uniform(0.0, 4.0, 1.0).unwrap(), false);
+        h.add(&Tiling::uniform(0.0, 4.0, 1.0).unwrap(), DVec3::Z, &pts);
+        assert_eq!(h.counts, vec![0, 2, 2, 3]);
+        assert_eq!(h.outside, 1);
+    }
+}

@@ -1,0 +1,173 @@
+//! The memory budget: `--memory SIZE` parsing, the default from
+//! `/proc/meminfo`, the ledger of bytes held by slices in flight, and the
+//! process's peak resident set (`VmHWM`).
+
+use std::sync::{Condvar, Mutex};
+use std::time::Duration;
+
+/// The default budget is this fraction of the machine's RAM (`MemTotal`).
+pub const DEFAULT_RAM_FRACTION: f64 = 0.25;
+/// The default budget is never below this.
+pub const MIN_DEFAULT_BUDGET: u64 = 64 << 20;
+/// Used when `/proc/meminfo` cannot be read.
+pub const FALLBACK_BUDGET: u64 = 1 << 30;
+
+/// Parses a size: a number with an optional unit. `K`, `M`, `G`, `T` with or
+/// without `iB` are binary (`2G` = 2 GiB); `KB`, `MB`, `GB`, `TB` are decimal;
+/// no unit or `B` means bytes. Fractions are allowed (`1.5G`).
+pub fn parse_size(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let bad = || format!("'{s}' is not a size: use e.g. 256MiB, 2G, 500MB or a byte count");
+    let value: f64 = num.parse().map_err(|_| bad())?;
+    let mult: f64 = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1.0,
+        "k" | "kib" => 1024.0,
+        "m" | "mib" => 1024f64.powi(2),
+        "g" | "gib" => 1024f64.powi(3),
+        "t" | "tib" => 1024f64.powi(4),
+        "kb" => 1e3,
+        "mb" => 1e6,
+        "gb" => 1e9,
+        "tb" => 1e12,
+        _ => return Err(bad()),
+    };
+    let bytes = value * mult;
+    if !bytes.is_finite() || !(1.0..=1e18).contains(&bytes) {
+        return Err(bad());
+    }
+    Ok(bytes as u64)
+}
+
+/// Formats a byte count as `12.3 MiB`.
+pub fn human_bytes(b: u64) -> String {
+    let units = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = b as f64;
+    let mut k = 0;
+    while v >= 1024.0 && k + 1 < units.len() {
+        v /= 1024.0;
+        k += 1;
+    }
+    if k == 0 {
+        format!("{b} B")
+    } else {
+        format!("{v:.1} {}", units[k])
+    }
+}
+
+/// Reads a `kB` field (e.g. `MemTotal:`, `VmHWM:`) from a `/proc` file, in bytes.
+fn proc_kb(path: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let kb: u64 = line[key.len()..]
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
+}
+
+/// The default budget: [`DEFAULT_RAM_FRACTION`] of `MemTotal`, at least
+/// [`MIN_DEFAULT_BUDGET`]; [`FALLBACK_BUDGET`] when RAM cannot be read.
+pub fn default_budget() -> u64 {
+    match proc_kb("/proc/meminfo", "MemTotal:") {
+        Some(total) => ((total as f64 * DEFAULT_RAM_FRACTION) as u64).max(MIN_DEFAULT_BUDGET),
+        None => FALLBACK_BUDGET,
+    }
+}
+
+/// Peak resident set size of this process (`VmHWM`), if known.
+pub fn peak_rss() -> Option<u64> {
+    proc_kb("/proc/self/status", "VmHWM:")
+}
+
+/// Current resident set size of this process (`VmRSS`), if known.
+pub fn current_rss() -> Option<u64> {
+    proc_kb("/proc/self/status", "VmRSS:")
+}
+
+/// Bytes held by slices handed to the workers and not yet finished. The
+/// binner adds before sending; a worker subtracts when it is done and wakes
+/// the binner, which may be waiting for room.
+#[derive(Debug, Default)]
+pub struct Ledger {
+    inflight: Mutex<u64>,
+    freed: Condvar,
+}
+
+impl Ledger {
+    /// Bytes in flight now.
+    pub fn inflight(&self) -> u64 {
+        *self.inflight.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Records `bytes` more in flight.
+    pub fn add(&self, bytes: u64) {
+        *self.inflight.lock().unwrap_or_else(|e| e.into_inner()) += bytes;
+    }
+
+    /// Records `bytes` released and wakes a waiting binner.
+    pub fn release(&self, bytes: u64) {
+        let mut g = self.inflight.lock().unwrap_or_else(|e| e.into_inner());
+        *g = g.saturating_sub(bytes);
+        self.freed.notify_all();
+    }
+
+    /// Waits (at most `timeout`) until less than `limit` bytes are in flight;
+    /// returns the amount in flight when it stopped waiting.
+    pub fn wait_below(&self, limit: u64, timeout: Duration) -> u64 {
+        let g = self.inflight.lock().unwrap_or_else(|e| e.into_inner());
+        let (g, _) = self
+            .freed
+            .wait_timeout_while(g, timeout, |v| *v >= limit)
+            .unwrap_or_else(|e| e.into_inner());
+        *g
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes() {
+        assert_eq!(parse_size("256MiB"), Ok(256 << 20));
+        assert_eq!(parse_size("2G"), Ok(2 << 30));
+        assert_eq!(parse_size("2g"), Ok(2 << 30));
+        assert_eq!(parse_size("1.5GiB"), Ok(3 << 29));
+        assert_eq!(parse_size("500MB"), Ok(500_000_000));
+        assert_eq!(parse_size("4096"), Ok(4096));
+        assert_eq!(parse_size(" 16 MiB "), Ok(16 << 20));
+        for bad in ["", "MiB", "12XB", "-1G", "0", "1e400", "nanG"] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+        assert_eq!(human_bytes(3 << 20), "3.0 MiB");
+    }
+
+    #[test]
+    fn proc_values_are_read_on_linux() {
+        if std::path::Path::new("/proc/self/status").exists() {
+            assert!(peak_rss().unwrap() > 0);
+            assert!(current_rss().unwrap() <= peak_rss().unwrap());
+            assert!(default_budget() >= MIN_DEFAULT_BUDGET);
+        }
+    }
+
+    #[test]
+    fn ledger_wakes_waiter() {
+        let l = std::sync::Arc::new(Ledger::default());
+        l.add(100);
+        let l2 = l.clone();
+        let h = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(20));
+            l2.release(60);
+        });
+        let v = l.wait_below(50, Duration::from_secs(5));
+        assert_eq!(v, 40);
+        h.join().unwrap();
+    }
+}

@@ -1,0 +1,157 @@
+//! Spilling partial slices to disk.
+//!
+//! When the points buffered for unfinished slices would push the run over
+//! its memory budget, the binner appends the largest buffers to per-slice
+//! files in a temporary directory inside OUTDIR (`.xsect/spill/`), as raw
+//! records: u and v as little-endian f64 (16 bytes per point). When the
+//! slice's last point arrives, [`Spill::reload`] reads the file back (file
+//! order first, then the resident tail), so a slice's points reach the
+//! worker in file order whether or not it was spilled — outputs do not
+//! depend on the budget.
+
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+use glam::DVec2;
+
+use crate::{Error, Result};
+
+/// Per-slice spill files in one directory.
+#[derive(Debug)]
+pub struct Spill {
+    dir: PathBuf,
+    /// Points on disk per slice.
+    on_disk: Vec<u64>,
+    /// Total bytes written.
+    pub bytes_written: u64,
+    /// Number of buffer writes.
+    pub writes: u64,
+}
+
+const POINT_BYTES: usize = 16;
+
+impl Spill {
+    /// A spill area for `slices` slices in `dir` (created, emptied first).
+    pub fn new(dir: &Path, slices: usize) -> Result<Self> {
+        if dir.exists() {
+            std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        }
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        Ok(Spill {
+            dir: dir.to_path_buf(),
+            on_disk: vec![0; slices],
+            bytes_written: 0,
+            writes: 0,
+        })
+    }
+
+    fn file(&self, slice: usize) -> PathBuf {
+        self.dir.join(format!("slice-{slice:08}.bin"))
+    }
+
+    /// Points of `slice` currently on disk.
+    pub fn on_disk(&self, slice: usize) -> u64 {
+        self.on_disk[slice]
+    }
+
+    /// Appends `points` to `slice`'s file.
+    pub fn append(&mut self, slice: usize, points: &[DVec2]) -> Result<()> {
+        if points.is_empty() {
+            return Ok(());
+        }
+        let path = self.file(slice);
+        let f = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| Error::io(&path, e))?;
+        let mut w = BufWriter::with_capacity(256 * 1024, f);
+        let mut buf = [0u8; POINT_BYTES * 512];
+        for block in points.chunks(512) {
+            for (k, p) in block.iter().enumerate() {
+                buf[k * 16..k * 16 + 8].copy_from_slice(&p.x.to_le_bytes());
+                buf[k * 16 + 8..k * 16 + 16].copy_from_slice(&p.y.to_le_bytes());
+            }
+            w.write_all(&buf[..block.len() * POINT_BYTES])
+                .map_err(|e| Error::io(&path, e))?;
+        }
+        w.flush().map_err(|e| Error::io(&path, e))?;
+        self.on_disk[slice] += points.len() as u64;
+        self.bytes_written += (points.len() * POINT_BYTES) as u64;
+        self.writes += 1;
+        Ok(())
+    }
+
+    /// Reads `slice`'s spilled points back, in the order they were written,
+    /// followed by `tail`, and deletes the file. `capacity` sizes the result
+    /// (the slice's known point count).
+    pub fn reload(
+        &mut self,
+        slice: usize,
+        tail: Vec<DVec2>,
+        capacity: usize,
+    ) -> Result<Vec<DVec2>> {
+        let n = self.on_disk[slice] as usize;
+        if n == 0 {
+            return Ok(tail);
+        }
+        let path = self.file(slice);
+        let mut f = File::open(&path).map_err(|e| Error::io(&path, e))?;
+        let mut out = Vec::with_capacity(capacity.max(n + tail.len()));
+        let mut buf = vec![0u8; POINT_BYTES * 8192];
+        let mut left = n;
+        while left > 0 {
+            let k = left.min(8192);
+            f.read_exact(&mut buf[..k * POINT_BYTES])
+                .map_err(|e| Error::io(&path, e))?;
+            for r in buf[..k * POINT_BYTES].chunks_exact(POINT_BYTES) {
+                let mut a = [0u8; 8];
+                let mut b = [0u8; 8];
+                a.copy_from_slice(&r[..8]);
+                b.copy_from_slice(&r[8..]);
+                out.push(DVec2::new(f64::from_le_bytes(a), f64::from_le_bytes(b)));
+            }
+            left -= k;
+        }
+        drop(f);
+        std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        self.on_disk[slice] = 0;
+        out.extend_from_slice(&tail);
+        Ok(out)
+    }
+
+    /// Removes the spill directory.
+    pub fn remove(self) -> Result<()> {
+        std::fs::remove_dir_all(&self.dir).map_err(|e| Error::io(&self.dir, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn append_reload_keeps_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let sdir = dir.path().join("spill");
+        let mut s = Spill::new(&sdir, 3).unwrap();
+        let a: Vec<DVec2> = (0..1000).map(|i| DVec2::new(i as f64, -1.0)).collect();
+        let b: Vec<DVec2> = (0..20000).map(|i| DVec2::new(0.5, i as f64)).collect();
+        s.append(1, &a).unwrap();
+        s.append(1, &b).unwrap();
+        assert_eq!(s.on_disk(1), 21000);
+        assert_eq!(s.bytes_written, 21000 * 16);
+        let tail = vec![DVec2::new(7.0, 7.0)];
+        let got = s.reload(1, tail.clone(), 21001).unwrap();
+        let mut want = a.clone();
+        want.extend(&b);
+        want.extend(&tail);
+        assert_eq!(got, want);
+        assert_eq!(s.on_disk(1), 0);
+        assert!(std::fs::read_dir(&sdir).unwrap().next().is_none());
+        assert_eq!(s.reload(2, tail.clone(), 1).unwrap(), tail);
+        s.remove().unwrap();
+        assert!(!sdir.exists());
+    }
+}

@@ -1,0 +1,146 @@
+//! The worker threads: one [`SliceProcessor`] call per finished slice.
+//!
+//! A failure on one slice — an error or a panic (caught with
+//! `catch_unwind`) — becomes that slice's [`SliceRecord::failed`] record and
+//! the run goes on; the exit status then says some slices failed.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crossbeam_channel::{Receiver, Sender};
+use glam::DVec2;
+
+use super::memory::Ledger;
+use super::{FinishedSlice, SliceProcessor, SliceResult};
+use crate::record::SliceRecord;
+
+/// At most this many points of a slice travel with its record as a preview
+/// for the visual sinks (an even-stride subsample, deterministic).
+pub const PREVIEW_POINTS: usize = 4096;
+
+/// What one worker needs.
+pub struct WorkerCtx<'a> {
+    /// The per-slice work.
+    pub processor: &'a dyn SliceProcessor,
+    /// Where finished slices' memory is given back.
+    pub ledger: &'a Ledger,
+    /// Bytes per point charged in flight (the binner's figure).
+    pub bytes_per_point: u64,
+    /// Whether any sink draws points.
+    pub want_preview: bool,
+}
+
+/// Processes one slice, turning errors and panics into a failed record.
+pub fn process_one(processor: &dyn SliceProcessor, slice: &FinishedSlice) -> SliceRecord {
+    let fail = |msg: String| {
+        SliceRecord::failed(
+            slice.index,
+            &slice.frame,
+            slice.range,
+            slice.points.len() as u64,
+            msg,
+        )
+    };
+    match catch_unwind(AssertUnwindSafe(|| processor.process(slice))) {
+        Ok(Ok(mut r)) => {
+            r.slice = slice.index;
+            r
+        }
+        Ok(Err(e)) => fail(e.to_string()),
+        Err(panic) => {
+            let msg = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic payload".into());
+            fail(format!(
+                "internal error (panic) while extracting this slice: {msg}"
+            ))
+        }
+    }
+}
+
+/// An even-stride subsample of at most [`PREVIEW_POINTS`] points.
+pub fn preview(points: &[DVec2]) -> Vec<DVec2> {
+    let stride = points.len().div_ceil(PREVIEW_POINTS).max(1);
+    points.iter().step_by(stride).copied().collect()
+}
+
+/// Runs one worker until `rx` is drained or the writer is gone; returns
+/// the time spent processing (not waiting).
+pub fn run_worker(
+    ctx: &WorkerCtx<'_>,
+    rx: Receiver<FinishedSlice>,
+    tx: Sender<SliceResult>,
+) -> std::time::Duration {
+    let mut busy = std::time::Duration::ZERO;
+    for slice in rx.iter() {
+        let t = std::time::Instant::now();
+        let cost = slice.points.len() as u64 * (16 + ctx.bytes_per_point);
+        let record = process_one(ctx.processor, &slice);
+        let preview = if ctx.want_preview {
+            preview(&slice.points)
+        } else {
+            Vec::new()
+        };
+        drop(slice);
+        ctx.ledger.release(cost);
+        busy += t.elapsed();
+        if tx.send(SliceResult { record, preview }).is_err() {
+            break;
+        }
+    }
+    busy
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::slicing::SliceFrame;
+    use crate::{Error, Result};
+    use glam::DVec3;
+
+    struct Picky;
+    impl SliceProcessor for Picky {
+        fn process(&self, s: &FinishedSlice) -> Result<SliceRecord> {
+            match s.index {
+                1 => Err(Error::usage("bad slice", "none")),
+                2 => panic!("boom {}", s.index),
+                _ => Ok(SliceRecord::failed(
+                    99,
+                    &s.frame,
+                    s.range,
+                    s.points.len() as u64,
+                    "ok".into(),
+                )),
+            }
+        }
+    }
+
+    #[test]
+    fn errors_and_panics_become_failed_records() {
+        let mk = |i: u64| FinishedSlice {
+            index: i,
+            frame: SliceFrame::new(DVec3::Z, 0.5),
+            range: [0.0, 1.0],
+            points: vec![DVec2::ZERO; 3],
+        };
+        let r0 = process_one(&Picky, &mk(0));
+        assert_eq!(r0.slice, 0);
+        let r1 = process_one(&Picky, &mk(1));
+        assert!(r1.error.as_deref().unwrap().contains("bad slice"));
+        let r2 = process_one(&Picky, &mk(2));
+        assert!(
+            r2.error.as_deref().unwrap().contains("panic: boom 2")
+                || r2.error.as_deref().unwrap().contains("boom 2")
+        );
+        assert_eq!(r2.points, 3);
+    }
+
+    #[test]
+    fn preview_is_bounded() {
+        let pts: Vec<DVec2> = (0..10_000).map(|i| DVec2::splat(i as f64)).collect();
+        let p = preview(&pts);
+        assert!(p.len() <= PREVIEW_POINTS && p.len() > PREVIEW_POINTS / 2);
+        assert_eq!(preview(&pts[..10]).len(), 10);
+    }
+}

@@ -1,0 +1,140 @@
+//! The writer: a reorder buffer that emits records in slice order, as soon
+//! as they are ready, into every [`CurveSink`], and checkpoints them.
+//!
+//! Records arrive from the workers in completion order; the writer keeps
+//! the ones ahead of the next index in a `BTreeMap` (records only — curves,
+//! kilobytes each — since the binner dispatches slices in index order) and
+//! writes each run of consecutive records. Every `checkpoint_every` it asks
+//! each sink for its checkpoint (which flushes whole records), fsyncs the
+//! files, and then replaces the journal: a reader of `curves.jsonl` mid-run
+//! sees only whole lines, and a crash loses at most the records after the
+//! last checkpoint, which `--resume` recomputes.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use super::journal::Journal;
+use super::progress::Progress;
+use super::SliceResult;
+use crate::output::CurveSink;
+use crate::{Error, Result};
+
+/// The writer stage.
+pub struct Writer<'a> {
+    sinks: Vec<Box<dyn CurveSink>>,
+    journal: Journal,
+    journal_path: PathBuf,
+    pending: BTreeMap<u64, SliceResult>,
+    total: u64,
+    last_checkpoint: Instant,
+    checkpoint_every: Duration,
+    progress: &'a Progress,
+    /// Most records held out of order at once.
+    pub peak_pending: usize,
+}
+
+impl<'a> Writer<'a> {
+    /// A writer continuing `journal` (slices `0..journal.written` are already
+    /// in the sinks) up to `total` slices.
+    pub fn new(
+        sinks: Vec<Box<dyn CurveSink>>,
+        journal: Journal,
+        journal_path: PathBuf,
+        total: u64,
+        checkpoint_every: Duration,
+        progress: &'a Progress,
+    ) -> Self {
+        Writer {
+            sinks,
+            journal,
+            journal_path,
+            pending: BTreeMap::new(),
+            total,
+            last_checkpoint: Instant::now(),
+            checkpoint_every,
+            progress,
+            peak_pending: 0,
+        }
+    }
+
+    /// Slices written so far.
+    pub fn written(&self) -> u64 {
+        self.journal.written
+    }
+
+    /// Takes one result; writes every record that is now in order.
+    pub fn accept(&mut self, r: SliceResult) -> Result<()> {
+        let i = r.record.slice;
+        if i < self.journal.written || i >= self.total {
+            return Err(Error::usage(
+                format!("internal: record for slice {i} outside the pending range"),
+                "this is a bug; please report it",
+            ));
+        }
+        self.pending.insert(i, r);
+        self.peak_pending = self.peak_pending.max(self.pending.len());
+        while let Some(r) = self.pending.remove(&self.journal.written) {
+            for s in self.sinks.iter_mut() {
+                s.write_slice(&r.record, &r.preview)?;
+            }
+            self.journal.totals.add(&r.record);
+            self.journal.written += 1;
+            self.progress
+                .slice_done(r.record.loops.len() as u64, r.record.error.is_some());
+        }
+        if self.last_checkpoint.elapsed() >= self.checkpoint_every {
+            self.checkpoint()?;
+        }
+        Ok(())
+    }
+
+    /// Checkpoints every sink, syncs their files, then replaces the journal.
+    pub fn checkpoint(&mut self) -> Result<()> {
+        let mut states = Vec::with_capacity(self.sinks.len());
+        for s in self.sinks.iter_mut() {
+            states.push(s.checkpoint()?);
+            let p = s.path().to_path_buf();
+            // the journal must never point past bytes that are on disk
+            std::fs::File::open(&p)
+                .and_then(|f| f.sync_data())
+                .map_err(|e| Error::io(&p, e))?;
+        }
+        self.journal.sinks = states;
+        self.journal.save(&self.journal_path)?;
+        self.last_checkpoint = Instant::now();
+        Ok(())
+    }
+
+    /// After the last record: finishes the sinks and marks the journal finished.
+    pub fn finish(mut self) -> Result<Journal> {
+        if self.journal.written != self.total {
+            return Err(Error::usage(
+                format!(
+                    "internal: {} of {} slices written at the end",
+                    self.journal.written, self.total
+                ),
+                "this is a bug; please report it",
+            ));
+        }
+        // checkpoint first: a crash after this point resumes with nothing
+        // left to write but the sinks' trailers
+        self.checkpoint()?;
+        for s in self.sinks.iter_mut() {
+            s.finish()?;
+            let p = s.path().to_path_buf();
+            std::fs::File::open(&p)
+                .and_then(|f| f.sync_data())
+                .map_err(|e| Error::io(&p, e))?;
+        }
+        self.journal.finished = true;
+        self.journal.save(&self.journal_path)?;
+        Ok(self.journal)
+    }
+
+    /// Writes a checkpoint of what is written so far (after an error upstream).
+    pub fn abandon(mut self) -> Result<Journal> {
+        self.checkpoint()?;
+        Ok(self.journal)
+    }
+}
