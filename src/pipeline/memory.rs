@@ -90,6 +90,51 @@ pub fn current_rss() -> Option<u64> {
     proc_kb("/proc/self/status", "VmRSS:")
 }
 
+/// Current anonymous resident memory (`RssAnon`: heap and stacks, not
+/// mapped file pages), if known.
+pub fn current_anon_rss() -> Option<u64> {
+    proc_kb("/proc/self/status", "RssAnon:")
+}
+
+/// Samples [`current_anon_rss`] on a background thread and keeps the peak.
+///
+/// `VmHWM` counts the pages of memory-mapped inputs the readers touched
+/// (clean page cache the kernel reclaims under pressure), so for a mapped
+/// 10 GB LAS it approaches the file size however small the budget. The
+/// anonymous peak is what the budget governs; the summary reports both.
+pub struct AnonPeakSampler {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    handle: Option<std::thread::JoinHandle<u64>>,
+}
+
+impl AnonPeakSampler {
+    /// Starts sampling every `every`.
+    pub fn start(every: Duration) -> Self {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s2 = stop.clone();
+        let handle = std::thread::Builder::new()
+            .name("xsect-rss".into())
+            .spawn(move || {
+                let mut peak = 0;
+                loop {
+                    peak = peak.max(current_anon_rss().unwrap_or(0));
+                    if s2.load(std::sync::atomic::Ordering::Relaxed) {
+                        return peak;
+                    }
+                    std::thread::sleep(every);
+                }
+            })
+            .ok();
+        AnonPeakSampler { stop, handle }
+    }
+
+    /// Stops and returns the peak seen (0 when unknown).
+    pub fn stop(mut self) -> u64 {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.handle.take().and_then(|h| h.join().ok()).unwrap_or(0)
+    }
+}
+
 /// Bytes held by slices handed to the workers and not yet finished. The
 /// binner adds before sending; a worker subtracts when it is done and wakes
 /// the binner, which may be waiting for room.

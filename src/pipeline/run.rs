@@ -13,7 +13,7 @@ use super::binning::{BinPlan, BinStats, Binner};
 use super::cache::{open_input, RawPointFile, RawPointWriter};
 use super::histogram::Histogram;
 use super::journal::{journal_path, Fingerprint, JobParams, Journal, Plan, Totals, VERSION};
-use super::memory::{default_budget, human_bytes, parse_size, peak_rss, Ledger};
+use super::memory::{default_budget, human_bytes, parse_size, peak_rss, AnonPeakSampler, Ledger};
 use super::progress::{Progress, ProgressMode};
 use super::spill::Spill;
 use super::stats::CloudStats;
@@ -31,8 +31,6 @@ use crate::{Error, Result};
 /// Working memory a worker is charged per point of a slice it holds, on top
 /// of the 16 bytes of the point itself (triangulation, graphs, copies).
 pub const WORKER_BYTES_PER_POINT: u64 = 240;
-/// The default thickness is this many estimated point spacings.
-pub const DEFAULT_SPACINGS_PER_SLICE: f64 = 4.0;
 /// The default thickness never gives more slices than this.
 pub const MAX_DEFAULT_SLICES: f64 = 10_000.0;
 /// Default seconds between checkpoints (`XSECT_CHECKPOINT_MS` overrides, for tests).
@@ -409,6 +407,7 @@ impl Job {
     /// Runs the job with `processor` for the per-slice work.
     pub fn run(&self, processor: &dyn SliceProcessor, progress: &Progress) -> Result<RunReport> {
         let t_start = Instant::now();
+        let sampler = AnonPeakSampler::start(Duration::from_millis(10));
         if self.formats.is_empty() {
             return Err(Error::usage(
                 "no output format given",
@@ -426,7 +425,13 @@ impl Job {
                 "xsect: the run in {} is already finished; nothing to do",
                 self.outdir.display()
             ));
-            let summary = self.summary(&journal, &BinStats::default(), t_start, Vec::new());
+            let summary = self.summary(
+                &journal,
+                &BinStats::default(),
+                t_start,
+                Vec::new(),
+                sampler.stop(),
+            );
             return Ok(RunReport {
                 summary,
                 bin: BinStats::default(),
@@ -532,7 +537,7 @@ impl Job {
         ));
         let _ = std::fs::remove_dir_all(self.tmp_dir());
         progress.clear();
-        let summary = self.summary(&journal, &bin, t_start, stages);
+        let summary = self.summary(&journal, &bin, t_start, stages, sampler.stop());
         summary.write(&self.outdir)?;
         if !progress.is_quiet() {
             for l in summary.lines() {
@@ -548,6 +553,7 @@ impl Job {
         bin: &BinStats,
         t_start: Instant,
         stages: Vec<(String, f64)>,
+        peak_anon: u64,
     ) -> Summary {
         let wall = t_start.elapsed().as_secs_f64();
         let plan = j.plan.as_ref();
@@ -575,6 +581,7 @@ impl Job {
             points_per_second: bin.points as f64 / wall.max(1e-9),
             stage_seconds: stages,
             peak_rss_bytes: peak_rss().unwrap_or(0),
+            peak_anon_rss_bytes: peak_anon,
             memory_budget_bytes: self.memory,
             spilled_bytes: bin.spilled_bytes,
             threads: self.threads,
@@ -627,9 +634,11 @@ impl Job {
         } else {
             None
         };
+        let random_access = source.details().random_access;
+        let default_thickness = self.thickness.is_none() && self.slices.is_none();
         let need_stats = matches!(self.axis, Axis::Pca)
             || (self.range.is_none() && info.bounds.is_none())
-            || (self.thickness.is_none() && self.slices.is_none());
+            || (default_thickness && !random_access);
         let mut stats: Option<CloudStats> = None;
         let mut skipped = 0;
         if need_stats {
@@ -698,12 +707,24 @@ impl Job {
             let th = (hi - lo) / n as f64;
             (t, format!("thickness {th} ({n} slices given)"))
         } else {
-            let spacing = stats.as_ref().and_then(|s| s.spacing());
+            // the estimator and factor of `xsect info`'s suggested thickness
+            let sample = match stats.as_ref() {
+                Some(s) => s.sample(),
+                None => source.sample(super::stats::SAMPLE_POINTS, 0x5eed)?,
+            };
+            let est = crate::source::spacing::estimate(&sample);
             let span = (hi - lo).max(f64::MIN_POSITIVE);
-            let (th, why) = match spacing {
-                Some(s) => {
-                    let th = (s * DEFAULT_SPACINGS_PER_SLICE).max(span / MAX_DEFAULT_SLICES);
-                    (th, format!("default: {DEFAULT_SPACINGS_PER_SLICE} × estimated point spacing {s:.4}, at most {MAX_DEFAULT_SLICES} slices"))
+            let (th, why) = match est {
+                Some(e) => {
+                    let th = e.suggested_thickness().max(span / MAX_DEFAULT_SLICES);
+                    (
+                        th,
+                        format!(
+                            "default: {} × estimated point spacing {:.4} as `xsect info` suggests, at most {MAX_DEFAULT_SLICES} slices",
+                            crate::source::spacing::THICKNESS_FACTOR,
+                            e.spacing
+                        ),
+                    )
                 }
                 None => (
                     span / 100.0,

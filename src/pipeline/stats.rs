@@ -1,16 +1,15 @@
 //! Pass 0 (only when needed): bounds, moments for `--axis pca`, and a
-//! bounded random sample from which the point spacing is estimated for the
-//! default thickness.
-
-use std::collections::HashMap;
+//! bounded uniform random sample from which the point spacing is estimated
+//! for the default thickness (by [`crate::source::spacing`], the same
+//! estimator `xsect info` uses).
 
 use glam::DVec3;
 
 use crate::slicing::Moments;
-use crate::source::Bounds;
+use crate::source::{spacing, Bounds, PointSample};
 
-/// Size of the reservoir sample used for the spacing estimate.
-pub const SAMPLE_POINTS: usize = 100_000;
+/// Size of the reservoir sample (what `xsect info` asks sources for).
+pub const SAMPLE_POINTS: usize = 4 * spacing::SAMPLE_POINTS;
 
 /// What pass 0 learns.
 #[derive(Debug, Clone)]
@@ -64,65 +63,12 @@ impl CloudStats {
         }
     }
 
-    /// Estimated point spacing of the cloud, `sqrt(surface area per point)`,
-    /// assuming it samples a surface: the median nearest-neighbour distance
-    /// within the random sample, scaled by `sqrt(sample / count)` (on a
-    /// surface, distances fall with the square root of the density) and
-    /// divided by `sqrt(ln 2 / π) ≈ 0.47`, the median nearest-neighbour
-    /// distance of a random (Poisson) sample of unit density. `None` for
-    /// fewer than 10 points.
-    pub fn spacing(&self) -> Option<f64> {
-        let s = &self.sample;
-        if s.len() < 10 {
-            return None;
+    /// The reservoir sample, for [`crate::source::spacing::estimate`].
+    pub fn sample(&self) -> PointSample {
+        PointSample {
+            points: self.sample.clone(),
+            population: self.count,
         }
-        let mut b = Bounds::empty();
-        s.iter().for_each(|p| b.include(*p));
-        let diag = b.diagonal();
-        if diag.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-            return None;
-        }
-        // cell so that a surface sample puts a few points per cell
-        let cell = (diag / (s.len() as f64).sqrt() * 2.0).max(diag * 1e-9);
-        let key = |p: DVec3| {
-            let q = (p - DVec3::from_array(b.min)) / cell;
-            (q.x as i64, q.y as i64, q.z as i64)
-        };
-        let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
-        for (i, p) in s.iter().enumerate() {
-            grid.entry(key(*p)).or_default().push(i as u32);
-        }
-        let mut nn: Vec<f64> = Vec::with_capacity(s.len());
-        for (i, p) in s.iter().enumerate() {
-            let (cx, cy, cz) = key(*p);
-            let mut best = f64::INFINITY;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        if let Some(v) = grid.get(&(cx + dx, cy + dy, cz + dz)) {
-                            for &j in v {
-                                if j as usize != i {
-                                    let d = p.distance_squared(s[j as usize]);
-                                    if d > 0.0 && d < best {
-                                        best = d;
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            if best.is_finite() {
-                nn.push(best.sqrt());
-            }
-        }
-        if nn.is_empty() {
-            return None;
-        }
-        let mid = nn.len() / 2;
-        let (_, m, _) = nn.select_nth_unstable_by(mid, f64::total_cmp);
-        let poisson_median = (std::f64::consts::LN_2 / std::f64::consts::PI).sqrt();
-        Some(*m * (s.len() as f64 / self.count as f64).sqrt() / poisson_median)
     }
 }
 
@@ -131,29 +77,29 @@ mod tests {
     use super::*;
 
     #[test]
-    fn spacing_of_a_regular_grid_surface() {
-        // a 1000 × 1000 grid of spacing 0.1 on a plane: 1M points, sample 100k
+    fn reservoir_is_uniform_and_bounded() {
         let mut st = CloudStats::default();
-        let mut chunk = Vec::new();
-        for i in 0..1000 {
-            chunk.clear();
-            for j in 0..1000 {
-                chunk.push(DVec3::new(i as f64 * 0.1, j as f64 * 0.1, 5.0));
-            }
-            st.add(&chunk);
+        let pts: Vec<DVec3> = (0..1_000_000)
+            .map(|i| DVec3::new(i as f64, 0.0, 5.0))
+            .collect();
+        for c in pts.chunks(4096) {
+            st.add(c);
         }
-        assert_eq!(st.count, 1_000_000);
-        let s = st.spacing().unwrap();
-        assert!(s > 0.08 && s < 0.12, "spacing {s}");
-        assert_eq!(st.bounds.max, [99.9, 99.9, 5.0]);
+        let s = st.sample();
+        assert_eq!(s.population, 1_000_000);
+        assert_eq!(s.points.len(), SAMPLE_POINTS);
+        // uniform: the mean index of the sample is near the middle
+        let mean = s.points.iter().map(|p| p.x).sum::<f64>() / s.points.len() as f64;
+        assert!((mean - 500_000.0).abs() < 10_000.0, "{mean}");
+        assert_eq!(st.bounds.max, [999_999.0, 0.0, 5.0]);
+        assert!((st.moments.mean().x - 499_999.5).abs() < 1e-6);
     }
 
     #[test]
     fn tiny_or_degenerate_clouds() {
         let mut st = CloudStats::default();
         st.add(&[DVec3::ONE; 5]);
-        assert_eq!(st.spacing(), None);
-        st.add(&[DVec3::ONE; 50]);
-        assert_eq!(st.spacing(), None);
+        assert_eq!(st.sample().points.len(), 5);
+        assert_eq!(st.moments.principal_axis(), None);
     }
 }

@@ -51,8 +51,12 @@ pub struct Summary {
     pub points_per_second: f64,
     /// Seconds per stage of this invocation: pass name → seconds.
     pub stage_seconds: Vec<(String, f64)>,
-    /// Peak resident set (VmHWM), bytes.
+    /// Peak resident set (VmHWM), bytes; includes touched pages of a
+    /// memory-mapped input file.
     pub peak_rss_bytes: u64,
+    /// Peak anonymous resident memory (RssAnon, sampled every 10 ms), bytes:
+    /// what `--memory` governs.
+    pub peak_anon_rss_bytes: u64,
     /// The memory budget, bytes.
     pub memory_budget_bytes: u64,
     /// Bytes spilled to disk.
@@ -70,10 +74,11 @@ impl Summary {
                 self.slices, self.loops, self.holes, self.points, self.outliers_dropped, self.failed_slices
             ),
             format!(
-                "xsect: {:.2} s wall, {:.2} Mpts/s, peak RSS {} (budget {}), spilled {}, {} threads",
+                "xsect: {:.2} s wall, {:.2} Mpts/s, peak RSS {} (anonymous {}; budget {}), spilled {}, {} threads",
                 self.wall_seconds,
                 self.points_per_second / 1e6,
                 human_bytes(self.peak_rss_bytes),
+                human_bytes(self.peak_anon_rss_bytes),
                 human_bytes(self.memory_budget_bytes),
                 human_bytes(self.spilled_bytes),
                 self.threads
