@@ -82,8 +82,14 @@ pub struct Binner<'a> {
     u: DVec3,
     v: DVec3,
     received: Vec<u64>,
-    buffers: Vec<Vec<DVec2>>,
+    /// Per slice: its resident points, in fixed-size blocks (file order).
+    buffers: Vec<Vec<Vec<DVec2>>>,
+    /// Bytes of every block held (in buffers and in the pool).
     resident: u64,
+    /// Empty full-size blocks kept for reuse (counted in `resident`).
+    pool: Vec<Vec<DVec2>>,
+    pool_max: usize,
+    block: usize,
     spill: Spill,
     ledger: &'a Ledger,
     ready: BTreeSet<usize>,
@@ -117,6 +123,10 @@ impl<'a> Binner<'a> {
             received: vec![0; n],
             buffers: (0..n).map(|_| Vec::new()).collect(),
             resident: 0,
+            pool: Vec::new(),
+            pool_max: (plan.budget / 8 / (block_points(&plan) as u64 * POINT_BYTES)).max(1)
+                as usize,
+            block: block_points(&plan),
             spill,
             ledger,
             ready,
@@ -148,23 +158,15 @@ impl<'a> Binner<'a> {
             if got >= want {
                 return Err(input_changed(i, want, got + 1));
             }
-            if self.buffers[i].len() == self.buffers[i].capacity() {
-                // grow geometrically but never past what the slice will hold,
-                // and spill first if the growth would break the budget
-                let remaining = (want - got) as usize;
-                let add = self.buffers[i].capacity().max(64).min(remaining);
-                let need = add as u64 * POINT_BYTES;
-                if self.resident + need + self.ledger.inflight() > self.plan.budget {
-                    self.enforce_budget(None, self.plan.budget / 2, need)?;
-                }
-                let buf = &mut self.buffers[i];
-                let add = buf.capacity().max(64).min(remaining);
-                let before = buf.capacity();
-                buf.reserve_exact(add);
-                self.resident += (buf.capacity() - before) as u64 * POINT_BYTES;
-                self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
+            let full = self.buffers[i]
+                .last()
+                .is_none_or(|b| b.len() == b.capacity());
+            if full {
+                self.new_block(i, (want - got) as usize)?;
             }
-            self.buffers[i].push(DVec2::new(p.dot(self.u), p.dot(self.v)));
+            if let Some(b) = self.buffers[i].last_mut() {
+                b.push(DVec2::new(p.dot(self.u), p.dot(self.v)));
+            }
             self.received[i] = got + 1;
             self.stats.points += 1;
             if got + 1 == want {
@@ -179,23 +181,79 @@ impl<'a> Binner<'a> {
         Ok(Ok(()))
     }
 
-    /// Spills buffers (largest first, never `keep`) while resident + in flight
-    /// + `extra` exceeds the budget, until resident + in flight is at most `target`.
+    /// Bytes of the blocks slice `i` holds.
+    fn held(&self, i: usize) -> u64 {
+        self.buffers[i]
+            .iter()
+            .map(|b| b.capacity() as u64)
+            .sum::<u64>()
+            * POINT_BYTES
+    }
+
+    /// Gives slice `i` a new block: a full-size one (from the pool when
+    /// possible) or, for the last few points, one of exactly `remaining`.
+    /// Spills first if a new allocation would break the budget.
+    fn new_block(&mut self, i: usize, remaining: usize) -> Result<()> {
+        let size = remaining.min(self.block).max(1);
+        if size == self.block {
+            if let Some(b) = self.pool.pop() {
+                self.buffers[i].push(b);
+                return Ok(());
+            }
+        }
+        let need = size as u64 * POINT_BYTES;
+        if self.resident + need + self.ledger.inflight() > self.plan.budget {
+            self.enforce_budget(Some(i), self.plan.budget / 2, need)?;
+            if size == self.block {
+                if let Some(b) = self.pool.pop() {
+                    self.buffers[i].push(b);
+                    return Ok(());
+                }
+            }
+        }
+        self.buffers[i].push(Vec::with_capacity(size));
+        self.resident += need;
+        self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
+        Ok(())
+    }
+
+    /// Returns blocks to the pool (full-size ones, while it has room) or frees them.
+    fn recycle(&mut self, blocks: Vec<Vec<DVec2>>) {
+        for mut b in blocks {
+            if b.capacity() == self.block && self.pool.len() < self.pool_max {
+                b.clear();
+                self.pool.push(b);
+            } else {
+                self.resident -= b.capacity() as u64 * POINT_BYTES;
+            }
+        }
+    }
+
+    /// While resident + in flight + `extra` exceeds the budget: frees pooled
+    /// blocks, then spills buffers (largest first, never `keep`), until
+    /// resident + in flight + `extra` is at most `target`.
     fn enforce_budget(&mut self, keep: Option<usize>, target: u64, extra: u64) -> Result<()> {
-        if self.resident + self.ledger.inflight() + extra <= self.plan.budget {
+        let over = |me: &Self, limit: u64| me.resident + me.ledger.inflight() + extra > limit;
+        if !over(self, self.plan.budget) {
             return Ok(());
         }
         let mut order: Vec<usize> = (0..self.buffers.len())
-            .filter(|&i| Some(i) != keep && self.buffers[i].capacity() > 0)
+            .filter(|&i| Some(i) != keep && !self.buffers[i].is_empty())
             .collect();
-        order.sort_by_key(|&i| std::cmp::Reverse(self.buffers[i].capacity()));
-        for i in order {
-            if self.resident + self.ledger.inflight() <= target {
+        order.sort_by_key(|&i| std::cmp::Reverse(self.held(i)));
+        let mut order = order.into_iter();
+        loop {
+            if !over(self, target) {
                 break;
             }
-            let buf = std::mem::take(&mut self.buffers[i]);
-            self.spill.append(i, &buf)?;
-            self.resident -= buf.capacity() as u64 * POINT_BYTES;
+            if let Some(b) = self.pool.pop() {
+                self.resident -= b.capacity() as u64 * POINT_BYTES;
+                continue;
+            }
+            let Some(i) = order.next() else { break };
+            let blocks = std::mem::take(&mut self.buffers[i]);
+            self.spill.append(i, &blocks)?;
+            self.recycle(blocks);
         }
         self.stats.spilled_bytes = self.spill.bytes_written;
         self.stats.spill_writes = self.spill.writes;
@@ -206,7 +264,7 @@ impl<'a> Binner<'a> {
     fn dispatch_ready(&mut self) -> Result<Result<(), Stopped>> {
         while let Some(&i) = self.ready.first() {
             let cost = self.plan.inflight_cost(i);
-            let own = self.buffers[i].capacity() as u64 * POINT_BYTES;
+            let own = self.held(i);
             loop {
                 if self.cancel.load(Ordering::Relaxed) {
                     return Ok(Err(Stopped));
@@ -218,16 +276,23 @@ impl<'a> Binner<'a> {
                 }
                 // make room: first spill other buffers, then wait for workers
                 if others > 0 {
+                    let before = self.resident;
                     self.enforce_budget(Some(i), self.plan.budget.saturating_sub(cost) / 2, cost)?;
-                    continue;
+                    if self.resident < before {
+                        continue;
+                    }
                 }
                 let limit = self.plan.budget.saturating_sub(cost).max(1);
                 self.ledger.wait_below(limit, Duration::from_millis(50));
             }
             self.ready.remove(&i);
-            let tail = std::mem::take(&mut self.buffers[i]);
-            self.resident -= tail.capacity() as u64 * POINT_BYTES;
-            let points = self.spill.reload(i, tail, self.plan.counts[i] as usize)?;
+            let blocks = std::mem::take(&mut self.buffers[i]);
+            let mut points = Vec::with_capacity(self.plan.counts[i] as usize);
+            self.spill.reload_into(i, &mut points)?;
+            for b in &blocks {
+                points.extend_from_slice(b);
+            }
+            self.recycle(blocks);
             let frame = SliceFrame::new(self.plan.normal, self.plan.tiling.mid(i));
             let slice = FinishedSlice {
                 index: i as u64,
@@ -259,6 +324,14 @@ impl<'a> Binner<'a> {
         self.stats.spill_writes = self.spill.writes;
         Ok((self.stats, self.spill))
     }
+}
+
+/// Points per block: about an eighth of the budget spread over the slices,
+/// within 256..=8192 (4 KiB..128 KiB), so that one partial block per slice
+/// never fills the budget.
+fn block_points(plan: &BinPlan) -> usize {
+    let slices = plan.counts.len().max(1) as u64;
+    (plan.budget / 8 / slices / POINT_BYTES).clamp(256, 8192) as usize
 }
 
 fn input_changed(slice: usize, want: u64, got: u64) -> Error {

@@ -90,6 +90,21 @@ pub fn current_rss() -> Option<u64> {
     proc_kb("/proc/self/status", "VmRSS:")
 }
 
+/// CPU seconds (user + system) the calling thread has used, from
+/// `/proc/thread-self/stat` (clock ticks, assumed 100 per second); 0 when unknown.
+pub fn thread_cpu_seconds() -> f64 {
+    let Ok(text) = std::fs::read_to_string("/proc/thread-self/stat") else {
+        return 0.0;
+    };
+    // fields after the command name "(...)": state is field 3, utime 14, stime 15
+    let Some(rest) = text.rfind(')').map(|k| &text[k + 1..]) else {
+        return 0.0;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |k: usize| f.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
 /// Current anonymous resident memory (`RssAnon`: heap and stacks, not
 /// mapped file pages), if known.
 pub fn current_anon_rss() -> Option<u64> {
@@ -200,6 +215,22 @@ mod tests {
             assert!(current_rss().unwrap() <= peak_rss().unwrap());
             assert!(default_budget() >= MIN_DEFAULT_BUDGET);
         }
+    }
+
+    #[test]
+    fn thread_cpu_time_grows_with_work() {
+        if !std::path::Path::new("/proc/thread-self/stat").exists() {
+            return;
+        }
+        let t0 = thread_cpu_seconds();
+        let mut x = 0u64;
+        let start = std::time::Instant::now();
+        while start.elapsed() < Duration::from_millis(300) {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+        }
+        std::hint::black_box(x);
+        let dt = thread_cpu_seconds() - t0;
+        assert!(dt > 0.0 && dt < 1.0, "{dt}");
     }
 
     #[test]

@@ -13,7 +13,9 @@ use super::binning::{BinPlan, BinStats, Binner};
 use super::cache::{open_input, RawPointFile, RawPointWriter};
 use super::histogram::Histogram;
 use super::journal::{journal_path, Fingerprint, JobParams, Journal, Plan, Totals, VERSION};
-use super::memory::{default_budget, human_bytes, parse_size, peak_rss, AnonPeakSampler, Ledger};
+use super::memory::{
+    default_budget, human_bytes, parse_size, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
+};
 use super::progress::{Progress, ProgressMode};
 use super::spill::Spill;
 use super::stats::CloudStats;
@@ -162,16 +164,23 @@ fn cores() -> usize {
     std::thread::available_parallelism().map_or(2, |n| n.get())
 }
 
-/// Timing of one stage, summed over its threads.
+/// Timing of one stage, summed over its threads: wall time busy (not
+/// waiting on a channel) and thread CPU time.
 #[derive(Default)]
-struct StageClock(AtomicU64);
+struct StageClock(AtomicU64, AtomicU64);
 
 impl StageClock {
     fn add(&self, d: Duration) {
         self.0.fetch_add(d.as_nanos() as u64, Ordering::Relaxed);
     }
+    fn add_cpu(&self, secs: f64) {
+        self.1.fetch_add((secs * 1e9) as u64, Ordering::Relaxed);
+    }
     fn secs(&self) -> f64 {
         self.0.load(Ordering::Relaxed) as f64 * 1e-9
+    }
+    fn cpu(&self) -> f64 {
+        self.1.load(Ordering::Relaxed) as f64 * 1e-9
     }
 }
 
@@ -193,6 +202,15 @@ impl Failure {
     }
     fn take(&self) -> Option<Error> {
         self.first.lock().ok().and_then(|mut f| f.take())
+    }
+}
+
+/// Adds the thread's CPU time since `.1` to the clock when dropped (any return path).
+struct CpuOnDrop<'a>(&'a StageClock, f64);
+
+impl Drop for CpuOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.add_cpu(thread_cpu_seconds() - self.1);
     }
 }
 
@@ -826,8 +844,10 @@ impl Job {
             StageClock::default(),
             StageClock::default(),
         );
-        let (chunk_tx, chunk_rx) = bounded::<Vec<DVec3>>(4);
-        let (recycle_tx, recycle_rx) = bounded::<Vec<DVec3>>(6);
+        // fixed memory: at most 2 queued + 1 being filled + 1 being binned
+        // chunks (plus 3 recycled) of CHUNK_POINTS × 24 bytes = 5.25 MiB
+        let (chunk_tx, chunk_rx) = bounded::<Vec<DVec3>>(2);
+        let (recycle_tx, recycle_rx) = bounded::<Vec<DVec3>>(3);
         let (work_tx, work_rx) = bounded(threads);
         let (result_tx, result_rx) = bounded(2 * threads);
         let info = source.info();
@@ -856,6 +876,7 @@ impl Job {
             // reader
             let reader = s.spawn(|| {
                 let chunk_tx = chunk_tx;
+                let cpu0 = thread_cpu_seconds();
                 let mut t = Instant::now();
                 let r = source.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
                     let mut v = recycle_rx.try_recv().unwrap_or_default();
@@ -867,6 +888,7 @@ impl Job {
                     t = Instant::now();
                     Ok(())
                 });
+                read_clock.add_cpu(thread_cpu_seconds() - cpu0);
                 if let Err(e) = r {
                     if !failure.cancel.load(Ordering::SeqCst) {
                         failure.set(e);
@@ -876,6 +898,8 @@ impl Job {
             // binner
             let binner = s.spawn(|| {
                 let work_tx = work_tx;
+                let cpu0 = thread_cpu_seconds();
+                let _cpu = CpuOnDrop(&bin_clock, cpu0);
                 let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
                 for chunk in chunk_rx.iter() {
                     let t = Instant::now();
@@ -913,11 +937,16 @@ impl Job {
                 let tx = result_tx.clone();
                 let ctx = &ctx;
                 let clock = &work_clock;
-                hs.push(s.spawn(move || clock.add(run_worker(ctx, rx, tx))));
+                hs.push(s.spawn(move || {
+                    let cpu0 = thread_cpu_seconds();
+                    clock.add(run_worker(ctx, rx, tx));
+                    clock.add_cpu(thread_cpu_seconds() - cpu0);
+                }));
             }
             drop(work_rx);
             drop(result_tx);
             // writer, on this thread
+            let cpu0 = thread_cpu_seconds();
             for r in result_rx.iter() {
                 let t = Instant::now();
                 let res = writer.accept(r);
@@ -927,6 +956,7 @@ impl Job {
                     break;
                 }
             }
+            write_clock.add_cpu(thread_cpu_seconds() - cpu0);
             drop(result_rx);
             let _ = reader.join();
             if let Ok(Some(st)) = binner.join() {
@@ -942,13 +972,18 @@ impl Job {
             }
         });
         progress.end_pass();
-        stages.push(("pass 2 read (reader busy)".into(), read_clock.secs()));
-        stages.push(("pass 2 bin (binner busy)".into(), bin_clock.secs()));
-        stages.push((
-            format!("pass 2 extract (workers busy, sum over {threads} threads)"),
-            work_clock.secs(),
-        ));
-        stages.push(("pass 2 write (writer busy)".into(), write_clock.secs()));
+        for (name, c) in [
+            ("pass 2 read".to_string(), &read_clock),
+            ("pass 2 bin".to_string(), &bin_clock),
+            (
+                format!("pass 2 extract (sum over {threads} workers)"),
+                &work_clock,
+            ),
+            ("pass 2 write".to_string(), &write_clock),
+        ] {
+            stages.push((format!("{name}: busy wall"), c.secs()));
+            stages.push((format!("{name}: thread CPU"), c.cpu()));
+        }
         if let Some(e) = failure.take() {
             // keep what is written resumable
             let _ = writer.abandon();

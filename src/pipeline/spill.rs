@@ -4,8 +4,8 @@
 //! its memory budget, the binner appends the largest buffers to per-slice
 //! files in a temporary directory inside OUTDIR (`.xsect/spill/`), as raw
 //! records: u and v as little-endian f64 (16 bytes per point). When the
-//! slice's last point arrives, [`Spill::reload`] reads the file back (file
-//! order first, then the resident tail), so a slice's points reach the
+//! slice's last point arrives, [`Spill::reload_into`] reads the file back
+//! (file order first, then the binner appends the resident tail), so a slice's points reach the
 //! worker in file order whether or not it was spilled — outputs do not
 //! depend on the budget.
 
@@ -55,9 +55,10 @@ impl Spill {
         self.on_disk[slice]
     }
 
-    /// Appends `points` to `slice`'s file.
-    pub fn append(&mut self, slice: usize, points: &[DVec2]) -> Result<()> {
-        if points.is_empty() {
+    /// Appends the points of `blocks` (in order) to `slice`'s file.
+    pub fn append(&mut self, slice: usize, blocks: &[Vec<DVec2>]) -> Result<()> {
+        let total: usize = blocks.iter().map(Vec::len).sum();
+        if total == 0 {
             return Ok(());
         }
         let path = self.file(slice);
@@ -68,7 +69,7 @@ impl Spill {
             .map_err(|e| Error::io(&path, e))?;
         let mut w = BufWriter::with_capacity(256 * 1024, f);
         let mut buf = [0u8; POINT_BYTES * 512];
-        for block in points.chunks(512) {
+        for block in blocks.iter().flat_map(|b| b.chunks(512)) {
             for (k, p) in block.iter().enumerate() {
                 buf[k * 16..k * 16 + 8].copy_from_slice(&p.x.to_le_bytes());
                 buf[k * 16 + 8..k * 16 + 16].copy_from_slice(&p.y.to_le_bytes());
@@ -77,28 +78,22 @@ impl Spill {
                 .map_err(|e| Error::io(&path, e))?;
         }
         w.flush().map_err(|e| Error::io(&path, e))?;
-        self.on_disk[slice] += points.len() as u64;
-        self.bytes_written += (points.len() * POINT_BYTES) as u64;
+        self.on_disk[slice] += total as u64;
+        self.bytes_written += (total * POINT_BYTES) as u64;
         self.writes += 1;
         Ok(())
     }
 
-    /// Reads `slice`'s spilled points back, in the order they were written,
-    /// followed by `tail`, and deletes the file. `capacity` sizes the result
-    /// (the slice's known point count).
-    pub fn reload(
-        &mut self,
-        slice: usize,
-        tail: Vec<DVec2>,
-        capacity: usize,
-    ) -> Result<Vec<DVec2>> {
+    /// Appends `slice`'s spilled points to `out`, in the order they were
+    /// written, and deletes the file.
+    pub fn reload_into(&mut self, slice: usize, out: &mut Vec<DVec2>) -> Result<()> {
         let n = self.on_disk[slice] as usize;
         if n == 0 {
-            return Ok(tail);
+            return Ok(());
         }
         let path = self.file(slice);
         let mut f = File::open(&path).map_err(|e| Error::io(&path, e))?;
-        let mut out = Vec::with_capacity(capacity.max(n + tail.len()));
+        out.reserve(n);
         let mut buf = vec![0u8; POINT_BYTES * 8192];
         let mut left = n;
         while left > 0 {
@@ -117,8 +112,7 @@ impl Spill {
         drop(f);
         std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
         self.on_disk[slice] = 0;
-        out.extend_from_slice(&tail);
-        Ok(out)
+        Ok(())
     }
 
     /// Removes the spill directory.
@@ -138,19 +132,22 @@ mod tests {
         let mut s = Spill::new(&sdir, 3).unwrap();
         let a: Vec<DVec2> = (0..1000).map(|i| DVec2::new(i as f64, -1.0)).collect();
         let b: Vec<DVec2> = (0..20000).map(|i| DVec2::new(0.5, i as f64)).collect();
-        s.append(1, &a).unwrap();
-        s.append(1, &b).unwrap();
-        assert_eq!(s.on_disk(1), 21000);
-        assert_eq!(s.bytes_written, 21000 * 16);
-        let tail = vec![DVec2::new(7.0, 7.0)];
-        let got = s.reload(1, tail.clone(), 21001).unwrap();
-        let mut want = a.clone();
+        s.append(1, std::slice::from_ref(&a)).unwrap();
+        s.append(1, &[b.clone(), Vec::new(), a.clone()]).unwrap();
+        assert_eq!(s.on_disk(1), 22000);
+        assert_eq!(s.bytes_written, 22000 * 16);
+        let mut got = vec![DVec2::new(7.0, 7.0)];
+        s.reload_into(1, &mut got).unwrap();
+        let mut want = vec![DVec2::new(7.0, 7.0)];
+        want.extend(&a);
         want.extend(&b);
-        want.extend(&tail);
+        want.extend(&a);
         assert_eq!(got, want);
         assert_eq!(s.on_disk(1), 0);
         assert!(std::fs::read_dir(&sdir).unwrap().next().is_none());
-        assert_eq!(s.reload(2, tail.clone(), 1).unwrap(), tail);
+        let mut none = Vec::new();
+        s.reload_into(2, &mut none).unwrap();
+        assert!(none.is_empty());
         s.remove().unwrap();
         assert!(!sdir.exists());
     }
