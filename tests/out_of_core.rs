@@ -5,13 +5,35 @@
 //!
 //! The input is the raw point format, read with buffered reads, so VmHWM
 //! measures the pipeline alone (a memory-mapped LAS adds its touched file
-//! pages to VmHWM; see docs/run.md).
+//! pages to VmHWM; see docs/run.md). The job runs in this test's own process
+//! (one test in this file) with a processor that does no geometry: the
+//! debug-build geometry would take minutes, and the budget charges workers
+//! their working memory separately (`worker_bytes_per_point`).
 
 use std::path::Path;
-use std::process::Command;
 
 use glam::DVec3;
+use xsect::geometry::SliceOutline;
 use xsect::pipeline::cache::RawPointWriter;
+use xsect::pipeline::progress::Progress;
+use xsect::pipeline::run::Job;
+use xsect::pipeline::{FinishedSlice, SliceProcessor};
+use xsect::record::SliceRecord;
+use xsect::slicing::Axis;
+
+struct NoGeometry;
+
+impl SliceProcessor for NoGeometry {
+    fn process(&self, s: &FinishedSlice) -> xsect::Result<SliceRecord> {
+        Ok(SliceRecord::from_outline(
+            s.index,
+            &s.frame,
+            s.range,
+            s.points.len() as u64,
+            &SliceOutline::default(),
+        ))
+    }
+}
 
 /// The documented fixed overhead above `--memory` (docs/run.md): binary and
 /// libraries (~8 MiB resident), chunk buffers (5.25 MiB), I/O buffers,
@@ -42,25 +64,10 @@ fn write_cloud(path: &Path, ordered: bool) {
 }
 
 fn run(input: &Path, out: &Path) -> serde_json::Value {
-    let o = Command::new(env!("CARGO_BIN_EXE_xsect"))
-        .arg("run")
-        .arg(input)
-        .arg("-o")
-        .arg(out)
-        .args([
-            "--axis",
-            "z",
-            "--thickness",
-            "0.5",
-            "--memory",
-            "16MiB",
-            "--threads",
-            "2",
-        ])
-        .args(["--progress", "never"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut job = Job::new(input, out, Axis::Z, Some(0.5));
+    job.memory = BUDGET;
+    job.threads = 2;
+    job.run(&NoGeometry, &Progress::hidden()).unwrap();
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
@@ -74,18 +81,20 @@ fn shuffled_cloud_nine_times_the_budget_stays_under_it() {
     let size = std::fs::metadata(&shuffled).unwrap().len();
     assert!(size >= 5 * BUDGET, "input {size} B is not 5× the budget");
 
-    let s = run(&shuffled, &dir.path().join("s"));
+    // ordered first: VmHWM is a per-process peak, so its figure is its own
     let o = run(&ordered, &dir.path().join("o"));
+    let s = run(&shuffled, &dir.path().join("s"));
     let get = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap();
     println!(
         "input {} MiB, budget {} MiB: shuffled peak RSS {} MiB (anon {} MiB), spilled {} MiB; \
-         ordered peak RSS {} MiB, spilled {} MiB",
+         ordered peak RSS {} MiB (anon {} MiB), spilled {} MiB",
         size >> 20,
         BUDGET >> 20,
         get(&s, "peak_rss_bytes") >> 20,
         get(&s, "peak_anon_rss_bytes") >> 20,
         get(&s, "spilled_bytes") >> 20,
         get(&o, "peak_rss_bytes") >> 20,
+        get(&o, "peak_anon_rss_bytes") >> 20,
         get(&o, "spilled_bytes") >> 20,
     );
     assert_eq!(get(&s, "points"), POINTS as u64);

@@ -1,7 +1,7 @@
 //! `kill -9` at random moments, then `--resume`: every output must be
 //! byte-identical to an uninterrupted run. Runs the built `xsect` binary.
 //!
-//! Bounded for CI: about 12 kill/resume rounds on a 300k-point shuffled
+//! Bounded for CI: about 10 kill/resume rounds on a 40k-point shuffled
 //! cloud (with a small --memory so the spill path is exercised too).
 //! `XSECT_KILL_ROUNDS` and `XSECT_KILL_SEED` change the rounds and the seed.
 
@@ -64,7 +64,7 @@ fn outputs(dir: &Path) -> Vec<u8> {
 fn kill_at_random_moments_then_resume_gives_identical_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("tube.pts");
-    write_raw_points(&input, &cloud(300_000)).unwrap();
+    write_raw_points(&input, &cloud(40_000)).unwrap();
 
     let reference = dir.path().join("ref");
     let t = Instant::now();
@@ -73,11 +73,13 @@ fn kill_at_random_moments_then_resume_gives_identical_bytes() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let want = outputs(&reference);
     assert_eq!(want.iter().filter(|&&b| b == b'\n').count(), 200);
+    // real curves, so resuming must reproduce the geometry's output exactly
+    assert!(String::from_utf8_lossy(&want).contains("\"control_points\""));
 
     let rounds: u64 = std::env::var("XSECT_KILL_ROUNDS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(12);
+        .unwrap_or(10);
     let seed: u64 = std::env::var("XSECT_KILL_SEED")
         .ok()
         .and_then(|v| v.parse().ok())

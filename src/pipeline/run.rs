@@ -87,6 +87,12 @@ pub struct RunArgs {
     /// Output formats, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "jsonl")]
     pub formats: Vec<OutputFormat>,
+    /// Length unit of the coordinates, for the CAD formats: um, mm, cm, m, km, in, ft.
+    #[arg(long, default_value = "mm")]
+    pub units: String,
+    /// DXF: also write each loop's feature points as a 3D polyline (layer FEATURES).
+    #[arg(long)]
+    pub feature_polylines: bool,
     /// Progress display.
     #[arg(long, value_enum, default_value = "auto")]
     pub progress: ProgressMode,
@@ -244,7 +250,10 @@ impl Job {
             resume: a.resume,
             force: a.force,
             formats,
-            output: OutputOptions::default(),
+            output: OutputOptions {
+                units: a.units.clone(),
+                feature_polylines: a.feature_polylines,
+            },
             extract: ExtractParams::default(),
             checkpoint_every,
             worker_bytes_per_point: WORKER_BYTES_PER_POINT,

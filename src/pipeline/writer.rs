@@ -20,6 +20,19 @@ use super::SliceResult;
 use crate::output::CurveSink;
 use crate::{Error, Result};
 
+/// Syncs a sink's file (or directory) to disk so the journal never points
+/// past bytes that are durable. A sink that writes under a temporary name
+/// until it finishes (e.g. `curves.dxf.part`) has no file at `path` yet;
+/// its data is then only flushed (enough for a killed process; a power cut
+/// may need `--force`).
+fn sync_path(p: &std::path::Path) -> Result<()> {
+    match std::fs::File::open(p) {
+        Ok(f) => f.sync_data().map_err(|e| Error::io(p, e)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(Error::io(p, e)),
+    }
+}
+
 /// The writer stage.
 pub struct Writer<'a> {
     sinks: Vec<Box<dyn CurveSink>>,
@@ -94,11 +107,7 @@ impl<'a> Writer<'a> {
         let mut states = Vec::with_capacity(self.sinks.len());
         for s in self.sinks.iter_mut() {
             states.push(s.checkpoint()?);
-            let p = s.path().to_path_buf();
-            // the journal must never point past bytes that are on disk
-            std::fs::File::open(&p)
-                .and_then(|f| f.sync_data())
-                .map_err(|e| Error::io(&p, e))?;
+            sync_path(s.path())?;
         }
         self.journal.sinks = states;
         self.journal.save(&self.journal_path)?;
@@ -122,10 +131,7 @@ impl<'a> Writer<'a> {
         self.checkpoint()?;
         for s in self.sinks.iter_mut() {
             s.finish()?;
-            let p = s.path().to_path_buf();
-            std::fs::File::open(&p)
-                .and_then(|f| f.sync_data())
-                .map_err(|e| Error::io(&p, e))?;
+            sync_path(s.path())?;
         }
         self.journal.finished = true;
         self.journal.save(&self.journal_path)?;
