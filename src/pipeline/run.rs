@@ -542,6 +542,7 @@ impl Job {
         progress.set_slices(total_slices, journal.written);
 
         let spill = Spill::new(&self.tmp_dir().join("spill"), plan.counts.len())?;
+        let resumed_from = journal.written;
         let pass_source: &dyn PointSource = match &reread {
             Some(r) => r,
             None => source.as_ref(),
@@ -564,7 +565,8 @@ impl Job {
         ));
         let _ = std::fs::remove_dir_all(self.tmp_dir());
         progress.clear();
-        let summary = self.summary(&journal, &bin, t_start, stages, sampler.stop());
+        let mut summary = self.summary(&journal, &bin, t_start, stages, sampler.stop());
+        summary.resumed_from_slice = resumed_from;
         summary.write(&self.outdir)?;
         if !progress.is_quiet() {
             for l in summary.lines() {
@@ -811,8 +813,15 @@ impl Job {
             None => source,
         };
         let (tiling, counts, note) = if self.adaptive {
-            let (t, c, n) =
-                crate::slicing::adaptive::adapt(src, &tiling, &counts, normal, clamp, progress)?;
+            let (t, c, n) = crate::slicing::adaptive::adapt(
+                src,
+                &tiling,
+                &counts,
+                normal,
+                clamp,
+                self.memory,
+                progress,
+            )?;
             (t, c, format!("{note}; {n}"))
         } else {
             (tiling, counts, note)
