@@ -179,3 +179,41 @@ fn errors_exit_1_with_a_clear_message() {
     assert_eq!(code, 1);
     assert!(err.contains("is a directory"), "{err}");
 }
+
+/// On generated clouds of known surface area the spacing estimate is the
+/// regular-sampling step sqrt(area / N), whatever the format and order.
+#[test]
+fn spacing_matches_generated_density() {
+    let dir = tempfile::tempdir().unwrap();
+    let area = 25311.2; // plate_holes, from `xsect-gen list`
+    for (n, file, order) in [
+        (300_000u64, "plate.las", "shuffled"),
+        (300_000, "plate.ply", "tiles"),
+        (60_000, "plate.laz", "scanlines"),
+    ] {
+        let f = dir.path().join(file);
+        let st = Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
+            .args([
+                "cloud",
+                "--shape",
+                "plate_holes",
+                "--points",
+                &n.to_string(),
+            ])
+            .args(["--order", order, "--seed", "3", "--quiet", "-o"])
+            .arg(&f)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let j = info_json(&[], &f);
+        let sp = j["point_spacing"].as_f64().unwrap();
+        let want = (area / n as f64).sqrt();
+        assert!(
+            (sp / want - 1.0).abs() < 0.15,
+            "{file}: spacing {sp}, expected ~{want}: {}",
+            j["spacing_estimate"]
+        );
+        let dim = j["spacing_estimate"]["dimension"].as_f64().unwrap();
+        assert!((dim - 2.0).abs() < 0.3, "{file}: dimension {dim}");
+    }
+}

@@ -7,16 +7,18 @@
 //! 2. Compute the median nearest-neighbour distance `d_m` inside the sample,
 //!    and `d_q` inside a quarter of it, with a uniform grid hash (exact
 //!    duplicates are ignored).
-//! 3. Thinning inflates nearest-neighbour distances. Clouds of at most
-//!    4 × [`SAMPLE_POINTS`] points are measured whole (no correction). For
-//!    bigger ones the sample is a random thinning to at most 1/16 of the
-//!    points, which behaves like a Poisson process on a `D`-dimensional set:
-//!    the two sample sizes give `D = ln 4 / ln(d̄_q / d̄_m)` (mean NN distances) (clamped to 1..3;
-//!    scans of surfaces give ≈ 2); the Poisson median-NN law
-//!    `V_D d^D λ_s = ln 2` gives the sample's density `λ_s`, scaled by `N/m`
-//!    to the full density `λ`; the reported spacing is that of a regular
-//!    sampling of density `λ`, `λ^(-1/D)`. (On a regular grid thinned 50×
-//!    this recovers the grid step within a few per cent; see the unit test.)
+//! 3. Thinning inflates nearest-neighbour distances, so the sample is first
+//!    thinned on purpose, to at most 1/16 of the cloud, where it behaves like
+//!    a Poisson process on a `D`-dimensional set whatever the scan pattern:
+//!    the two sample sizes give `D = ln 4 / ln(d̄_q / d̄_m)` (mean NN
+//!    distances; clamped to 1..3; scans of surfaces give ≈ 2); the Poisson
+//!    median-NN law `V_D d^D λ_s = ln 2` gives the sample's density `λ_s`,
+//!    scaled by `N/m` to the cloud's density `λ`. The reported spacing is
+//!    `λ^(-1/D)`: the step of a regular sampling with the cloud's density
+//!    (for a surface, `sqrt(area / N)`). On a regular grid this is the grid
+//!    step; on a random (Poisson) sampling the median nearest-neighbour
+//!    distance is about 0.47 × this. Clouds under [`SMALL_CLOUD`] points get
+//!    their plain median nearest-neighbour distance.
 //!
 //! The suggested slice thickness is [`THICKNESS_FACTOR`] × spacing: a slab
 //! that thick, crossing a surface sampled every `s`, leaves several points
@@ -30,6 +32,8 @@ use super::PointSample;
 
 /// Points the thinned estimate uses; sources are asked for 4× as many.
 pub const SAMPLE_POINTS: usize = 20_000;
+/// Clouds smaller than this are measured directly (median NN of all points).
+pub const SMALL_CLOUD: u64 = 4096;
 /// Suggested slice thickness, in multiples of the spacing.
 pub const THICKNESS_FACTOR: f64 = 3.0;
 
@@ -163,17 +167,16 @@ fn gamma(x: f64) -> f64 {
 
 /// Estimates the full-cloud spacing from a uniform sample (see the module doc).
 ///
-/// With the whole cloud at hand (`points.len() == population`, clouds of at
-/// most 4 × [`SAMPLE_POINTS`] points) the result is the exact median
-/// nearest-neighbour distance. Otherwise the sample is thinned to at most
-/// [`SAMPLE_POINTS`] and 1/16 of the cloud (so the sample behaves like a Poisson
+/// Clouds of fewer than [`SMALL_CLOUD`] points: the median nearest-neighbour
+/// distance of all of them. Otherwise the sample is thinned (shuffled) to at
+/// most [`SAMPLE_POINTS`] and 1/16 of the cloud (so the sample behaves like a Poisson
 /// process of density `λ_s`); its median nearest-neighbour distance `d` and
 /// that of a quarter of it give the dimension `D`, `λ_s = ln 2 / (V_D d^D)`,
 /// the full density `λ = λ_s N / m`, and the spacing of a regular sampling
 /// of that density, `λ^(-1/D)`.
 pub fn estimate(sample: &PointSample) -> Option<SpacingEstimate> {
     let n = sample.population.max(sample.points.len() as u64);
-    if sample.points.len() as u64 >= n || sample.points.len() < 256 {
+    if n < SMALL_CLOUD || sample.points.len() < 256 {
         let d = median_nn(&sample.points)?;
         return Some(SpacingEstimate {
             spacing: d,
@@ -184,12 +187,21 @@ pub fn estimate(sample: &PointSample) -> Option<SpacingEstimate> {
         });
     }
     // Thin to at most 1/16 of the cloud so the sample is Poisson-like.
+    // Sources may return the sample in file order (e.g. sorted record
+    // indices), and systematic subsets of a file-ordered sample are
+    // stratified, not random: shuffle (seeded) before taking subsets.
     let target = (SAMPLE_POINTS as u64).min(n / 16).max(256) as usize;
-    let step = sample.points.len().div_ceil(target).max(1);
-    let pts: Vec<DVec3> = sample.points.iter().step_by(step).copied().collect();
+    let mut shuffled = sample.points.clone();
+    let mut rng = super::emit::SplitMix(0x5ca1ab1e);
+    for i in (1..shuffled.len()).rev() {
+        let j = rng.below(i as u64 + 1) as usize;
+        shuffled.swap(i, j);
+    }
+    shuffled.truncate(target);
+    let pts = shuffled;
     let m = pts.len();
     let (d_m, mean_m) = nn_stats(&pts)?;
-    let quarter: Vec<DVec3> = pts.iter().step_by(4).copied().collect();
+    let quarter: Vec<DVec3> = pts[..pts.len() / 4].to_vec();
     // Means are less quantized than medians on gridded data; both follow
     // the same power law in the density.
     let mean_q = nn_stats(&quarter).map_or(mean_m * 2.0, |s| s.1);
@@ -234,6 +246,21 @@ mod tests {
         .unwrap();
         assert!((e.spacing - 0.01).abs() < 0.001, "{e:?}");
         assert!((e.dimension - 2.0).abs() < 0.5, "{e:?}");
+    }
+
+    /// A fully sampled 200×200 grid (40 000 points, all in the sample) is
+    /// measured like a big one: the grid step.
+    #[test]
+    fn whole_grid_gives_its_step() {
+        let pts: Vec<DVec3> = (0..40_000)
+            .map(|i| DVec3::new((i % 200) as f64 * 0.5, (i / 200) as f64 * 0.5, 1.0))
+            .collect();
+        let e = estimate(&PointSample {
+            points: pts,
+            population: 40_000,
+        })
+        .unwrap();
+        assert!((e.spacing - 0.5).abs() < 0.08, "{e:?}");
     }
 
     #[test]
