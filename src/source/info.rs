@@ -37,10 +37,14 @@
 //! }
 //! ```
 //!
-//! The spacing estimator is described in [`crate::source::spacing`]: a uniform
-//! random sample of at most 20 000 points, grid-hash nearest neighbours, median,
-//! corrected for the thinning of the sample. On LAZ and text files it streams
-//! the file once; on LAS and binary PLY it reads only the sampled records.
+//! `point_spacing` is described in [`crate::source::spacing`]: the step of a
+//! regular sampling with the cloud's density (for a scanned surface,
+//! `sqrt(area / N)`), estimated from a uniform random sample deliberately
+//! thinned to at most 20 000 points and 1/16 of the cloud (grid-hash nearest
+//! neighbours; the thinning is corrected for with the Poisson nearest-neighbour
+//! law and the sample's measured dimension). On LAZ and text files it streams
+//! the file once; on LAS and binary PLY it reads only the 80 000 sampled
+//! records. `suggested_slice_thickness` is 3 × `point_spacing`.
 //!
 //! An empty cloud (a valid file with 0 points) is described normally:
 //! `point_count` 0, `point_spacing` null.

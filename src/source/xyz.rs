@@ -98,7 +98,7 @@ impl XyzSource {
         } else {
             head_len
         };
-        src.scan(&head[..cut], &mut |_| Ok(()), usize::MAX)?;
+        src.scan(&head[..cut], &mut |_| Ok(()))?;
         Ok(src)
     }
 
@@ -153,7 +153,7 @@ impl PointSource for XyzSource {
 
     fn read(&self, chunk_points: usize, sink: &mut ChunkSink<'_>) -> Result<ReadStats> {
         let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
-        self.scan(&self.bytes, &mut |p| em.push(p), usize::MAX)?;
+        self.scan(&self.bytes, &mut |p| em.push(p))?;
         let mut s = em.finish(true)?;
         s.bytes = self.bytes.len_u64();
         Ok(s)
