@@ -102,12 +102,8 @@ impl XyzSource {
         Ok(src)
     }
 
-    fn scan(
-        &self,
-        bytes: &[u8],
-        f: &mut dyn FnMut(DVec3) -> Result<()>,
-        _limit: usize,
-    ) -> Result<()> {
+    /// Parses `bytes` line by line, handing each point to `f`.
+    fn scan(&self, bytes: &[u8], f: &mut dyn FnMut(DVec3) -> Result<()>) -> Result<()> {
         let mut seen_data = false;
         for (no, raw) in lines(bytes) {
             let l = trim(raw);
