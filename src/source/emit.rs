@@ -100,40 +100,37 @@ impl ChunkStats {
     /// Removes non-finite points from `buf` (counting them) and updates bounds.
     #[inline]
     pub(crate) fn take(&mut self, buf: &mut Vec<DVec3>) {
-        let mut lo = DVec3::INFINITY;
-        let mut hi = DVec3::NEG_INFINITY;
-        let mut all_finite = true;
+        // `v * 0` is 0 for finite v and NaN otherwise (a sum of finite values
+        // may overflow to inf, which also gives NaN: then the slow filter runs,
+        // which is still correct): one branch-free pass
+        // tells whether the chunk needs filtering.
+        let mut probe = 0.0f64;
         for p in buf.iter() {
-            // min/max ignore NaN lanes; a non-finite value shows in `all_finite`.
-            all_finite &= p.is_finite();
-            lo = lo.min(*p);
-            hi = hi.max(*p);
+            probe += (p.x + p.y + p.z) * 0.0;
         }
-        if !all_finite {
+        if probe != 0.0 {
             let before = buf.len();
             buf.retain(|p| p.is_finite());
             self.skipped += (before - buf.len()) as u64;
-            lo = DVec3::INFINITY;
-            hi = DVec3::NEG_INFINITY;
-            for p in buf.iter() {
-                lo = lo.min(*p);
-                hi = hi.max(*p);
-            }
         }
-        self.points += buf.len() as u64;
-        if !buf.is_empty() {
-            self.lo = Some(self.lo.map_or(lo, |l| l.min(lo)));
-            self.hi = Some(self.hi.map_or(hi, |h| h.max(hi)));
-        }
+        self.take_finite(buf);
     }
 
     /// Updates bounds for a chunk known to hold only finite points.
     #[inline]
     pub(crate) fn take_finite(&mut self, buf: &[DVec3]) {
         let Some(first) = buf.first() else { return };
-        let (lo, hi) = buf
-            .iter()
-            .fold((*first, *first), |(l, h), p| (l.min(*p), h.max(*p)));
+        // Plain comparisons (the values are finite) compile to min/max
+        // instructions without NaN handling.
+        let (mut l, mut h) = (first.to_array(), first.to_array());
+        for p in buf {
+            let a = p.to_array();
+            for k in 0..3 {
+                l[k] = if a[k] < l[k] { a[k] } else { l[k] };
+                h[k] = if a[k] > h[k] { a[k] } else { h[k] };
+            }
+        }
+        let (lo, hi) = (DVec3::from_array(l), DVec3::from_array(h));
         self.points += buf.len() as u64;
         self.lo = Some(self.lo.map_or(lo, |l| l.min(lo)));
         self.hi = Some(self.hi.map_or(hi, |h| h.max(hi)));
