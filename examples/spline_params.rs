@@ -265,11 +265,15 @@ struct Score {
     self_crossing: bool,
 }
 
+/// Proper crossing of segments `a`-`b` and `c`-`d`; near-collinear
+/// configurations (orientation below rounding level) do not count.
 fn segments_cross(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
     let o = |p: DVec2, q: DVec2, r: DVec2| (q - p).perp_dot(r - p);
+    let tol = 1e-12 * (b - a).length_squared().max((d - c).length_squared());
     let (d1, d2) = (o(a, b, c), o(a, b, d));
     let (d3, d4) = (o(c, d, a), o(c, d, b));
-    d1 * d2 < 0.0 && d3 * d4 < 0.0
+    let clear = [d1, d2, d3, d4].iter().all(|v| v.abs() > tol);
+    clear && d1 * d2 < 0.0 && d3 * d4 < 0.0
 }
 
 /// True when the closed polyline `p` crosses itself (O(n²), fine for a study).

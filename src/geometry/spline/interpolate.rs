@@ -137,33 +137,40 @@ pub fn interpolate_closed_with_params(
         });
     }
     let (lo, hi) = bounds(points);
-    let size = (hi - lo).length();
-    let center = (lo + hi) * 0.5;
-    let magnitude = lo.abs().max(hi.abs()).max_element();
+    let frame = Frame::new(lo, hi, param);
+    // Work in centred coordinates scaled by a power of two (exact), so that
+    // lengths neither overflow nor underflow whatever the model's units.
+    let to_local = |p: DVec2| (p - frame.center) * frame.inv;
+    let size = ((hi - lo) * frame.inv).length();
+    let magnitude = lo.abs().max(hi.abs()).max_element() * frame.inv;
     let dup_tol = DUPLICATE_REL * size + 4.0 * f64::EPSILON * magnitude;
 
     // Merge consecutive duplicates (and the last point against the first).
-    let mut kept: Vec<DVec2> = Vec::with_capacity(given);
+    let mut kept: Vec<DVec2> = Vec::with_capacity(given); // exact input points
+    let mut local: Vec<DVec2> = Vec::with_capacity(given); // the same, local
     let mut is_corner: Vec<bool> = Vec::with_capacity(given);
     let mut origin_of: Vec<usize> = Vec::with_capacity(given); // input index -> kept index
     for (i, &p) in points.iter().enumerate() {
         let c = corners.get(i).copied().unwrap_or(false);
-        match kept.last() {
-            Some(&last) if last.distance(p) <= dup_tol => {
+        let q = to_local(p);
+        match local.last() {
+            Some(&last) if last.distance(q) <= dup_tol => {
                 if let Some(flag) = is_corner.last_mut() {
                     *flag |= c;
                 }
             }
             _ => {
                 kept.push(p);
+                local.push(q);
                 is_corner.push(c);
             }
         }
         origin_of.push(kept.len() - 1);
     }
-    while kept.len() > 1 && kept[kept.len() - 1].distance(kept[0]) <= dup_tol {
+    while local.len() > 1 && local[local.len() - 1].distance(local[0]) <= dup_tol {
         let removed = kept.len() - 1;
         kept.pop();
+        local.pop();
         let c = is_corner.pop().unwrap_or(false);
         is_corner[0] |= c;
         for o in origin_of.iter_mut().filter(|o| **o == removed) {
@@ -174,14 +181,21 @@ pub fn interpolate_closed_with_params(
     if n < 3 {
         return Err(SplineError::TooFewPoints { given, distinct: n });
     }
-    check_not_collinear(&kept, size)?;
+    check_not_collinear(&local, size)?;
 
-    // Centre the coordinates for the solves (exact data points are copied).
-    let local: Vec<DVec2> = kept.iter().map(|&p| p - center).collect();
     let (spline, kept_params) = match is_corner.iter().position(|&c| c) {
-        None => periodic(&local, center, param)?,
-        Some(first) => cornered(&kept, &local, &is_corner, first, center, param)?,
+        None => periodic(&local, &frame, param)?,
+        Some(first) => cornered(&kept, &local, &is_corner, first, &frame, param)?,
     };
+    if spline.knots.iter().any(|k| !k.is_finite()) {
+        return Err(SplineError::Degenerate {
+            reason: format!(
+                "the loop's parameter length overflows (coordinates up to {:e}); \
+                 use centripetal parameters or smaller units",
+                lo.abs().max(hi.abs()).max_element()
+            ),
+        });
+    }
     if spline.control_points.iter().any(|c| !c.is_finite()) {
         return Err(SplineError::Degenerate {
             reason: "the interpolation system gave non-finite control points \
@@ -191,6 +205,46 @@ pub fn interpolate_closed_with_params(
     }
     let params = origin_of.iter().map(|&k| kept_params[k]).collect();
     Ok(ClosedInterpolation { spline, params })
+}
+
+/// The local working frame: `local = (p − center) · inv`, `inv = 1 / scale`,
+/// `scale` a power of two near the loop's half extent (so the change of
+/// frame is exact up to the centring), and the factor that turns local
+/// parameter steps into model ones.
+struct Frame {
+    center: DVec2,
+    scale: f64,
+    inv: f64,
+    knot_scale: f64,
+}
+
+impl Frame {
+    fn new(lo: DVec2, hi: DVec2, param: Parametrization) -> Frame {
+        let center = lo * 0.5 + hi * 0.5;
+        let half = (hi * 0.5 - lo * 0.5).max_element();
+        // An even exponent keeps the centripetal factor 2^(e/2) exact.
+        let mut e = if half > 0.0 && half.is_finite() {
+            half.log2().floor() as i32
+        } else {
+            0
+        };
+        e = e.clamp(-1020, 1020);
+        e -= e.rem_euclid(2);
+        let knot_scale = match param {
+            Parametrization::ChordLength => 2f64.powi(e),
+            Parametrization::Centripetal => 2f64.powi(e / 2),
+        };
+        Frame {
+            center,
+            scale: 2f64.powi(e),
+            inv: 2f64.powi(-e),
+            knot_scale,
+        }
+    }
+
+    fn to_model(&self, local: DVec2) -> DVec2 {
+        local * self.scale + self.center
+    }
 }
 
 fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
@@ -278,7 +332,7 @@ fn singular() -> SplineError {
 /// The smooth case: periodic C² cubic through `local` (centred points).
 fn periodic(
     local: &[DVec2],
-    center: DVec2,
+    frame: &Frame,
     param: Parametrization,
 ) -> Result<(BSpline2, Vec<f64>), SplineError> {
     let n = local.len();
@@ -302,12 +356,18 @@ fn periodic(
         .solve(local)
         .map_err(|_| singular())?;
     let mut control = Vec::with_capacity(n + 3);
-    control.push(d[n - 1] + center);
-    control.extend(d.iter().map(|&p| p + center));
-    control.push(d[0] + center);
-    control.push(d[1] + center);
+    control.push(frame.to_model(d[n - 1]));
+    control.extend(d.iter().map(|&p| frame.to_model(p)));
+    control.push(frame.to_model(d[0]));
+    control.push(frame.to_model(d[1]));
+    for k in &mut knots {
+        *k *= frame.knot_scale;
+    }
     let mut params = u;
     params.truncate(n);
+    for t in &mut params {
+        *t *= frame.knot_scale;
+    }
     Ok((
         BSpline2 {
             degree: 3,
@@ -325,7 +385,7 @@ fn cornered(
     local: &[DVec2],
     is_corner: &[bool],
     first: usize,
-    center: DVec2,
+    frame: &Frame,
     param: Parametrization,
 ) -> Result<(BSpline2, Vec<f64>), SplineError> {
     let n = exact.len();
@@ -353,7 +413,7 @@ fn cornered(
             let qs: Vec<DVec2> = (ca..=cb).map(|j| q[j % n]).collect();
             let inner = clamped_piece(&qs, us)?;
             knots.extend_from_slice(&us[1..us.len() - 1]);
-            control.extend(inner.iter().map(|&p| p + center));
+            control.extend(inner.iter().map(|&p| frame.to_model(p)));
         }
         control.push(q_exact[cb]);
         if last_piece {
@@ -362,7 +422,12 @@ fn cornered(
             knots.extend_from_slice(&[u[cb]; 3]);
         }
     }
-    let params = (0..n).map(|k| u[(k + n - first) % n]).collect();
+    for k in &mut knots {
+        *k *= frame.knot_scale;
+    }
+    let params = (0..n)
+        .map(|k| u[(k + n - first) % n] * frame.knot_scale)
+        .collect();
     Ok((
         BSpline2 {
             degree: 3,
@@ -383,12 +448,12 @@ fn clamped_piece(q: &[DVec2], u: &[f64]) -> Result<Vec<DVec2>, SplineError> {
     }
     let h0 = u[1] - u[0];
     let h1 = u[2] - u[1];
-    let d0 = (q[1] - q[0]) * ((2.0 * h0 + h1) / (h0 * (h0 + h1)))
-        - (q[2] - q[1]) * (h0 / (h1 * (h0 + h1)));
+    let d0 =
+        (q[1] - q[0]) / h0 * ((2.0 * h0 + h1) / (h0 + h1)) - (q[2] - q[1]) / h1 * (h0 / (h0 + h1));
     let a = u[m - 1] - u[m - 2];
     let b = u[m - 2] - u[m - 3];
-    let d1 = (q[m - 1] - q[m - 2]) * ((2.0 * a + b) / (a * (a + b)))
-        - (q[m - 2] - q[m - 3]) * (a / (b * (a + b)));
+    let d1 = (q[m - 1] - q[m - 2]) / a * ((2.0 * a + b) / (a + b))
+        - (q[m - 2] - q[m - 3]) / b * (a / (a + b));
     let p1 = q[0] + d0 * (h0 / 3.0);
     let pm = q[m - 1] - d1 * (a / 3.0);
     // Local clamped knot vector, m + 6 knots.

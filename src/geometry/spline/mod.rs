@@ -325,7 +325,8 @@ impl BSpline2 {
             return false;
         }
         let (a, b) = self.domain();
-        self.eval(a).distance(self.eval(b)) <= tol
+        let d = self.eval(a) - self.eval(b);
+        d.x.hypot(d.y) <= tol
     }
 }
 

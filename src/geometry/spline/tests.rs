@@ -13,6 +13,12 @@ fn circle(n: usize, r: f64) -> Vec<DVec2> {
         .collect()
 }
 
+/// Distance without overflow or underflow (tests run at extreme scales too).
+fn dist(a: DVec2, b: DVec2) -> f64 {
+    let d = a - b;
+    d.x.hypot(d.y)
+}
+
 fn size_of(pts: &[DVec2]) -> f64 {
     let lo = pts
         .iter()
@@ -20,7 +26,7 @@ fn size_of(pts: &[DVec2]) -> f64 {
     let hi = pts
         .iter()
         .fold(DVec2::splat(f64::NEG_INFINITY), |a, &p| a.max(p));
-    (hi - lo).length()
+    dist(hi, lo)
 }
 
 /// Distance from `p` to the segment `a`-`b`.
@@ -45,14 +51,14 @@ fn check_invariants(pts: &[DVec2], corners: &[bool], ci: &ClosedInterpolation) {
     let tol = 1e-10 * size + 16.0 * f64::EPSILON * magnitude;
     let (a, b) = s.domain();
     assert!(a < b);
-    let gap = s.eval(a).distance(s.eval(b));
+    let gap = dist(s.eval(a), s.eval(b));
     let gap_tol = 1e-12 * size + 4.0 * f64::EPSILON * magnitude;
     assert!(gap <= gap_tol, "closure gap {gap} for size {size}");
     assert!(s.is_closed(gap_tol));
     assert_eq!(ci.params.len(), pts.len());
     for (i, (&p, &t)) in pts.iter().zip(&ci.params).enumerate() {
         assert!((a..=b).contains(&t), "param {t} outside [{a}, {b}]");
-        let e = s.eval(t).distance(p);
+        let e = dist(s.eval(t), p);
         assert!(e <= tol, "point {i} missed by {e} (size {size})");
         if corners.get(i).copied().unwrap_or(false) {
             assert_eq!(s.eval(t), p, "corner {i} not hit exactly");
@@ -714,6 +720,37 @@ proptest! {
             prop_assert!(m.distance(mr) <= tol, "reversed: segment {}: {} vs {}", i, m, mr);
             let mo = segment_mid(&rot, (i + n - shift) % n, (j + n - shift) % n);
             prop_assert!(m.distance(mo) <= tol, "rotated: segment {}: {} vs {}", i, m, mo);
+        }
+    }
+}
+
+#[test]
+fn extreme_scales_give_the_scaled_curve() {
+    let base = circle(7, 1.0);
+    let corners = [false, true, false, false, true, true, false];
+    for param in BOTH {
+        let unit = interpolate_closed(&base, &corners, param)
+            .unwrap()
+            .sample(200);
+        for scale in [1e-300, 1e-150, 1e150, 1e300] {
+            let pts: Vec<DVec2> = base.iter().map(|&p| p * scale).collect();
+            let ci = interpolate_closed_with_params(&pts, &corners, param)
+                .unwrap_or_else(|e| panic!("{scale:e} {param:?}: {e}"));
+            check_invariants(&pts, &corners, &ci);
+            for (a, b) in ci.spline.sample(200).iter().zip(&unit) {
+                assert!((*a / scale).distance(*b) < 1e-12, "{scale:e} {param:?}");
+            }
+        }
+    }
+    // Near the top of the range: a clear error or a finite curve, never NaN.
+    let huge: Vec<DVec2> = base.iter().map(|&p| p * (f64::MAX / 4.0)).collect();
+    for param in BOTH {
+        match interpolate_closed(&huge, &corners, param) {
+            Ok(s) => {
+                assert!(s.control_points.iter().all(|c| c.is_finite()));
+                s.validate().unwrap();
+            }
+            Err(e) => assert!(matches!(e, SplineError::Degenerate { .. }), "{e}"),
         }
     }
 }
