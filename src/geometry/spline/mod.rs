@@ -45,9 +45,12 @@
 //! in the points (rows of the system sum to 1) and the parameters scale
 //! uniformly, so translated, rotated or scaled input gives the transformed
 //! curve; reversed or cyclically shifted input traces the same curve
-//! (property tests). The solves work on coordinates centred on the bounding
-//! box, so loops far from the origin keep their accuracy (up to the rounding
-//! of the coordinates themselves).
+//! (property tests). All the work is done on coordinates centred on the
+//! bounding box and scaled by a power of two (an exact change of frame), so
+//! loops far from the origin keep their accuracy (up to the rounding of the
+//! coordinates themselves) and loops from 1e-300 to 1e300 units interpolate
+//! alike; a chord-length parameter sum that would overflow is a
+//! [`SplineError::Degenerate`].
 //!
 //! # Verification
 //!
