@@ -64,10 +64,12 @@
 //! # Cost
 //!
 //! O(n) time and memory in the number of points; `cargo bench --bench
-//! spline` (thread CPU time, one core, uneven star loops): interpolation
-//! 16 M points/s at 100 and 10k points (13–15 M with a corner every 10th
-//! point), 8 M points/s at 100k (memory-bound: ~130 bytes per point in
-//! flight); evaluation by [`BSpline2::sample`] about 35–40 M points/s.
+//! spline` (thread CPU time, one core, uneven star loops, two runs on a
+//! shared machine): interpolation 14–16 M points/s at 100 and 10k points
+//! (11–15 M with a corner every 10th point), 7–8 M points/s at 100k
+//! (memory-bound: ~130 bytes per point in flight, 13 MB peak RSS above the
+//! harness for 100k points and 400k samples); evaluation by
+//! [`BSpline2::sample`] 27–40 M points/s.
 //!
 //! # Choice of parametrization
 //!
