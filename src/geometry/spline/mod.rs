@@ -45,9 +45,12 @@
 //! in the points (rows of the system sum to 1) and the parameters scale
 //! uniformly, so translated, rotated or scaled input gives the transformed
 //! curve; reversed or cyclically shifted input traces the same curve
-//! (property tests). The solves work on coordinates centred on the bounding
-//! box, so loops far from the origin keep their accuracy (up to the rounding
-//! of the coordinates themselves).
+//! (property tests). All the work is done on coordinates centred on the
+//! bounding box and scaled by a power of two (an exact change of frame), so
+//! loops far from the origin keep their accuracy (up to the rounding of the
+//! coordinates themselves) and loops from 1e-300 to 1e300 units interpolate
+//! alike; a chord-length parameter sum that would overflow is a
+//! [`SplineError::Degenerate`].
 //!
 //! # Verification
 //!
@@ -61,10 +64,12 @@
 //! # Cost
 //!
 //! O(n) time and memory in the number of points; `cargo bench --bench
-//! spline` (thread CPU time, one core, uneven star loops): interpolation
-//! 16 M points/s at 100 and 10k points (13–15 M with a corner every 10th
-//! point), 8 M points/s at 100k (memory-bound: ~130 bytes per point in
-//! flight); evaluation by [`BSpline2::sample`] about 35–40 M points/s.
+//! spline` (thread CPU time, one core, uneven star loops, two runs on a
+//! shared machine): interpolation 14–16 M points/s at 100 and 10k points
+//! (11–15 M with a corner every 10th point), 7–8 M points/s at 100k
+//! (memory-bound: ~130 bytes per point in flight, 13 MB peak RSS above the
+//! harness for 100k points and 400k samples); evaluation by
+//! [`BSpline2::sample`] 27–40 M points/s.
 //!
 //! # Choice of parametrization
 //!
@@ -325,7 +330,8 @@ impl BSpline2 {
             return false;
         }
         let (a, b) = self.domain();
-        self.eval(a).distance(self.eval(b)) <= tol
+        let d = self.eval(a) - self.eval(b);
+        d.x.hypot(d.y) <= tol
     }
 }
 
