@@ -5,6 +5,10 @@
 //!   contain it (tested at a point of the loop); odd depth is a hole, at any
 //!   nesting depth (an island in a hole is an outer loop again).
 //! * **Orientation**: outer loops counter-clockwise, holes clockwise.
+//! * **Chaining** ([`chain_open`]): open pieces of one wall broken by
+//!   occlusion or sparse scan lines are joined end to end by straight
+//!   bridges (each flagged in `gaps`), closest ends first, a bridge never
+//!   longer than `max_gap` nor than the pieces it joins.
 //! * **Closure**: an open piece (a wall with an occlusion gap) is closed by
 //!   a straight span between its ends when the closed shape is plausible —
 //!   its roundness `4πA/P²` is at least `closure_roundness` (a half circle

@@ -22,7 +22,13 @@
 //!    over its gap when plausible.
 //! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
 //!    corners are recovered, straight runs simplified.
-//! 6. [`loops`]: nesting, orientation, splines.
+//! 6. [`loops`]: open pieces chained over occlusion gaps (flagged), nesting,
+//!    orientation, splines.
+//!
+//! With each point's height above the mid-plane ([`extract_outline_slab`]),
+//! [`slab`] first drops faces parallel to the plane and walls that end
+//! before the mid-plane, and centring models inclined walls, so that the
+//! result is the mid-plane section rather than the slab's shadow.
 //!
 //! [`hull`] and [`regions`] also provide the paper's hull-edge regions and
 //! concavity test ([`regions::partition_by_hull_edges`],
@@ -86,6 +92,8 @@ pub struct ExtractParams {
     pub straight_tol: f64,
     /// Segments longer than this (× ε) are kept exactly straight.
     pub straight: f64,
+    /// Open pieces shorter than this (× ε) are dropped as fragments.
+    pub min_piece: f64,
     /// Longest occlusion gap bridged between open pieces, × ε.
     pub max_gap: f64,
     /// Minimum roundness `4πA/P²` for closing an open piece over its gap.
@@ -117,6 +125,7 @@ impl Default for ExtractParams {
             simplify: 0.01,
             straight_tol: 0.05,
             straight: 5.0,
+            min_piece: 4.0,
             max_gap: 20.0,
             closure_roundness: 0.2,
             face_std: 0.35,
@@ -191,7 +200,7 @@ pub fn extract_outline_slab(
         &pts,
         &hs,
         eps * params.thin_cell,
-        eps * params.centre_radius,
+        eps,
         params.face_std,
         params.cross_fraction,
     );
@@ -388,6 +397,12 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
             }
         }
     }
+    // fragments shorter than `min_piece` ε (remnants of a cap face, a few
+    // stray scan-line hits) carry no wall
+    open_pieces.retain(|p| {
+        let len: f64 = p.points.windows(2).map(|w| w[0].distance(w[1])).sum();
+        len >= params.min_piece * eps
+    });
     raw_loops.extend(loops::chain_open(
         open_pieces,
         params.max_gap * eps,

@@ -129,6 +129,9 @@ pub fn centre(
             let peak = if heights.is_some() {
                 let sloped = wall_at_mid_plane_support(&offs, &hs, bandwidth);
                 let flat = density_peak_support(&mut offs, bandwidth);
+                // a sloped fit reaching outside the window is an
+                // extrapolation from points at one height: not a wall
+                let sloped = sloped.filter(|s| s.0.abs() <= radius);
                 match (sloped, flat) {
                     (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
                     (s, f) => f.or(s).map(|x| x.0),
