@@ -200,7 +200,7 @@ pub fn extract_outline_slab(
         &pts,
         &hs,
         eps * params.thin_cell,
-        eps,
+        eps * params.centre_radius,
         params.face_std,
         params.cross_fraction,
     );
