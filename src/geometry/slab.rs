@@ -55,6 +55,7 @@ pub fn filter(
     if s_wall.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return (keep, stats);
     }
+    let mut face_heights: Vec<f64> = Vec::new();
     let cells = Grid::new(points, cell);
     let query = Grid::new(points, radius);
     cells.for_each_cell(|members| {
@@ -91,11 +92,39 @@ pub fn filter(
             }
             if face {
                 stats.face_points += members.len();
+                face_heights.extend(members.iter().map(|&i| heights[i as usize]));
             } else {
                 stats.non_crossing_points += members.len();
             }
         }
     });
+    // Face remnants: the cells where a face meets a wall hold both and are
+    // kept whole above; drop from every kept cell the points at the heights
+    // of the detected faces (histogram bins holding at least 5 % of the face
+    // points, ± 2 bins). A wall loses only that thin height band.
+    if face_heights.len() >= 50.max(n / 100) {
+        let bins = 50usize;
+        let w = (hmax - hmin) / bins as f64;
+        let bin = |h: f64| (((h - hmin) / w) as usize).min(bins - 1);
+        let mut hist = vec![0usize; bins];
+        for &h in &face_heights {
+            hist[bin(h)] += 1;
+        }
+        let mut level = vec![false; bins];
+        for b in 0..bins {
+            if hist[b] * 20 >= face_heights.len() {
+                for d in b.saturating_sub(2)..=(b + 2).min(bins - 1) {
+                    level[d] = true;
+                }
+            }
+        }
+        for i in 0..n {
+            if keep[i] && level[bin(heights[i])] {
+                keep[i] = false;
+                stats.face_points += 1;
+            }
+        }
+    }
     (keep, stats)
 }
 
@@ -128,7 +157,8 @@ mod tests {
         let kept_wall = (0..3000).filter(|&i| keep[i]).count();
         let kept_short = (3000..4000).filter(|&i| keep[i]).count();
         let kept_face = (4000..24000).filter(|&i| keep[i]).count();
-        assert!(kept_wall > 2900, "{kept_wall}");
+        // the wall keeps all but the thin height band at the face level
+        assert!(kept_wall > 2000, "{kept_wall}");
         assert!(kept_short < 50, "{kept_short}");
         assert!(kept_face < 500, "{kept_face}");
         assert!(st.face_points > 19000);
