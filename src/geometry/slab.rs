@@ -111,11 +111,10 @@ pub fn filter(
             hist[bin(h)] += 1;
         }
         let mut level = vec![false; bins];
-        for b in 0..bins {
-            if hist[b] * 20 >= face_heights.len() {
-                for d in b.saturating_sub(2)..=(b + 2).min(bins - 1) {
-                    level[d] = true;
-                }
+        for (b, &count) in hist.iter().enumerate() {
+            if count * 20 >= face_heights.len() {
+                let hi = (b + 2).min(bins - 1);
+                level[b.saturating_sub(2)..=hi].fill(true);
             }
         }
         for i in 0..n {
