@@ -287,7 +287,8 @@ fn nested_holes_alternate() {
         assert!((a / want - 1.0).abs() < 0.01, "{a} vs {want}");
     }
     // squares keep their corners: every true corner has a feature point
-    // within 0.15, and the outer square comes back as exactly 4 points
+    // within 0.15, and the outer square comes back exactly straight: all its
+    // feature points are corners on the square
     for h in [50.0, 30.0, 15.0, 5.0] {
         for c in sq(h) {
             let d = o
@@ -302,7 +303,31 @@ fn nested_holes_alternate() {
     let outer = o
         .loops
         .iter()
-        .find(|l| !l.hole)
-        .map(|l| l.feature_points.len());
-    assert_eq!(outer, Some(4));
+        .max_by(|a, b| {
+            area(&a.feature_points)
+                .abs()
+                .total_cmp(&area(&b.feature_points).abs())
+        })
+        .unwrap();
+    let sq50 = sq(50.0);
+    for p in &outer.feature_points {
+        let d = (0..4)
+            .map(|i| {
+                let (a, b) = (sq50[i], sq50[(i + 1) % 4]);
+                let t = ((*p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+                p.distance(a + (b - a) * t)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 0.1, "{p:?} off the square by {d}");
+    }
+    // straight edges: consecutive feature points on an edge are collinear
+    let fp = &outer.feature_points;
+    for w in 0..fp.len() {
+        let (a, b, c) = (fp[w], fp[(w + 1) % fp.len()], fp[(w + 2) % fp.len()]);
+        let turn = (b - a).perp_dot(c - b).abs() / ((b - a).length() * (c - b).length());
+        assert!(
+            turn < 1e-9 || turn > 0.5,
+            "a bend of {turn} on a straight edge"
+        );
+    }
 }

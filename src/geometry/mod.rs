@@ -448,6 +448,8 @@ fn boundary_loop(
         return None;
     }
     refine::mark_straight_runs(&points, &mut corners, params.straight * eps, closed);
+    let (points, corners) =
+        refine::split_long_straights(&points, &corners, params.straight * eps, closed);
     Some(RawLoop {
         points,
         corners,

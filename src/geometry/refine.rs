@@ -627,6 +627,39 @@ pub fn collapse_straight_runs(
     (out, f)
 }
 
+/// Splits every exact straight segment (both ends corners) longer than
+/// `max_len` into equal pieces with corner points between, so that no knot
+/// span of the spline is much longer than the rest (a straight edge stays
+/// exactly straight; evaluators that sample per knot span stay accurate at
+/// the corners).
+pub fn split_long_straights(
+    pts: &[DVec2],
+    flags: &[bool],
+    max_len: f64,
+    closed: bool,
+) -> (Vec<DVec2>, Vec<bool>) {
+    let n = pts.len();
+    let mut out = Vec::with_capacity(n);
+    let mut f = Vec::with_capacity(n);
+    for i in 0..n {
+        out.push(pts[i]);
+        f.push(flags[i]);
+        if !closed && i + 1 == n {
+            break;
+        }
+        let j = (i + 1) % n;
+        let len = pts[i].distance(pts[j]);
+        if flags[i] && flags[j] && len > max_len && max_len > 0.0 {
+            let k = (len / max_len).ceil() as usize;
+            for s in 1..k {
+                out.push(pts[i] + (pts[j] - pts[i]) * (s as f64 / k as f64));
+                f.push(true);
+            }
+        }
+    }
+    (out, f)
+}
+
 /// Marks both ends of every segment longer than `min_len` as corners, so
 /// the spline keeps long straight runs exactly straight.
 pub fn mark_straight_runs(pts: &[DVec2], flags: &mut [bool], min_len: f64, closed: bool) {
