@@ -326,7 +326,7 @@ fn nested_holes_alternate() {
         let (a, b, c) = (fp[w], fp[(w + 1) % fp.len()], fp[(w + 2) % fp.len()]);
         let turn = (b - a).perp_dot(c - b).abs() / ((b - a).length() * (c - b).length());
         assert!(
-            turn < 1e-9 || turn > 0.5,
+            !(1e-9..=0.5).contains(&turn),
             "a bend of {turn} on a straight edge"
         );
     }
