@@ -8,7 +8,8 @@
 //! ε = max(factor · median d_k,  factor/2 · p90 d_k)
 //! ```
 //!
-//! with `factor = ExtractParams::eps_factor` (default 4). Using the k-th
+//! with `factor = ExtractParams::eps_factor` (default 6), both statistics
+//! taken within an even subset of at most [`MAX_POINTS`] points. Using the k-th
 //! rather than the first neighbour makes ε follow the *linear* spacing of a
 //! thin band of wall points (where the first neighbour is much closer than
 //! the gaps along the wall), and the p90 term keeps sparse parts of a slice
@@ -22,6 +23,12 @@ use super::grid::Grid;
 
 /// Points sampled for the spacing statistics.
 pub const SAMPLE: usize = 2048;
+
+/// The statistics are taken over at most this many points spread evenly
+/// through the input (every `n / MAX_POINTS`-th): above that density ε stops
+/// shrinking, so that it stays above the noise scale of a very dense slice
+/// (a wall band must stay a band, not become a filled strip).
+pub const MAX_POINTS: usize = 32_768;
 
 /// Spacing statistics of one slice.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,6 +44,20 @@ pub struct Spacing {
 /// Estimates ε (see the module doc). `None` for fewer than `k + 1` points or
 /// when all sampled points coincide with their neighbours (ε would be 0).
 pub fn estimate(points: &[DVec2], k: usize, factor: f64) -> Option<Spacing> {
+    estimate_capped(points, k, factor, MAX_POINTS)
+}
+
+/// [`estimate`] over an even subset of at most `cap` points (`usize::MAX`:
+/// all points, the raw sampling scale).
+pub fn estimate_capped(points: &[DVec2], k: usize, factor: f64, cap: usize) -> Option<Spacing> {
+    let sub: Vec<DVec2>;
+    let points = if points.len() > cap.max(1) {
+        let stride = points.len().div_ceil(cap.max(1));
+        sub = points.iter().step_by(stride).copied().collect();
+        &sub[..]
+    } else {
+        points
+    };
     let n = points.len();
     if k == 0 || n <= k {
         return None;

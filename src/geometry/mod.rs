@@ -192,7 +192,8 @@ pub fn extract_outline_slab(
         .collect();
     let pts: Vec<DVec2> = pairs.iter().map(|x| x.0).collect();
     let hs: Vec<f64> = pairs.iter().map(|x| x.1).collect();
-    let Some(sp) = epsilon::estimate(&pts, params.knn, params.eps_factor) else {
+    // the slab tests work at the raw sampling scale of the whole slab
+    let Some(sp) = epsilon::estimate_capped(&pts, params.knn, params.eps_factor, usize::MAX) else {
         return extract_outline(points, params);
     };
     let eps = sp.epsilon;

@@ -179,7 +179,9 @@ fn plate_with_holes_area_like() {
             .collect::<Vec<_>>()
     );
     assert_eq!(o.loops.iter().filter(|l| l.hole).count(), 4);
-    // walls as dense per unit length as the face per unit area (slab ~1 thick)
+    // walls as dense per unit length as the face per unit area (slab ~1
+    // thick); without heights the face pulls the outline inwards locally, by
+    // at most about ε/4 (ε ≈ 1.6 here)
     let d = max_dist_to_polygon(&o.loops[0].feature_points, &outer);
-    assert!(d < 0.3, "{d}");
+    assert!(d < 0.4 && d < 0.25 * o.epsilon, "{d} (ε {})", o.epsilon);
 }
