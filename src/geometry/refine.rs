@@ -30,6 +30,9 @@ use glam::DVec2;
 
 use super::grid::Grid;
 
+/// At most this many points of a centring window are used (an even subset).
+pub const WINDOW_CAP: usize = 96;
+
 /// Maximum number of centring passes.
 pub const CENTRE_PASSES: usize = 4;
 
@@ -126,6 +129,23 @@ pub fn centre(
             // with heights: the inclined-wall model where it explains more
             // points than the flat one (a face remnant next to a wall must
             // not tilt it)
+            // a few dozen points fix the band's middle; an even subset
+            // bounds the cost of very dense slices
+            if offs.len() > WINDOW_CAP {
+                let stride = offs.len().div_ceil(WINDOW_CAP);
+                let keep = |v: &mut Vec<f64>| {
+                    let mut k = 0;
+                    for j in (0..v.len()).step_by(stride) {
+                        v[k] = v[j];
+                        k += 1;
+                    }
+                    v.truncate(k);
+                };
+                keep(&mut offs);
+                if !hs.is_empty() {
+                    keep(&mut hs);
+                }
+            }
             let peak = if heights.is_some() {
                 let sloped = wall_at_mid_plane_support(&offs, &hs, bandwidth);
                 let flat = density_peak_support(&mut offs, bandwidth);
