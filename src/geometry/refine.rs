@@ -30,6 +30,9 @@ use glam::DVec2;
 
 use super::grid::Grid;
 
+/// At most this many points of a centring window are used (an even subset).
+pub const WINDOW_CAP: usize = 96;
+
 /// Maximum number of centring passes.
 pub const CENTRE_PASSES: usize = 4;
 
@@ -126,9 +129,29 @@ pub fn centre(
             // with heights: the inclined-wall model where it explains more
             // points than the flat one (a face remnant next to a wall must
             // not tilt it)
+            // a few dozen points fix the band's middle; an even subset
+            // bounds the cost of very dense slices
+            if offs.len() > WINDOW_CAP {
+                let stride = offs.len().div_ceil(WINDOW_CAP);
+                let keep = |v: &mut Vec<f64>| {
+                    let mut k = 0;
+                    for j in (0..v.len()).step_by(stride) {
+                        v[k] = v[j];
+                        k += 1;
+                    }
+                    v.truncate(k);
+                };
+                keep(&mut offs);
+                if !hs.is_empty() {
+                    keep(&mut hs);
+                }
+            }
             let peak = if heights.is_some() {
                 let sloped = wall_at_mid_plane_support(&offs, &hs, bandwidth);
                 let flat = density_peak_support(&mut offs, bandwidth);
+                // a sloped fit reaching outside the window is an
+                // extrapolation from points at one height: not a wall
+                let sloped = sloped.filter(|s| s.0.abs() <= radius);
                 match (sloped, flat) {
                     (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
                     (s, f) => f.or(s).map(|x| x.0),
@@ -621,6 +644,39 @@ pub fn collapse_straight_runs(
     }
     let out: Vec<DVec2> = (0..n).filter(|&i| !drop[i]).map(|i| pts[i]).collect();
     let f: Vec<bool> = (0..n).filter(|&i| !drop[i]).map(|i| flags[i]).collect();
+    (out, f)
+}
+
+/// Splits every exact straight segment (both ends corners) longer than
+/// `max_len` into equal pieces with corner points between, so that no knot
+/// span of the spline is much longer than the rest (a straight edge stays
+/// exactly straight; evaluators that sample per knot span stay accurate at
+/// the corners).
+pub fn split_long_straights(
+    pts: &[DVec2],
+    flags: &[bool],
+    max_len: f64,
+    closed: bool,
+) -> (Vec<DVec2>, Vec<bool>) {
+    let n = pts.len();
+    let mut out = Vec::with_capacity(n);
+    let mut f = Vec::with_capacity(n);
+    for i in 0..n {
+        out.push(pts[i]);
+        f.push(flags[i]);
+        if !closed && i + 1 == n {
+            break;
+        }
+        let j = (i + 1) % n;
+        let len = pts[i].distance(pts[j]);
+        if flags[i] && flags[j] && len > max_len && max_len > 0.0 {
+            let k = (len / max_len).ceil() as usize;
+            for s in 1..k {
+                out.push(pts[i] + (pts[j] - pts[i]) * (s as f64 / k as f64));
+                f.push(true);
+            }
+        }
+    }
     (out, f)
 }
 
