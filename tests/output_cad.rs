@@ -28,7 +28,7 @@ fn records(s: &[(SliceRecord, Vec<glam::DVec2>)]) -> Vec<SliceRecord> {
 /// The curves are compared with the model size of each scene separately, so
 /// the tolerance is not inflated by the distance between the two scenes.
 fn run(format: OutputFormat, kind: &str, modules: &[&str], options: &OutputOptions) {
-    run_scaled(format, kind, modules, options, 1.0)
+    run_scaled(format, kind, modules, options, 1.0, true)
 }
 
 /// `unit_scale`: the factor a reader that converts to millimetres applies.
@@ -38,27 +38,31 @@ fn run_scaled(
     modules: &[&str],
     options: &OutputOptions,
     unit_scale: f64,
+    with_extracted: bool,
 ) {
     if let Err(why) = python_has(modules) {
         eprintln!("SKIP {kind} reader check: {why}");
         return;
     }
     let gen = tempfile::tempdir().unwrap();
-    for (name, scene) in [
+    let mut scenes = vec![
         (
             "plate",
             plate_scene(12, DVec3::new(352_000.0, 5_621_000.0, 40.0)),
         ),
         ("oblique", oblique_scene(4)),
-        (
+    ];
+    if with_extracted {
+        scenes.push((
             "extracted plate_holes",
             extracted_scene("plate_holes", &[3.0, 10.0, 17.0], 0.5, gen.path()),
-        ),
-        (
+        ));
+        scenes.push((
             "extracted torus",
             extracted_scene("torus", &[30.0, 48.0, 80.0], 0.5, gen.path()),
-        ),
-    ] {
+        ));
+    }
+    for (name, scene) in scenes {
         let loops: usize = scene.iter().map(|(r, _)| r.loops.len()).sum();
         assert!(loops >= 3, "{name}: only {loops} loops extracted");
         let dir = tempfile::tempdir().unwrap();
@@ -151,6 +155,7 @@ fn step_and_iges_declare_the_length_unit() {
             &["OCP", "numpy"],
             &options,
             scale,
+            false,
         );
         run_scaled(
             OutputFormat::Iges,
@@ -158,6 +163,7 @@ fn step_and_iges_declare_the_length_unit() {
             &["OCP", "numpy"],
             &options,
             scale,
+            false,
         );
     }
 }

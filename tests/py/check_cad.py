@@ -39,7 +39,7 @@ def check_dxf(path, exp):
     colour_ok = 0
     for s, c in zip(splines, curves):
         tool = s.construction_tool()
-        got = np.array([tuple(tool.point(t)) for t in c["params"]])
+        got = np.array([tuple(p) for p in tool.points(c["params"])])
         want = np.asarray(c["points"])
         worst = max(worst, float(np.max(np.linalg.norm(got - want, axis=1))))
         if s.closed and np.linalg.norm(got[0] - got[-1]) <= 1e-9 * exp["model_size"]:
