@@ -8,6 +8,22 @@
 //! counters, …). A resumed run reopens each writer with [`create`] and that
 //! state; the writer truncates its file to the recorded length and continues,
 //! which makes resumed outputs byte-identical to uninterrupted ones.
+//!
+//! The writers (one module each; docs/formats.md for users):
+//! * [`jsonl`] — `curves.jsonl`, the native record;
+//! * [`dxf`] — `curves.dxf`, a SPLINE per loop, a layer per slice;
+//! * [`step`] — `curves.step`, a B_SPLINE_CURVE_WITH_KNOTS per loop, a
+//!   GEOMETRIC_CURVE_SET per slice;
+//! * [`iges`] — `curves.igs`, an entity 126 per loop;
+//! * [`svg`] — `svg/slice_000012.svg`, one drawing per slice;
+//! * [`html`] — `curves.html`, a self-contained 3D viewer.
+//!
+//! [`cad`] converts xsect's (often unclamped) B-splines exactly into the
+//! clamped and Bézier forms the formats need; [`spool`] holds the resumable
+//! append files (DXF and IGES stream their sections into spools and assemble
+//! the final file in `finish`, since their tables come first); [`units`]
+//! names the length units. No writer keeps anything per slice: their resume
+//! state is a few counters (bincode 2), and no file holds a wall-clock time.
 
 pub mod cad;
 pub mod dxf;
