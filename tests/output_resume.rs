@@ -125,6 +125,38 @@ fn resumed_outputs_are_byte_identical() {
 }
 
 #[test]
+fn a_crash_after_finish_but_before_the_journal_resumes_identically() {
+    // finish() has run (spools assembled and removed), but the run did not
+    // record that it was done: resuming from the last checkpoint must work
+    let s = scene();
+    for format in OutputFormat::ALL {
+        let full = tempfile::tempdir().unwrap();
+        write_all(format, full.path(), &options(), &s);
+        let want = snapshot(full.path());
+        let dir = tempfile::tempdir().unwrap();
+        let mut sink = create(format, dir.path(), &options(), None).unwrap();
+        let mut state = SinkState::default();
+        for (r, p) in &s {
+            sink.write_slice(r, p).unwrap();
+            state = sink.checkpoint().unwrap();
+        }
+        sink.finish().unwrap();
+        drop(sink);
+        let mut sink = create(format, dir.path(), &options(), Some(&state)).unwrap();
+        sink.finish().unwrap();
+        let got = snapshot(dir.path());
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            want.keys().collect::<Vec<_>>(),
+            "{format:?}"
+        );
+        for (name, bytes) in &want {
+            assert!(&got[name] == bytes, "{format:?}: {name} differs");
+        }
+    }
+}
+
+#[test]
 fn writer_state_stays_small_however_many_slices() {
     // the resume state is counters only: it does not grow with the slices
     let base = plate_scene(2, DVec3::ZERO);

@@ -81,6 +81,11 @@ impl DxfSink {
                 ext_max: [f64::NEG_INFINITY; 3],
             },
         };
+        if resume.is_some() && !spool_path.exists() && path.exists() {
+            // a crash after `finish` removed the spool but before the run
+            // recorded that it was done: take the entities back from the file
+            respool_entities(path, &spool_path)?;
+        }
         let entities = Spool::open(&spool_path, resume.map(|s| s.bytes))?;
         Ok(DxfSink {
             path: path.to_path_buf(),
@@ -462,6 +467,30 @@ impl DxfSink {
         tag(&mut b, 0, "ENDSEC");
         b
     }
+}
+
+/// Rewrites the entity spool from a finished `curves.dxf`: the bytes between
+/// the ENTITIES section header and the OBJECTS section, as `finish` copied them.
+fn respool_entities(path: &Path, spool: &Path) -> Result<()> {
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let start_tag = b"  0\nSECTION\n  2\nENTITIES\n";
+    let end_tag = b"  0\nENDSEC\n  0\nSECTION\n  2\nOBJECTS\n";
+    let find = |hay: &[u8], needle: &[u8]| hay.windows(needle.len()).position(|w| w == needle);
+    let body = find(&text, start_tag).and_then(|a| {
+        let from = a + start_tag.len();
+        find(&text[from..], end_tag).map(|b| &text[from..from + b])
+    });
+    let Some(body) = body else {
+        return Err(Error::Resume {
+            what: format!(
+                "{} has no ENTITIES section written by xsect, and its spool {} is gone",
+                path.display(),
+                spool.display()
+            ),
+            hint: "rerun with --force to start over".into(),
+        });
+    };
+    std::fs::write(spool, body).map_err(|e| Error::io(spool, e))
 }
 
 /// A LAYOUT object with default plot settings.

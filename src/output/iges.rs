@@ -65,8 +65,22 @@ impl IgesSink {
                 max_coord: 0.0,
             },
         };
-        let d = Spool::open(&with_suffix(path, ".d.part"), resume.map(|s| s.bytes))?;
-        let p = Spool::open(&with_suffix(path, ".p.part"), resume.map(|_| st.p_bytes))?;
+        let (d_path, p_path) = (with_suffix(path, ".d.part"), with_suffix(path, ".p.part"));
+        if resume.is_some() && !d_path.exists() && !p_path.exists() && path.exists() {
+            // a crash after `finish` removed the spools but before the run
+            // recorded that it was done: take D and P back from the file
+            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+            let section = |letter: u8| -> String {
+                text.lines()
+                    .filter(|l| l.len() == 80 && l.as_bytes()[72] == letter)
+                    .flat_map(|l| [l, "\n"])
+                    .collect()
+            };
+            std::fs::write(&d_path, section(b'D')).map_err(|e| Error::io(&d_path, e))?;
+            std::fs::write(&p_path, section(b'P')).map_err(|e| Error::io(&p_path, e))?;
+        }
+        let d = Spool::open(&d_path, resume.map(|s| s.bytes))?;
+        let p = Spool::open(&p_path, resume.map(|_| st.p_bytes))?;
         Ok(IgesSink {
             path: path.to_path_buf(),
             unit,
