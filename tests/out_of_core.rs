@@ -105,7 +105,7 @@ fn shuffled_cloud_nine_times_the_budget_stays_under_it() {
         get(&s, "peak_rss_bytes")
     );
     // the shuffled run had to spill most of the cloud; the ordered one almost nothing
-    assert!(get(&s, "spilled_bytes") > (POINTS as u64 * 16) / 2);
+    assert!(get(&s, "spilled_bytes") > (POINTS as u64 * 24) / 2);
     assert!(get(&o, "spilled_bytes") * 20 < get(&s, "spilled_bytes"));
     // and the outputs do not depend on the order in which points arrived…
     // (the records' point counts per slice are identical)

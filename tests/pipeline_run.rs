@@ -108,7 +108,7 @@ fn slices_tile_the_cloud_and_spill_does_not_change_outputs() {
     let big = job(&shuffled, &dir.path().join("big"), 1 << 30)
         .run(&proc_, &p)
         .unwrap();
-    // 200k points × 16 B = 3.2 MB of slice points; budget 1 MiB forces spilling
+    // 200k points × 24 B = 4.8 MB of slice points; budget 1 MiB forces spilling
     let mut small_job = job(&shuffled, &dir.path().join("small"), 1 << 20);
     small_job.worker_bytes_per_point = 16;
     let small = small_job.run(&proc_, &p).unwrap();

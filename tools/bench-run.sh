@@ -23,10 +23,10 @@ XSECT=target/release/xsect
 BENCH=target/release/examples/bench_run
 
 if [ "$PART" = all ] || [ "$PART" = speed ]; then
-  echo "== speed: $SPEED_POINTS points, tube z 0..100, thickness 0.1 (1000 slices), $THREADS threads"
+  echo "== speed: $SPEED_POINTS points, sphere r=50, z 0..100, thickness 0.1 (1000 slices), $THREADS threads"
   las="$WORK/speed-scanlines.las"
-  [ -f "$las" ] || $GEN cloud --shape tube --points "$SPEED_POINTS" --noise 0.05 --order scanlines -o "$las"
-  $BENCH "$las" --thickness 0.1 --threads "$THREADS" --memory "$MEMORY"
+  [ -f "$las" ] || $GEN cloud --shape sphere --points "$SPEED_POINTS" --noise 0.05 --order scanlines -o "$las"
+  $BENCH "$las" --thickness 0.1 --threads "$THREADS" --memory "${SPEED_MEMORY:-1GiB}"
   [ -n "${KEEP:-}" ] || rm -f "$las"
 fi
 
@@ -34,7 +34,7 @@ if [ "$PART" = all ] || [ "$PART" = ooc ]; then
   echo "== out of core: $OOC_POINTS points, --memory $MEMORY, shuffled vs spatially ordered"
   for order in shuffled scanlines; do
     las="$WORK/ooc-$order.las"
-    [ -f "$las" ] || $GEN cloud --shape tube --points "$OOC_POINTS" --noise 0.05 --order "$order" -o "$las"
+    [ -f "$las" ] || $GEN cloud --shape sphere --points "$OOC_POINTS" --noise 0.05 --order "$order" -o "$las"
     out="$WORK/out-$order"
     /usr/bin/time -v $XSECT run "$las" -o "$out" --thickness 0.1 --memory "$MEMORY" \
       --threads "$THREADS" --progress never --force 2> "$WORK/time-$order.txt" || { cat "$WORK/time-$order.txt"; exit 1; }

@@ -24,8 +24,8 @@ use super::FinishedSlice;
 use crate::slicing::{SliceFrame, Tiling};
 use crate::{Error, Result};
 
-/// Bytes of one buffered point (u, v as f64).
-pub const POINT_BYTES: u64 = 16;
+/// Bytes of one buffered point (u, v and the height t as f64).
+pub const POINT_BYTES: u64 = 24;
 
 /// What the binner needs to know.
 #[derive(Debug, Clone)]
@@ -83,11 +83,11 @@ pub struct Binner<'a> {
     v: DVec3,
     received: Vec<u64>,
     /// Per slice: its resident points, in fixed-size blocks (file order).
-    buffers: Vec<Vec<Vec<DVec2>>>,
+    buffers: Vec<Vec<Vec<DVec3>>>,
     /// Bytes of every block held (in buffers and in the pool).
     resident: u64,
     /// Empty full-size blocks kept for reuse (counted in `resident`).
-    pool: Vec<Vec<DVec2>>,
+    pool: Vec<Vec<DVec3>>,
     pool_max: usize,
     block: usize,
     spill: Spill,
@@ -165,7 +165,7 @@ impl<'a> Binner<'a> {
                 self.new_block(i, (want - got) as usize)?;
             }
             if let Some(b) = self.buffers[i].last_mut() {
-                b.push(DVec2::new(p.dot(self.u), p.dot(self.v)));
+                b.push(DVec3::new(p.dot(self.u), p.dot(self.v), t));
             }
             self.received[i] = got + 1;
             self.stats.points += 1;
@@ -218,7 +218,7 @@ impl<'a> Binner<'a> {
     }
 
     /// Returns blocks to the pool (full-size ones, while it has room) or frees them.
-    fn recycle(&mut self, blocks: Vec<Vec<DVec2>>) {
+    fn recycle(&mut self, blocks: Vec<Vec<DVec3>>) {
         for mut b in blocks {
             if b.capacity() == self.block && self.pool.len() < self.pool_max {
                 b.clear();
@@ -287,18 +287,25 @@ impl<'a> Binner<'a> {
             }
             self.ready.remove(&i);
             let blocks = std::mem::take(&mut self.buffers[i]);
-            let mut points = Vec::with_capacity(self.plan.counts[i] as usize);
-            self.spill.reload_into(i, &mut points)?;
-            for b in &blocks {
-                points.extend_from_slice(b);
+            let n = self.plan.counts[i] as usize;
+            let mut spilled = Vec::new();
+            self.spill.reload_into(i, &mut spilled)?;
+            let mid = self.plan.tiling.mid(i);
+            let mut points = Vec::with_capacity(n);
+            let mut heights = Vec::with_capacity(n);
+            for q in spilled.iter().chain(blocks.iter().flatten()) {
+                points.push(DVec2::new(q.x, q.y));
+                heights.push(q.z - mid);
             }
+            drop(spilled);
             self.recycle(blocks);
-            let frame = SliceFrame::new(self.plan.normal, self.plan.tiling.mid(i));
+            let frame = SliceFrame::new(self.plan.normal, mid);
             let slice = FinishedSlice {
                 index: i as u64,
                 frame,
                 range: self.plan.tiling.range(i),
                 points,
+                heights,
             };
             self.ledger.add(cost);
             self.stats.dispatched += 1;
@@ -390,7 +397,7 @@ mod tests {
                 b.finish().unwrap().0
             });
             for sl in rx.iter() {
-                ledger.release(sl.points.len() as u64 * 16);
+                ledger.release(sl.points.len() as u64 * POINT_BYTES);
                 got.push(sl);
             }
             h.join().unwrap()
@@ -418,6 +425,8 @@ mod tests {
             // file order preserved: x runs 0..500
             assert!(s.points.windows(2).all(|w| w[0].x < w[1].x));
             assert_eq!(s.range, [s.index as f64, s.index as f64 + 1.0]);
+            // heights above the mid-plane: every point sits at z = index + 0.5
+            assert_eq!(s.heights, vec![0.0; 500]);
         }
     }
 
@@ -425,7 +434,7 @@ mod tests {
     fn ordered_input_completes_slices_early() {
         let mut pts = shuffled();
         pts.sort_by(|a, b| a.z.total_cmp(&b.z));
-        let (got, st) = run(&pts, 40_000, 0);
+        let (got, st) = run(&pts, 80_000, 0);
         assert_eq!(st.spilled_bytes, 0, "ordered input needs no spill");
         let idx: Vec<u64> = got.iter().map(|s| s.index).collect();
         assert_eq!(idx, (0..20).collect::<Vec<_>>());

@@ -38,7 +38,7 @@ pub mod writer;
 
 use glam::DVec2;
 
-use crate::geometry::{extract_outline, ExtractParams};
+use crate::geometry::{extract_outline_slab, ExtractParams};
 use crate::record::SliceRecord;
 use crate::slicing::SliceFrame;
 use crate::Result;
@@ -57,6 +57,8 @@ pub struct FinishedSlice {
     pub range: [f64; 2],
     /// The slice's points in plane coordinates (`frame.project`), in file order.
     pub points: Vec<DVec2>,
+    /// Each point's height above the mid-plane (`t - mid`, within `range`).
+    pub heights: Vec<f64>,
 }
 
 /// What a worker hands to the writer: the record plus a bounded preview of
@@ -76,7 +78,9 @@ pub trait SliceProcessor: Send + Sync {
     fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord>;
 }
 
-/// The real per-slice work: [`extract_outline`] and [`SliceRecord::from_outline`].
+/// The real per-slice work: [`extract_outline_slab`] (the points and their
+/// heights, so faces parallel to the plane and walls that stop inside the
+/// slab do not distort the mid-plane section) and [`SliceRecord::from_outline`].
 #[derive(Debug, Clone, Default)]
 pub struct GeometryProcessor {
     /// Extraction parameters.
@@ -85,7 +89,7 @@ pub struct GeometryProcessor {
 
 impl SliceProcessor for GeometryProcessor {
     fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord> {
-        let outline = extract_outline(&slice.points, &self.params);
+        let outline = extract_outline_slab(&slice.points, &slice.heights, &self.params);
         Ok(SliceRecord::from_outline(
             slice.index,
             &slice.frame,

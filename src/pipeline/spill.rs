@@ -2,8 +2,8 @@
 //!
 //! When the points buffered for unfinished slices would push the run over
 //! its memory budget, the binner appends the largest buffers to per-slice
-//! files in a temporary directory inside OUTDIR (`.xsect/spill/`), as raw
-//! records: u and v as little-endian f64 (16 bytes per point). When the
+//! files in a temporary directory inside OUTDIR (`.xsect/tmp/spill/`), as raw
+//! records: u, v and the height t as little-endian f64 (24 bytes per point). When the
 //! slice's last point arrives, [`Spill::reload_into`] reads the file back
 //! (file order first, then the binner appends the resident tail), so a slice's points reach the
 //! worker in file order whether or not it was spilled — outputs do not
@@ -13,7 +13,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
-use glam::DVec2;
+use glam::DVec3;
 
 use crate::{Error, Result};
 
@@ -29,7 +29,7 @@ pub struct Spill {
     pub writes: u64,
 }
 
-const POINT_BYTES: usize = 16;
+const POINT_BYTES: usize = 24;
 
 impl Spill {
     /// A spill area for `slices` slices in `dir` (created, emptied first).
@@ -56,7 +56,7 @@ impl Spill {
     }
 
     /// Appends the points of `blocks` (in order) to `slice`'s file.
-    pub fn append(&mut self, slice: usize, blocks: &[Vec<DVec2>]) -> Result<()> {
+    pub fn append(&mut self, slice: usize, blocks: &[Vec<DVec3>]) -> Result<()> {
         let total: usize = blocks.iter().map(Vec::len).sum();
         if total == 0 {
             return Ok(());
@@ -71,8 +71,10 @@ impl Spill {
         let mut buf = [0u8; POINT_BYTES * 512];
         for block in blocks.iter().flat_map(|b| b.chunks(512)) {
             for (k, p) in block.iter().enumerate() {
-                buf[k * 16..k * 16 + 8].copy_from_slice(&p.x.to_le_bytes());
-                buf[k * 16 + 8..k * 16 + 16].copy_from_slice(&p.y.to_le_bytes());
+                let o = k * POINT_BYTES;
+                buf[o..o + 8].copy_from_slice(&p.x.to_le_bytes());
+                buf[o + 8..o + 16].copy_from_slice(&p.y.to_le_bytes());
+                buf[o + 16..o + 24].copy_from_slice(&p.z.to_le_bytes());
             }
             w.write_all(&buf[..block.len() * POINT_BYTES])
                 .map_err(|e| Error::io(&path, e))?;
@@ -86,7 +88,7 @@ impl Spill {
 
     /// Appends `slice`'s spilled points to `out`, in the order they were
     /// written, and deletes the file.
-    pub fn reload_into(&mut self, slice: usize, out: &mut Vec<DVec2>) -> Result<()> {
+    pub fn reload_into(&mut self, slice: usize, out: &mut Vec<DVec3>) -> Result<()> {
         let n = self.on_disk[slice] as usize;
         if n == 0 {
             return Ok(());
@@ -101,11 +103,12 @@ impl Spill {
             f.read_exact(&mut buf[..k * POINT_BYTES])
                 .map_err(|e| Error::io(&path, e))?;
             for r in buf[..k * POINT_BYTES].chunks_exact(POINT_BYTES) {
-                let mut a = [0u8; 8];
-                let mut b = [0u8; 8];
-                a.copy_from_slice(&r[..8]);
-                b.copy_from_slice(&r[8..]);
-                out.push(DVec2::new(f64::from_le_bytes(a), f64::from_le_bytes(b)));
+                let g = |o: usize| {
+                    let mut a = [0u8; 8];
+                    a.copy_from_slice(&r[o..o + 8]);
+                    f64::from_le_bytes(a)
+                };
+                out.push(DVec3::new(g(0), g(8), g(16)));
             }
             left -= k;
         }
@@ -130,15 +133,19 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let sdir = dir.path().join("spill");
         let mut s = Spill::new(&sdir, 3).unwrap();
-        let a: Vec<DVec2> = (0..1000).map(|i| DVec2::new(i as f64, -1.0)).collect();
-        let b: Vec<DVec2> = (0..20000).map(|i| DVec2::new(0.5, i as f64)).collect();
+        let a: Vec<DVec3> = (0..1000)
+            .map(|i| DVec3::new(i as f64, -1.0, 0.25))
+            .collect();
+        let b: Vec<DVec3> = (0..20000)
+            .map(|i| DVec3::new(0.5, i as f64, -3.0))
+            .collect();
         s.append(1, std::slice::from_ref(&a)).unwrap();
         s.append(1, &[b.clone(), Vec::new(), a.clone()]).unwrap();
         assert_eq!(s.on_disk(1), 22000);
-        assert_eq!(s.bytes_written, 22000 * 16);
-        let mut got = vec![DVec2::new(7.0, 7.0)];
+        assert_eq!(s.bytes_written, 22000 * 24);
+        let mut got = vec![DVec3::new(7.0, 7.0, 7.0)];
         s.reload_into(1, &mut got).unwrap();
-        let mut want = vec![DVec2::new(7.0, 7.0)];
+        let mut want = vec![DVec3::new(7.0, 7.0, 7.0)];
         want.extend(&a);
         want.extend(&b);
         want.extend(&a);

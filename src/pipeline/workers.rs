@@ -75,7 +75,7 @@ pub fn run_worker(
     let mut busy = std::time::Duration::ZERO;
     for slice in rx.iter() {
         let t = std::time::Instant::now();
-        let cost = slice.points.len() as u64 * (16 + ctx.bytes_per_point);
+        let cost = slice.points.len() as u64 * (super::binning::POINT_BYTES + ctx.bytes_per_point);
         let record = process_one(ctx.processor, &slice);
         let preview = if ctx.want_preview {
             preview(&slice.points)
@@ -123,6 +123,7 @@ mod tests {
             frame: SliceFrame::new(DVec3::Z, 0.5),
             range: [0.0, 1.0],
             points: vec![DVec2::ZERO; 3],
+            heights: vec![0.0; 3],
         };
         let r0 = process_one(&Picky, &mk(0));
         assert_eq!(r0.slice, 0);
