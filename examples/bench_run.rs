@@ -62,11 +62,14 @@ fn report(label: &str, r: &RunReport, secs: f64) {
     }
 }
 
-/// The pass-2 stage with the largest busy time per thread.
+/// The pass-2 stage with the most CPU time per thread (busy wall time
+/// also counts waiting for a descheduled thread and, for the binner, waiting
+/// for room behind the workers, so CPU time is the fairer yardstick on a
+/// shared machine).
 fn limiting(r: &RunReport, threads: usize) -> String {
     let mut best = (String::new(), 0.0);
     for (name, t) in &r.summary.stage_seconds {
-        if !name.starts_with("pass 2") || !name.ends_with("busy wall") {
+        if !name.starts_with("pass 2") || !name.ends_with("thread CPU") {
             continue;
         }
         let per = if name.contains("extract") {
@@ -78,7 +81,7 @@ fn limiting(r: &RunReport, threads: usize) -> String {
             best = (name.clone(), per);
         }
     }
-    format!("{} ({:.2} s per thread)", best.0, best.1)
+    format!("{} ({:.2} s CPU per thread)", best.0, best.1)
 }
 
 fn main() -> xsect::Result<()> {
