@@ -22,7 +22,13 @@
 //!    over its gap when plausible.
 //! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
 //!    corners are recovered, straight runs simplified.
-//! 6. [`loops`]: nesting, orientation, splines.
+//! 6. [`loops`]: open pieces chained over occlusion gaps (flagged), nesting,
+//!    orientation, splines.
+//!
+//! With each point's height above the mid-plane ([`extract_outline_slab`]),
+//! [`slab`] first drops faces parallel to the plane and walls that end
+//! before the mid-plane, and centring models inclined walls, so that the
+//! result is the mid-plane section rather than the slab's shadow.
 //!
 //! [`hull`] and [`regions`] also provide the paper's hull-edge regions and
 //! concavity test ([`regions::partition_by_hull_edges`],
@@ -81,8 +87,15 @@ pub struct ExtractParams {
     pub smooth: usize,
     /// Douglas–Peucker tolerance, × ε.
     pub simplify: f64,
+    /// A run between two corners within this distance (× ε) of its chord
+    /// is a straight edge.
+    pub straight_tol: f64,
     /// Segments longer than this (× ε) are kept exactly straight.
     pub straight: f64,
+    /// Open pieces shorter than this (× ε) are dropped as fragments.
+    pub min_piece: f64,
+    /// Longest occlusion gap bridged between open pieces, × ε.
+    pub max_gap: f64,
     /// Minimum roundness `4πA/P²` for closing an open piece over its gap.
     pub closure_roundness: f64,
     /// Cap-face test of [`slab`]: local height spread below this × the
@@ -110,7 +123,10 @@ impl Default for ExtractParams {
             corner_angle_deg: 35.0,
             smooth: 4,
             simplify: 0.01,
+            straight_tol: 0.05,
             straight: 5.0,
+            min_piece: 4.0,
+            max_gap: 20.0,
             closure_roundness: 0.2,
             face_std: 0.35,
             cross_fraction: 0.05,
@@ -194,7 +210,13 @@ pub fn extract_outline_slab(
         .filter(|(_, k)| **k)
         .map(|(p, _)| *p)
         .collect();
-    let mut out = extract_outline(&kept, params);
+    let kept_h: Vec<f64> = hs
+        .iter()
+        .zip(&keep)
+        .filter(|(_, k)| **k)
+        .map(|(h, _)| *h)
+        .collect();
+    let mut out = extract(&kept, Some(&kept_h), params);
     if stats.face_points > 0 {
         out.notes.push(format!(
             "{} points of faces parallel to the plane left out",
@@ -212,8 +234,29 @@ pub fn extract_outline_slab(
 
 /// Finds every boundary loop of one slice's projected points.
 pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline {
+    extract(points, None, params)
+}
+
+/// The extraction, with optional heights (finite, one per point) for the
+/// centring step.
+fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) -> SliceOutline {
     let mut out = SliceOutline::default();
-    let pts: Vec<DVec2> = points.iter().copied().filter(|p| p.is_finite()).collect();
+    let (pts, heights): (Vec<DVec2>, Option<Vec<f64>>) = match heights {
+        Some(h) if h.len() == points.len() => {
+            let (p, h): (Vec<DVec2>, Vec<f64>) = points
+                .iter()
+                .zip(h)
+                .filter(|(p, h)| p.is_finite() && h.is_finite())
+                .map(|(p, h)| (*p, *h))
+                .unzip();
+            (p, Some(h))
+        }
+        _ => (
+            points.iter().copied().filter(|p| p.is_finite()).collect(),
+            None,
+        ),
+    };
+    let heights = heights.as_deref();
     if pts.len() < points.len() {
         out.notes.push(format!(
             "{} non-finite points ignored",
@@ -278,6 +321,7 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
 
     let raw_grid = Grid::new(&pts, eps * params.centre_radius);
     let mut raw_loops: Vec<RawLoop> = Vec::new();
+    let mut open_pieces: Vec<RawLoop> = Vec::new();
     let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); count];
     for (wi, w) in walks.iter().enumerate() {
         if let Some(&v) = w.vertices.first() {
@@ -317,7 +361,9 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
         if width < params.band_width * eps {
             let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
             if biggest >= params.hollow_fraction * outer_area {
-                if let Some(l) = boundary_loop(&poly(outer), true, &pts, &raw_grid, eps, params) {
+                if let Some(l) =
+                    boundary_loop(&poly(outer), true, &pts, heights, &raw_grid, eps, params)
+                {
                     raw_loops.push(RawLoop { support, ..l });
                 }
             } else {
@@ -328,27 +374,40 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
                 let g = regions::eps_graph(&mpts, eps);
                 let path = regions::farthest_pair_path(&g, 0);
                 let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
-                if let Some(l) = boundary_loop(&line, false, &pts, &raw_grid, eps, params) {
-                    raw_loops.push(loops::close_open(
-                        RawLoop { support, ..l },
-                        params.closure_roundness,
-                    ));
+                if let Some(l) = boundary_loop(&line, false, &pts, heights, &raw_grid, eps, params)
+                {
+                    open_pieces.push(RawLoop { support, ..l });
                 }
             }
         } else {
-            if let Some(l) = boundary_loop(&poly(outer), true, &pts, &raw_grid, eps, params) {
+            if let Some(l) =
+                boundary_loop(&poly(outer), true, &pts, heights, &raw_grid, eps, params)
+            {
                 raw_loops.push(RawLoop { support, ..l });
             }
             for &h in &holes {
                 if walks[h].area < params.min_hole_area * eps * eps {
                     continue;
                 }
-                if let Some(l) = boundary_loop(&poly(h), true, &pts, &raw_grid, eps, params) {
+                if let Some(l) =
+                    boundary_loop(&poly(h), true, &pts, heights, &raw_grid, eps, params)
+                {
                     raw_loops.push(RawLoop { support: 0, ..l });
                 }
             }
         }
     }
+    // fragments shorter than `min_piece` ε (remnants of a cap face, a few
+    // stray scan-line hits) carry no wall
+    open_pieces.retain(|p| {
+        let len: f64 = p.points.windows(2).map(|w| w[0].distance(w[1])).sum();
+        len >= params.min_piece * eps
+    });
+    raw_loops.extend(loops::chain_open(
+        open_pieces,
+        params.max_gap * eps,
+        params.closure_roundness,
+    ));
     out.loops = loops::assemble(raw_loops);
     out
 }
@@ -359,6 +418,7 @@ fn boundary_loop(
     poly: &[DVec2],
     closed: bool,
     pts: &[DVec2],
+    heights: Option<&[f64]>,
     grid: &Grid,
     eps: f64,
     params: &ExtractParams,
@@ -372,6 +432,7 @@ fn boundary_loop(
     refine::centre(
         &mut s,
         pts,
+        heights,
         grid,
         params.centre_radius * eps,
         params.bandwidth * eps,
@@ -381,6 +442,7 @@ fn boundary_loop(
     let (s, flags) =
         refine::find_corners(&s, step, eps, params.corner_angle_deg.to_radians(), closed);
     let s = refine::smooth(&s, &flags, params.smooth, closed);
+    let (s, flags) = refine::collapse_straight_runs(&s, &flags, params.straight_tol * eps, closed);
     let (points, mut corners) = refine::simplify(&s, &flags, params.simplify * eps, closed);
     if points.len() < 3 {
         return None;
