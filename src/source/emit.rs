@@ -86,6 +86,74 @@ impl<F: FnMut(&[DVec3]) -> Result<()>> Emitter<F> {
     }
 }
 
+/// Statistics of a read that fills its own chunk buffers (the fast binary
+/// paths): drops non-finite points from a filled chunk and tracks bounds.
+#[derive(Debug, Default)]
+pub(crate) struct ChunkStats {
+    pub(crate) points: u64,
+    pub(crate) skipped: u64,
+    lo: Option<DVec3>,
+    hi: Option<DVec3>,
+}
+
+impl ChunkStats {
+    /// Removes non-finite points from `buf` (counting them) and updates bounds.
+    #[inline]
+    pub(crate) fn take(&mut self, buf: &mut Vec<DVec3>) {
+        // `v * 0` is 0 for finite v and NaN otherwise (a sum of finite values
+        // may overflow to inf, which also gives NaN: then the slow filter runs,
+        // which is still correct): one branch-free pass
+        // tells whether the chunk needs filtering.
+        let mut probe = 0.0f64;
+        for p in buf.iter() {
+            probe += (p.x + p.y + p.z) * 0.0;
+        }
+        if probe != 0.0 {
+            let before = buf.len();
+            buf.retain(|p| p.is_finite());
+            self.skipped += (before - buf.len()) as u64;
+        }
+        self.take_finite(buf);
+    }
+
+    /// Updates bounds for a chunk known to hold only finite points.
+    #[inline]
+    pub(crate) fn take_finite(&mut self, buf: &[DVec3]) {
+        let Some(first) = buf.first() else { return };
+        // Plain comparisons (the values are finite) compile to min/max
+        // instructions without NaN handling.
+        let (mut l, mut h) = (first.to_array(), first.to_array());
+        for p in buf {
+            let a = p.to_array();
+            for k in 0..3 {
+                l[k] = if a[k] < l[k] { a[k] } else { l[k] };
+                h[k] = if a[k] > h[k] { a[k] } else { h[k] };
+            }
+        }
+        let (lo, hi) = (DVec3::from_array(l), DVec3::from_array(h));
+        self.points += buf.len() as u64;
+        self.lo = Some(self.lo.map_or(lo, |l| l.min(lo)));
+        self.hi = Some(self.hi.map_or(hi, |h| h.max(hi)));
+    }
+
+    /// The final statistics.
+    pub(crate) fn finish(self, bytes: u64) -> ReadStats {
+        let bounds = match (self.lo, self.hi) {
+            (Some(lo), Some(hi)) => Some(Bounds {
+                min: lo.to_array(),
+                max: hi.to_array(),
+            }),
+            _ => None,
+        };
+        ReadStats {
+            points: self.points,
+            skipped_nonfinite: self.skipped,
+            bytes,
+            bounds,
+        }
+    }
+}
+
 /// Merges the statistics of reads of disjoint parts of a file.
 pub(crate) fn merge_stats(parts: &[ReadStats]) -> ReadStats {
     let mut out = ReadStats::default();

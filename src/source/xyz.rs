@@ -98,16 +98,12 @@ impl XyzSource {
         } else {
             head_len
         };
-        src.scan(&head[..cut], &mut |_| Ok(()), usize::MAX)?;
+        src.scan(&head[..cut], &mut |_| Ok(()))?;
         Ok(src)
     }
 
-    fn scan(
-        &self,
-        bytes: &[u8],
-        f: &mut dyn FnMut(DVec3) -> Result<()>,
-        _limit: usize,
-    ) -> Result<()> {
+    /// Parses `bytes` line by line, handing each point to `f`.
+    fn scan(&self, bytes: &[u8], f: &mut dyn FnMut(DVec3) -> Result<()>) -> Result<()> {
         let mut seen_data = false;
         for (no, raw) in lines(bytes) {
             let l = trim(raw);
@@ -153,7 +149,7 @@ impl PointSource for XyzSource {
 
     fn read(&self, chunk_points: usize, sink: &mut ChunkSink<'_>) -> Result<ReadStats> {
         let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
-        self.scan(&self.bytes, &mut |p| em.push(p), usize::MAX)?;
+        self.scan(&self.bytes, &mut |p| em.push(p))?;
         let mut s = em.finish(true)?;
         s.bytes = self.bytes.len_u64();
         Ok(s)
