@@ -232,3 +232,99 @@ fn translate_moves_the_cloud() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-3, "{worst}");
 }
+
+#[test]
+fn permute_writes_the_same_points_in_random_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 100_000usize;
+    let a = dir.path().join("ordered.las");
+    let b = dir.path().join("permuted.las");
+    let args = [
+        "--order",
+        "sorted-z",
+        "--noise",
+        "0.05",
+        "--outliers",
+        "0.002",
+        "--seed",
+        "6",
+    ];
+    cloud(&a, "tube", n as u64, &args);
+    let mut pargs = args.to_vec();
+    pargs.push("--permute");
+    cloud(&b, "tube", n as u64, &pargs);
+    let (_, pa) = read_las(&a);
+    let (_, pb) = read_las(&b);
+    let key = |p: &Pt| (p.xyz.map(|v| (v * 1e4).round() as i64), p.class, p.source);
+    let mut ka: Vec<_> = pa.iter().map(key).collect();
+    let mut kb: Vec<_> = pb.iter().map(key).collect();
+    assert_ne!(ka, kb, "the order changed");
+    ka.sort_unstable();
+    kb.sort_unstable();
+    assert!(ka == kb, "the same multiset of points");
+    // and the permuted file is as spread as a shuffled one
+    for (count, first, last) in slab_spans(&pb, 0.0, 100) {
+        if count > 300 {
+            assert!(
+                last - first > n * 9 / 10,
+                "permuted slab not spread: {first}..{last}"
+            );
+        }
+    }
+}
+
+#[test]
+fn gaps_are_empty_and_the_rest_is_sampled_evenly() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 100_000usize;
+    let gaps_json = dir.path().join("gaps.json");
+    let g = gaps_json.to_str().unwrap().to_string();
+    let mut tops = Vec::new();
+    for order in [
+        vec!["--order", "shuffled"],
+        vec!["--order", "sorted-z"],
+        vec!["--order", "tiles", "--permute"],
+    ] {
+        let p = dir.path().join("g.las");
+        let mut args = order.clone();
+        args.extend(["--gaps", "6", "--gaps-out", &g, "--seed", "3"]);
+        cloud(&p, "plate_holes", n as u64, &args);
+        let gaps: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&gaps_json).unwrap()).unwrap();
+        let gaps: Vec<([f64; 3], f64)> = gaps
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|g| {
+                let c = g["centre"].as_array().unwrap();
+                let c = [0, 1, 2].map(|i| c[i].as_f64().unwrap());
+                (c, g["radius"].as_f64().unwrap())
+            })
+            .collect();
+        assert_eq!(gaps.len(), 6);
+        let (_, pts) = read_las(&p);
+        assert_eq!(pts.len(), n, "{order:?}: the point count is kept");
+        for q in &pts {
+            assert!(ShapeKind::PlateHoles.sdf(q.xyz).abs() < 1e-4);
+            for (c, r) in &gaps {
+                let d = (0..3)
+                    .map(|i| (q.xyz[i] - c[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(d > r - 1e-3, "{order:?}: point {:?} inside a gap", q.xyz);
+            }
+        }
+        tops.push(
+            pts.iter()
+                .filter(|p| (p.xyz[2] - 20.0).abs() < 1e-6)
+                .count(),
+        );
+    }
+    // every order samples the uncovered surface alike (5 binomial sigmas)
+    let (a, b, c) = (tops[0] as f64, tops[1] as f64, tops[2] as f64);
+    let sd = (a * (1.0 - a / n as f64)).sqrt();
+    assert!(
+        (a - b).abs() < 5.0 * sd * 1.5 && (a - c).abs() < 5.0 * sd * 1.5,
+        "{tops:?}"
+    );
+}

@@ -23,6 +23,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use glam::DVec3;
 use xsect::{Error, Result};
 
 use crate::sampling::{GenParams, Generator, Order};
@@ -84,7 +85,11 @@ enum Command {
         /// Slice axis.
         #[arg(long, value_enum, default_value = "z")]
         axis: AxisArg,
-        /// Plane position along the axis (model units, before --translate).
+        /// Oblique plane instead of --axis: normal NX,NY,NZ (normalized), the
+        /// pipeline's frame (`SliceFrame::new`).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        normal: Option<Vec<f64>>,
+        /// Plane position along the axis / unit normal (model units, before --translate).
         #[arg(long, allow_hyphen_values = true)]
         at: f64,
         /// Boundary sampling step in model units (straight runs are merged).
@@ -119,6 +124,17 @@ struct CloudArgs {
     /// Point order.
     #[arg(long, value_enum, default_value = "shuffled")]
     order: Order,
+    /// With an ordered --order: write exactly the same points, in a
+    /// pseudo-random order (compare runs on ordered vs shuffled input).
+    #[arg(long)]
+    permute: bool,
+    /// Leave K spherical gaps (radius 4..10, centred on the surface) unsampled,
+    /// like occluders; the point count is kept.
+    #[arg(long, default_value_t = 0)]
+    gaps: usize,
+    /// Write the gaps (centre, radius; model coordinates) to this JSON file.
+    #[arg(long)]
+    gaps_out: Option<PathBuf>,
     /// Random seed (same seed and options: byte-identical file).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -146,9 +162,19 @@ struct CloudArgs {
     /// XYZ: digits after the decimal point.
     #[arg(long, default_value_t = 6)]
     decimals: usize,
+    /// XYZ: separate values with commas instead of spaces.
+    #[arg(long)]
+    xyz_comma: bool,
+    /// XYZ: start with an `x y z` header line.
+    #[arg(long)]
+    xyz_header: bool,
     /// Output file.
     #[arg(short, long)]
     output: PathBuf,
+    /// LAS: write through the `las` crate instead of the built-in writer
+    /// (slower; kept for comparison).
+    #[arg(long, hide = true)]
+    las_crate: bool,
     /// No summary on stderr.
     #[arg(short, long)]
     quiet: bool,
@@ -173,7 +199,7 @@ fn format_from_path(path: &Path) -> Result<OutFormat> {
         Some("las") => Ok(OutFormat::Las),
         Some("laz") => Ok(OutFormat::Laz),
         Some("ply") => Ok(OutFormat::Ply),
-        Some("xyz" | "txt" | "pts") => Ok(OutFormat::Xyz),
+        Some("xyz" | "txt" | "pts" | "csv") => Ok(OutFormat::Xyz),
         _ => Err(Error::usage(
             format!("cannot tell the output format from '{}'", path.display()),
             "name the file .las/.laz/.ply/.xyz or pass --format",
@@ -207,6 +233,12 @@ fn check_args(a: &CloudArgs) -> Result<()> {
         return bad(
             format!("--point-format {} does not exist", a.point_format),
             "use 0..10",
+        );
+    }
+    if a.permute && a.order == Order::Shuffled {
+        return bad(
+            "--permute needs an ordered --order".into(),
+            "use e.g. --order sorted-z --permute (the same points as --order sorted-z, shuffled)",
         );
     }
     if a.decimals > 17 {
@@ -246,6 +278,29 @@ fn cloud(a: CloudArgs) -> Result<()> {
         None => [0.0; 3],
     };
     let shape = Shape::new(kind);
+    if a.gaps > 100 {
+        return Err(Error::usage(
+            format!("--gaps {} is too many", a.gaps),
+            "use at most 100 gaps",
+        ));
+    }
+    let gaps = sampling::make_gaps(&shape, a.gaps, a.seed);
+    let uncovered = sampling::uncovered_fraction(&shape, &gaps, a.seed);
+    if uncovered < 0.05 {
+        return Err(Error::usage(
+            format!(
+                "{} gaps cover {:.0} % of the {} surface",
+                a.gaps,
+                100.0 * (1.0 - uncovered),
+                kind.name()
+            ),
+            "use fewer --gaps",
+        ));
+    }
+    if let Some(p) = &a.gaps_out {
+        let text = serde_json::to_string_pretty(&gaps).unwrap_or_default();
+        std::fs::write(p, text + "\n").map_err(|e| Error::io(p, e))?;
+    }
     let params = GenParams {
         points: a.points,
         noise: a.noise,
@@ -256,6 +311,8 @@ fn cloud(a: CloudArgs) -> Result<()> {
         tile: a.tile,
         line: a.line,
         translate,
+        permute: a.permute,
+        gaps,
     };
     // LAS offset: floor of the outlier box (which holds all points but noise tails)
     let (olo, _) = sampling::outlier_box(&shape);
@@ -266,17 +323,25 @@ fn cloud(a: CloudArgs) -> Result<()> {
     ];
     let scale = [a.scale; 3];
     let comment = format!(
-        "xsect-gen shape={} points={} noise={} outliers={} order={:?} seed={}",
+        "xsect-gen shape={} points={} noise={} outliers={} order={:?} gaps={} seed={}",
         kind.name(),
         a.points,
         a.noise,
         a.outliers,
         a.order,
+        a.gaps,
         a.seed
     );
     let t0 = Instant::now();
-    let mut gen = Generator::new(shape, params);
+    let mut gen = Generator::new(shape, params)?;
     let mut writer: Box<dyn PointWriter> = match format {
+        OutFormat::Las if a.las_crate => Box::new(writers::laz::LazWriter::create(
+            &a.output,
+            a.point_format,
+            scale,
+            offset,
+            false,
+        )?),
         OutFormat::Las => Box::new(writers::las::LasWriter::create(
             &a.output,
             a.point_format,
@@ -289,6 +354,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
             a.point_format,
             scale,
             offset,
+            true,
         )?),
         OutFormat::Ply => Box::new(writers::ply::PlyWriter::create(
             &a.output,
@@ -298,7 +364,12 @@ fn cloud(a: CloudArgs) -> Result<()> {
             a.points,
             &comment,
         )?),
-        OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(&a.output, a.decimals)?),
+        OutFormat::Xyz => Box::new(writers::xyz::XyzWriter::create(
+            &a.output,
+            a.decimals,
+            if a.xyz_comma { ',' } else { ' ' },
+            a.xyz_header,
+        )?),
     };
     let written = (|| {
         let mut chunk = Vec::with_capacity(1 << 16);
@@ -385,6 +456,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Truth {
             shape,
             axis,
+            normal,
             at,
             resolution,
         } => {
@@ -401,12 +473,37 @@ fn run(cli: Cli) -> Result<()> {
                     "use 0.001..5 model units (default 0.05)",
                 ));
             }
-            let axis = match axis {
-                AxisArg::X => 0,
-                AxisArg::Y => 1,
-                AxisArg::Z => 2,
+            let n = match normal {
+                Some(n) => {
+                    let ok = n.len() == 3 && n.iter().all(|v| v.is_finite());
+                    let v = if ok {
+                        DVec3::new(n[0], n[1], n[2])
+                    } else {
+                        DVec3::ZERO
+                    };
+                    if !v.length().is_finite() || v.length() <= 1e-9 {
+                        return Err(Error::usage(
+                            format!("--normal {n:?} is not a direction"),
+                            "give three numbers, not all zero, e.g. --normal 0.3,0,1",
+                        ));
+                    }
+                    v
+                }
+                None => match axis {
+                    AxisArg::X => DVec3::X,
+                    AxisArg::Y => DVec3::Y,
+                    AxisArg::Z => DVec3::Z,
+                },
             };
-            let section = truth::section(kind, axis, at, resolution);
+            let frame = xsect::slicing::SliceFrame::new(n, at);
+            let nodes = truth::grid_nodes(kind, &frame, resolution);
+            if nodes > 4e8 {
+                return Err(Error::usage(
+                    format!("--resolution {resolution} needs a grid of {nodes:.0} nodes"),
+                    "use a coarser --resolution (0.05 samples arcs densely; straight edges are exact anyway)",
+                ));
+            }
+            let section = truth::section(kind, &frame, resolution);
             let mut out = std::io::stdout().lock();
             writeln!(out, "{}", section.to_json(kind))
                 .map_err(|e| Error::io(Path::new("<stdout>"), e))
