@@ -168,3 +168,129 @@ fn preview_reads_a_real_las_file() {
         "the middle slab of simple.las has points"
     );
 }
+
+#[test]
+fn preview_finds_the_plate_holes_of_a_generated_cloud() {
+    // xsect-gen's plate: 100 x 80 x 20 with four through holes r = 6
+    let dir = tempfile::tempdir().unwrap();
+    let las = dir.path().join("plate.las");
+    let st = Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
+        .args([
+            "cloud",
+            "--shape",
+            "plate_holes",
+            "--points",
+            "200000",
+            "--noise",
+            "0.02",
+            "-q",
+            "-o",
+        ])
+        .arg(&las)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = dir.path().join("slice.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&las)
+        .args(["--at", "10", "--thickness", "0.5", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("5 loops (4 holes)"), "{err}");
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(svg.matches("class=\"hole\"").count(), 4);
+    assert_eq!(svg.matches("class=\"outer\"").count(), 1);
+}
+
+#[test]
+fn preview_of_a_run_slice_uses_its_axis_and_range() {
+    use xsect::geometry::SliceOutline;
+    use xsect::record::SliceRecord;
+    use xsect::slicing::SliceFrame;
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("plate.xyz");
+    let zs = plate_xyz(&input);
+    // a run's curves.jsonl: slices of thickness 2 along z
+    let run = dir.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    let mut text = String::new();
+    for k in 0..10u64 {
+        let (t0, t1) = (2.0 * k as f64, 2.0 * k as f64 + 2.0);
+        let f = SliceFrame::new(glam::DVec3::Z, (t0 + t1) / 2.0);
+        text.push_str(
+            &SliceRecord::from_outline(k, &f, [t0, t1], 0, &SliceOutline::default()).to_json_line(),
+        );
+    }
+    std::fs::write(run.join("curves.jsonl"), text).unwrap();
+    let out = dir.path().join("s.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--slice", "4", "--run"])
+        .arg(&run)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let inside = zs.iter().filter(|&&z| (8.0..10.0).contains(&z)).count();
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        svg.contains(&format!(
+            "xsect slice 4 \u{2014} t in [8, 10) mm \u{2014} {inside} points"
+        )),
+        "{svg:.300}"
+    );
+    // a slice the run does not have
+    let o = xsect()
+        .arg("preview")
+        .arg(&input)
+        .args(["--slice", "40", "--run"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("slice 40"));
+}
+
+#[test]
+fn preview_of_the_bundled_sample_shows_the_plate_and_its_holes() {
+    // the README picture: docs/formats.md gives the command
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sample.las");
+    if !sample.exists() {
+        eprintln!(
+            "SKIP bundled-sample preview: {} is absent",
+            sample.display()
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sample_slice.svg");
+    let o = xsect()
+        .arg("preview")
+        .arg(&sample)
+        .args([
+            "--at",
+            "10",
+            "--thickness",
+            "1",
+            "--max-points",
+            "2000",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("5 loops (4 holes)"), "{err}");
+    assert!(
+        std::fs::metadata(&out).unwrap().len() < 60_000,
+        "a small picture"
+    );
+}

@@ -64,6 +64,7 @@ pub struct DxfSink {
     unit: LengthUnit,
     features: bool,
     buf: String,
+    finished: bool,
 }
 
 impl DxfSink {
@@ -80,6 +81,11 @@ impl DxfSink {
                 ext_max: [f64::NEG_INFINITY; 3],
             },
         };
+        if resume.is_some() && !spool_path.exists() && path.exists() {
+            // a crash after `finish` removed the spool but before the run
+            // recorded that it was done: take the entities back from the file
+            respool_entities(path, &spool_path)?;
+        }
         let entities = Spool::open(&spool_path, resume.map(|s| s.bytes))?;
         Ok(DxfSink {
             path: path.to_path_buf(),
@@ -88,6 +94,7 @@ impl DxfSink {
             unit,
             features: options.feature_polylines,
             buf: String::new(),
+            finished: false,
         })
     }
 
@@ -462,6 +469,30 @@ impl DxfSink {
     }
 }
 
+/// Rewrites the entity spool from a finished `curves.dxf`: the bytes between
+/// the ENTITIES section header and the OBJECTS section, as `finish` copied them.
+fn respool_entities(path: &Path, spool: &Path) -> Result<()> {
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let start_tag = b"  0\nSECTION\n  2\nENTITIES\n";
+    let end_tag = b"  0\nENDSEC\n  0\nSECTION\n  2\nOBJECTS\n";
+    let find = |hay: &[u8], needle: &[u8]| hay.windows(needle.len()).position(|w| w == needle);
+    let body = find(&text, start_tag).and_then(|a| {
+        let from = a + start_tag.len();
+        find(&text[from..], end_tag).map(|b| &text[from..from + b])
+    });
+    let Some(body) = body else {
+        return Err(Error::Resume {
+            what: format!(
+                "{} has no ENTITIES section written by xsect, and its spool {} is gone",
+                path.display(),
+                spool.display()
+            ),
+            hint: "rerun with --force to start over".into(),
+        });
+    };
+    std::fs::write(spool, body).map_err(|e| Error::io(spool, e))
+}
+
 /// A LAYOUT object with default plot settings.
 fn layout(b: &mut String, h: u64, name: &str, order: u32, block: u64) {
     tag(b, 0, "LAYOUT");
@@ -533,8 +564,14 @@ fn tag(buf: &mut String, code: u32, value: &str) {
 }
 
 impl CurveSink for DxfSink {
+    /// The spool (`curves.dxf.part`) while the run goes on, `curves.dxf`
+    /// once finished.
     fn path(&self) -> &Path {
-        &self.path
+        if self.finished {
+            &self.path
+        } else {
+            self.entities.path()
+        }
     }
 
     fn write_slice(&mut self, record: &SliceRecord, _preview_points: &[DVec2]) -> Result<()> {
@@ -566,7 +603,7 @@ impl CurveSink for DxfSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.entities.flush()?;
+        self.entities.sync_data()?;
         Ok(SinkState {
             bytes: self.entities.len(),
             state: encode_state(&self.st),
@@ -597,6 +634,7 @@ impl CurveSink for DxfSink {
         // The spool stays until the final file is in place; removing it is
         // best effort (a leftover `.part` is harmless).
         let _ = std::fs::remove_file(self.entities.path());
+        self.finished = true;
         Ok(())
     }
 }

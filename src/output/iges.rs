@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
 
-use super::cad::{cad_form, real, Curve3};
+use super::cad::{ascii_name, cad_form, real, Curve3};
 use super::spool::{decode_state, encode_state, rename_into_place, with_suffix, Spool};
 use super::units::LengthUnit;
 use super::{CurveSink, SinkState};
@@ -50,6 +50,7 @@ pub struct IgesSink {
     d: Spool,
     p: Spool,
     st: IgesState,
+    finished: bool,
 }
 
 impl IgesSink {
@@ -64,14 +65,29 @@ impl IgesSink {
                 max_coord: 0.0,
             },
         };
-        let d = Spool::open(&with_suffix(path, ".d.part"), resume.map(|s| s.bytes))?;
-        let p = Spool::open(&with_suffix(path, ".p.part"), resume.map(|_| st.p_bytes))?;
+        let (d_path, p_path) = (with_suffix(path, ".d.part"), with_suffix(path, ".p.part"));
+        if resume.is_some() && !d_path.exists() && !p_path.exists() && path.exists() {
+            // a crash after `finish` removed the spools but before the run
+            // recorded that it was done: take D and P back from the file
+            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+            let section = |letter: u8| -> String {
+                text.lines()
+                    .filter(|l| l.len() == 80 && l.as_bytes()[72] == letter)
+                    .flat_map(|l| [l, "\n"])
+                    .collect()
+            };
+            std::fs::write(&d_path, section(b'D')).map_err(|e| Error::io(&d_path, e))?;
+            std::fs::write(&p_path, section(b'P')).map_err(|e| Error::io(&p_path, e))?;
+        }
+        let d = Spool::open(&d_path, resume.map(|s| s.bytes))?;
+        let p = Spool::open(&p_path, resume.map(|_| st.p_bytes))?;
         Ok(IgesSink {
             path: path.to_path_buf(),
             unit,
             d,
             p,
             st,
+            finished: false,
         })
     }
 
@@ -144,10 +160,11 @@ impl IgesSink {
     }
 
     fn global(&self) -> Vec<String> {
+        // a Hollerith string must fit one 72-column line: short ASCII
         let name = self
             .path
             .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
+            .map(|n| ascii_name(&n.to_string_lossy(), 48))
             .unwrap_or_default();
         let version = format!("xsect {}", env!("CARGO_PKG_VERSION"));
         let (flag, unit_name) = self.unit.iges_flag();
@@ -216,8 +233,14 @@ fn section(lines: &[String], letter: char) -> String {
 }
 
 impl CurveSink for IgesSink {
+    /// The directory-entry spool (`curves.igs.d.part`) while the run goes
+    /// on, `curves.igs` once finished.
     fn path(&self) -> &Path {
-        &self.path
+        if self.finished {
+            &self.path
+        } else {
+            self.d.path()
+        }
     }
 
     fn write_slice(&mut self, record: &SliceRecord, _preview_points: &[DVec2]) -> Result<()> {
@@ -236,8 +259,8 @@ impl CurveSink for IgesSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.d.flush()?;
-        self.p.flush()?;
+        self.d.sync_data()?;
+        self.p.sync_data()?;
         self.st.p_bytes = self.p.len();
         Ok(SinkState {
             bytes: self.d.len(),
@@ -270,6 +293,7 @@ impl CurveSink for IgesSink {
         rename_into_place(&tmp, &self.path)?;
         let _ = std::fs::remove_file(self.d.path());
         let _ = std::fs::remove_file(self.p.path());
+        self.finished = true;
         Ok(())
     }
 }
