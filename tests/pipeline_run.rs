@@ -299,3 +299,56 @@ fn unusable_outdir_and_tiny_budget_give_clear_errors() {
         );
     }
 }
+
+/// LAZ goes through the decoded-point cache (decoded once, in the first
+/// pass): its curves equal those of the same cloud as LAS, and the cache is
+/// gone at the end.
+#[test]
+fn laz_through_the_decode_once_cache_matches_las() {
+    let dir = tempfile::tempdir().unwrap();
+    let gen = env!("CARGO_BIN_EXE_xsect-gen");
+    for ext in ["las", "laz"] {
+        let st = std::process::Command::new(gen)
+            .args([
+                "cloud", "--shape", "tube", "--points", "30000", "--seed", "7", "-o",
+            ])
+            .arg(dir.path().join(format!("t.{ext}")))
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+    }
+    let p = Progress::hidden();
+    let pr = Checksum { fail_slice: None };
+    for ext in ["las", "laz"] {
+        // no --thickness: the default comes from the spacing estimate (pass 0
+        // for LAZ, which also writes the cache)
+        let mut j = Job::new(
+            &dir.path().join(format!("t.{ext}")),
+            &dir.path().join(ext),
+            Axis::Z,
+            None,
+        );
+        j.threads = 2;
+        let r = j.run(&pr, &p).unwrap();
+        assert_eq!(r.summary.points, 30_000);
+        let stages: Vec<&str> = r
+            .summary
+            .stage_seconds
+            .iter()
+            .map(|s| s.0.as_str())
+            .collect();
+        assert_eq!(stages.contains(&"pass 0 scan"), ext == "laz", "{stages:?}");
+        assert!(!dir.path().join(ext).join(".xsect/tmp").exists());
+    }
+    let a = std::fs::read(dir.path().join("las/curves.jsonl")).unwrap();
+    let b = std::fs::read(dir.path().join("laz/curves.jsonl")).unwrap();
+    assert!(!a.is_empty());
+    assert_eq!(
+        a, b,
+        "LAZ (decoded once, cached) and LAS give different curves"
+    );
+}
