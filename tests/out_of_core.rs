@@ -36,9 +36,9 @@ impl SliceProcessor for NoGeometry {
 }
 
 /// The documented fixed overhead above `--memory` (docs/run.md): binary and
-/// libraries (~8 MiB resident), chunk buffers (5.25 MiB), I/O buffers,
-/// thread stacks, allocator slack.
-const FIXED_OVERHEAD: u64 = 24 << 20;
+/// libraries (~8 MiB resident, more for this test binary), chunk buffers
+/// (5.25 MiB), I/O buffers, thread stacks, the per-thread malloc arenas.
+const FIXED_OVERHEAD: u64 = 32 << 20;
 const BUDGET: u64 = 16 << 20;
 const POINTS: usize = 6_000_000;
 
@@ -67,6 +67,9 @@ fn run(input: &Path, out: &Path) -> serde_json::Value {
     let mut job = Job::new(input, out, Axis::Z, Some(0.5));
     job.memory = BUDGET;
     job.threads = 2;
+    // the processor keeps nothing but the slice itself, which the ledger
+    // already charges (with its reload buffer) at 48 B/point
+    job.worker_bytes_per_point = 0;
     job.run(&NoGeometry, &Progress::hidden()).unwrap();
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }

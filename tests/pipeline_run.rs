@@ -108,11 +108,11 @@ fn slices_tile_the_cloud_and_spill_does_not_change_outputs() {
     let big = job(&shuffled, &dir.path().join("big"), 1 << 30)
         .run(&proc_, &p)
         .unwrap();
-    // 200k points × 24 B = 4.8 MB of slice points; budget 1 MiB forces spilling
-    let mut small_job = job(&shuffled, &dir.path().join("small"), 1 << 20);
+    // 200k points × 24 B = 4.8 MB of slice points; budget 2 MiB forces spilling
+    let mut small_job = job(&shuffled, &dir.path().join("small"), 2 << 20);
     small_job.worker_bytes_per_point = 16;
     let small = small_job.run(&proc_, &p).unwrap();
-    let mut ord_job = job(&ordered, &dir.path().join("ord"), 1 << 20);
+    let mut ord_job = job(&ordered, &dir.path().join("ord"), 2 << 20);
     ord_job.worker_bytes_per_point = 16;
     let ord = ord_job.run(&proc_, &p).unwrap();
 
@@ -124,7 +124,7 @@ fn slices_tile_the_cloud_and_spill_does_not_change_outputs() {
         ord.bin,
         small.bin
     );
-    assert!(small.bin.peak_resident <= 1 << 20, "{:?}", small.bin);
+    assert!(small.bin.peak_resident <= 2 << 20, "{:?}", small.bin);
 
     let a = std::fs::read(dir.path().join("big/curves.jsonl")).unwrap();
     let b = std::fs::read(dir.path().join("small/curves.jsonl")).unwrap();

@@ -46,10 +46,17 @@ pub struct BinPlan {
     pub worker_bytes_per_point: u64,
 }
 
+/// Bytes charged per point of a slice in flight: the slice's points and
+/// heights, the reload buffer they are assembled from (spilled slices), and
+/// the worker's working memory.
+pub fn inflight_bytes_per_point(worker_bytes_per_point: u64) -> u64 {
+    2 * POINT_BYTES + worker_bytes_per_point
+}
+
 impl BinPlan {
     /// Bytes charged while slice `i` is in flight.
     pub fn inflight_cost(&self, i: usize) -> u64 {
-        self.counts[i] * (POINT_BYTES + self.worker_bytes_per_point)
+        self.counts[i] * inflight_bytes_per_point(self.worker_bytes_per_point)
     }
 
     /// The largest slice, and the memory it needs in flight.
@@ -397,7 +404,7 @@ mod tests {
                 b.finish().unwrap().0
             });
             for sl in rx.iter() {
-                ledger.release(sl.points.len() as u64 * POINT_BYTES);
+                ledger.release(sl.points.len() as u64 * 2 * POINT_BYTES);
                 got.push(sl);
             }
             h.join().unwrap()

@@ -31,8 +31,12 @@ use crate::source::{Format, PointSource};
 use crate::{Error, Result};
 
 /// Working memory a worker is charged per point of a slice it holds, on top
-/// of the 16 bytes of the point itself (triangulation, graphs, copies).
-pub const WORKER_BYTES_PER_POINT: u64 = 240;
+/// of the 24 bytes of the point itself (triangulation, graphs, copies).
+/// Measured: with 240 the anonymous peak exceeded the budget by about
+/// 200–400 B per point in flight on top of the fixed overhead (20M points /
+/// 64 MiB: +19 MiB; 100M / 256 MiB: +83 MiB), so the geometry's working set is
+/// about 450–650 B per point.
+pub const WORKER_BYTES_PER_POINT: u64 = 640;
 /// The default thickness never gives more slices than this.
 pub const MAX_DEFAULT_SLICES: f64 = 10_000.0;
 /// Default seconds between checkpoints (`XSECT_CHECKPOINT_MS` overrides, for tests).

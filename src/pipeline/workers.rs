@@ -75,7 +75,8 @@ pub fn run_worker(
     let mut busy = std::time::Duration::ZERO;
     for slice in rx.iter() {
         let t = std::time::Instant::now();
-        let cost = slice.points.len() as u64 * (super::binning::POINT_BYTES + ctx.bytes_per_point);
+        let cost = slice.points.len() as u64
+            * super::binning::inflight_bytes_per_point(ctx.bytes_per_point);
         let record = process_one(ctx.processor, &slice);
         let preview = if ctx.want_preview {
             preview(&slice.points)
