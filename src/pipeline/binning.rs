@@ -278,7 +278,7 @@ impl<'a> Binner<'a> {
                 }
                 let others = self.resident - own;
                 let inflight = self.ledger.inflight();
-                if others + inflight + cost <= self.plan.budget || inflight == 0 {
+                if others + inflight + cost <= self.plan.budget || self.ledger.active() == 0 {
                     break;
                 }
                 // make room: first spill other buffers, then wait for workers

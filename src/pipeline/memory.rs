@@ -2,6 +2,7 @@
 //! `/proc/meminfo`, the ledger of bytes held by slices in flight, and the
 //! process's peak resident set (`VmHWM`).
 
+use std::sync::atomic::AtomicU64;
 use std::sync::{Condvar, Mutex};
 use std::time::Duration;
 
@@ -153,16 +154,42 @@ impl AnonPeakSampler {
 /// Bytes held by slices handed to the workers and not yet finished. The
 /// binner adds before sending; a worker subtracts when it is done and wakes
 /// the binner, which may be waiting for room.
+///
+/// Part of it may be *retained*: memory a worker's allocator arena keeps
+/// after the slice is done (see `workers::run_worker`). Retained bytes count
+/// against the budget but do not make the binner wait: a slice is always
+/// dispatched when no slice is actively in flight.
 #[derive(Debug, Default)]
 pub struct Ledger {
     inflight: Mutex<u64>,
+    retained: AtomicU64,
     freed: Condvar,
 }
 
 impl Ledger {
-    /// Bytes in flight now.
+    /// Bytes in flight now (active plus retained).
     pub fn inflight(&self) -> u64 {
         *self.inflight.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Bytes held by slices actively in flight (not merely retained).
+    pub fn active(&self) -> u64 {
+        self.inflight()
+            .saturating_sub(self.retained.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
+    /// Marks `bytes` of what is in flight as retained (still counted).
+    pub fn retain(&self, bytes: u64) {
+        self.retained
+            .fetch_add(bytes, std::sync::atomic::Ordering::Relaxed);
+        self.freed.notify_all();
+    }
+
+    /// Gives back `bytes` of retained memory.
+    pub fn unretain(&self, bytes: u64) {
+        self.retained
+            .fetch_sub(bytes, std::sync::atomic::Ordering::Relaxed);
+        self.release(bytes);
     }
 
     /// Records `bytes` more in flight.

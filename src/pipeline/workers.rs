@@ -73,10 +73,16 @@ pub fn run_worker(
     tx: Sender<SliceResult>,
 ) -> std::time::Duration {
     let mut busy = std::time::Duration::ZERO;
+    // The allocator keeps a worker thread's freed working memory in that
+    // thread's arena, so the resident set does not fall back after a slice:
+    // the worker keeps its largest geometry charge so far in the ledger for
+    // good and releases only the rest.
+    let mut retained = 0u64;
     for slice in rx.iter() {
         let t = std::time::Instant::now();
-        let cost = slice.points.len() as u64
-            * super::binning::inflight_bytes_per_point(ctx.bytes_per_point);
+        let n = slice.points.len() as u64;
+        let cost = n * super::binning::inflight_bytes_per_point(ctx.bytes_per_point);
+        let working = n * ctx.bytes_per_point;
         let record = process_one(ctx.processor, &slice);
         let preview = if ctx.want_preview {
             preview(&slice.points)
@@ -84,12 +90,16 @@ pub fn run_worker(
             Vec::new()
         };
         drop(slice);
-        ctx.ledger.release(cost);
+        let keep = working.saturating_sub(retained);
+        retained += keep;
+        ctx.ledger.retain(keep);
+        ctx.ledger.release(cost - keep);
         busy += t.elapsed();
         if tx.send(SliceResult { record, preview }).is_err() {
             break;
         }
     }
+    ctx.ledger.unretain(retained);
     busy
 }
 
