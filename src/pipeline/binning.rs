@@ -441,8 +441,11 @@ mod tests {
     fn ordered_input_completes_slices_early() {
         let mut pts = shuffled();
         pts.sort_by(|a, b| a.z.total_cmp(&b.z));
-        let (got, st) = run(&pts, 80_000, 0);
+        // 200 kB is less than the cloud (240 kB) but holds a few slices in flight
+        let (got, st) = run(&pts, 200_000, 0);
         assert_eq!(st.spilled_bytes, 0, "ordered input needs no spill");
+        let (_, shuffled) = run(&shuffled(), 200_000, 0);
+        assert!(shuffled.spilled_bytes > 0);
         let idx: Vec<u64> = got.iter().map(|s| s.index).collect();
         assert_eq!(idx, (0..20).collect::<Vec<_>>());
     }
