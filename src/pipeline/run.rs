@@ -64,7 +64,7 @@ pub struct RunArgs {
     /// Slicing direction: x, y, z, pca (the cloud's longest axis) or a vector NX,NY,NZ.
     #[arg(long, default_value = "z", allow_hyphen_values = true)]
     pub axis: Axis,
-    /// Slice thickness in model units [default: 4 × the estimated point spacing].
+    /// Slice thickness in model units [default: 3 × the estimated point spacing, as `xsect info` suggests].
     #[arg(long, conflicts_with = "slices", value_parser = parse_thickness)]
     pub thickness: Option<f64>,
     /// Number of slices of equal thickness over the range (instead of --thickness).

@@ -104,7 +104,21 @@ impl Summary {
         for o in &self.outputs {
             v.push(format!("xsect: wrote {o}"));
         }
+        v.push(self.how_to_look());
         v
+    }
+
+    /// One line telling the user how to look at what was written.
+    fn how_to_look(&self) -> String {
+        let html = self.outputs.iter().find(|o| o.ends_with(".html"));
+        let jsonl = self.outputs.iter().find(|o| o.ends_with("curves.jsonl"));
+        match (html, jsonl) {
+            (Some(h), _) => format!("xsect: look at the curves: open {h} in a browser (drag to rotate, wheel to zoom)"),
+            (None, Some(j)) => format!(
+                "xsect: look at the curves: xsect export {j} --format html (then open the .html), or --format dxf,step,iges for CAD"
+            ),
+            (None, None) => "xsect: look at the curves with xsect export OUTDIR/curves.jsonl --format html".to_string(),
+        }
     }
 
     /// Writes `summary.json` into `outdir` (atomically).
