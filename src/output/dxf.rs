@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 
 use super::cad::{cad_form, real, Curve3};
-use super::spool::{decode_state, encode_state, rename_into_place, with_suffix, Spool};
+use super::spool::{decode_state, rename_into_place, with_suffix, Spool};
 use super::units::LengthUnit;
 use super::{CurveSink, OutputOptions, SinkState};
 use crate::record::SliceRecord;
@@ -603,11 +603,7 @@ impl CurveSink for DxfSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.entities.sync_data()?;
-        Ok(SinkState {
-            bytes: self.entities.len(),
-            state: encode_state(&self.st),
-        })
+        self.entities.checkpoint(&self.st)
     }
 
     fn finish(&mut self) -> Result<()> {

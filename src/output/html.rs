@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 
 use super::cad::{cubic_chain, Curve3};
-use super::spool::{decode_state, encode_state, Spool};
+use super::spool::{decode_state, Spool};
 use super::units::LengthUnit;
 use super::{CurveSink, SinkState};
 use crate::record::SliceRecord;
@@ -171,11 +171,7 @@ impl CurveSink for HtmlSink {
     }
 
     fn checkpoint(&mut self) -> Result<SinkState> {
-        self.out.sync_data()?;
-        Ok(SinkState {
-            bytes: self.out.len(),
-            state: encode_state(&self.st),
-        })
+        self.out.checkpoint(&self.st)
     }
 
     fn finish(&mut self) -> Result<()> {

@@ -69,6 +69,16 @@ impl Spool {
             .map_err(|e| Error::io(&self.path, e))
     }
 
+    /// Syncs the file's data and returns the writer's resume point: this
+    /// file's length plus the writer's encoded `state`.
+    pub fn checkpoint<T: bincode::Encode>(&mut self, state: &T) -> Result<super::SinkState> {
+        self.sync_data()?;
+        Ok(super::SinkState {
+            bytes: self.len(),
+            state: encode_state(state),
+        })
+    }
+
     /// Flushes and syncs the file to disk.
     pub fn sync(&mut self) -> Result<()> {
         self.flush()?;

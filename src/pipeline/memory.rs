@@ -13,6 +13,29 @@ pub const MIN_DEFAULT_BUDGET: u64 = 64 << 20;
 /// Used when `/proc/meminfo` cannot be read.
 pub const FALLBACK_BUDGET: u64 = 1 << 30;
 
+/// Makes glibc's allocator return freed slice buffers to the system.
+///
+/// Slice buffers (megabytes each) are allocated in the binner thread and
+/// freed in the workers. By default glibc raises its mmap threshold after the
+/// first such free and then serves them from per-thread heaps that fragment,
+/// so resident memory drifts above `--memory` (measured: 321 MiB anonymous
+/// peak on a 100M-point shuffled cloud with a 256 MiB budget). A fixed
+/// 128 KiB mmap/trim threshold and two arenas keep it under budget + the
+/// documented overhead (281.7 MiB). Called once at the start of a run; a
+/// no-op on other C libraries.
+pub fn configure_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: mallopt only adjusts allocator parameters; it is called
+        // before the pipeline's threads start.
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
+            libc::mallopt(libc::M_TRIM_THRESHOLD, 128 * 1024);
+            libc::mallopt(libc::M_ARENA_MAX, 2);
+        }
+    }
+}
+
 /// Parses a size: a number with an optional unit. `K`, `M`, `G`, `T` with or
 /// without `iB` are binary (`2G` = 2 GiB); `KB`, `MB`, `GB`, `TB` are decimal;
 /// no unit or `B` means bytes. Fractions are allowed (`1.5G`).

@@ -107,6 +107,7 @@ pub struct RunArgs {
 
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
+    super::memory::configure_allocator();
     let progress = Progress::new(args.progress, args.quiet);
     let job = Job::from_args(args);
     let report = job.run(&GeometryProcessor::default(), &progress)?;
