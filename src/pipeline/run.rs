@@ -731,11 +731,20 @@ impl Job {
             }
         };
         let usage = |e: String| Error::usage(e, "choose a larger --thickness or fewer --slices");
+        // Without --range, every slab gets the full thickness: the last one
+        // ends at or above the highest point instead of being cut there (a
+        // cut slab would put its mid-plane just under a top face).
+        let whole_cloud = self.range.is_none();
+        let uniform = |lo: f64, hi: f64, th: f64| -> Result<Tiling> {
+            let mut t = Tiling::uniform(lo, hi, th).map_err(usage)?;
+            if whole_cloud {
+                let end = lo + t.len() as f64 * th;
+                t.extend_to(lo, end);
+            }
+            Ok(t)
+        };
         let (tiling, note) = if let Some(t) = self.thickness {
-            (
-                Tiling::uniform(lo, hi, t).map_err(usage)?,
-                format!("thickness {t} (given)"),
-            )
+            (uniform(lo, hi, t)?, format!("thickness {t} (given)"))
         } else if let Some(n) = self.slices {
             let t = Tiling::with_count(lo, hi, n).map_err(usage)?;
             let th = (hi - lo) / n as f64;
@@ -767,7 +776,7 @@ impl Job {
             };
             let th = th.max(span * 1e-12).max(f64::MIN_POSITIVE);
             (
-                Tiling::uniform(lo, hi, th).map_err(usage)?,
+                uniform(lo, hi, th)?,
                 format!("thickness {th:.6} ({why}; set --thickness or --slices to choose)"),
             )
         };
