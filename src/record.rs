@@ -58,7 +58,7 @@ pub struct LoopRecord {
     pub control_points: Vec<[f64; 3]>,
     /// Ordered feature points the spline interpolates, world coordinates.
     pub feature_points: Vec<[f64; 3]>,
-    /// Occlusion gaps bridged by straight spans.
+    /// Occlusion gaps (not measured) and how each was filled.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub gaps: Vec<GapSpan>,
     /// Number of slice points in this loop's component.

@@ -6,18 +6,27 @@
 //!   nesting depth (an island in a hole is an outer loop again).
 //! * **Orientation**: outer loops counter-clockwise, holes clockwise.
 //! * **Chaining** ([`chain_open`]): open pieces of one wall broken by
-//!   occlusion or sparse scan lines are joined end to end by straight
-//!   bridges (each flagged in `gaps`), closest ends first, a bridge never
-//!   longer than `max_gap` nor than the pieces it joins.
-//! * **Closure**: an open piece (a wall with an occlusion gap) is closed by
-//!   a straight span between its ends when the closed shape is plausible —
-//!   its roundness `4πA/P²` is at least `closure_roundness` (a half circle
-//!   closed by its diameter has 0.75, an L closed by its diagonal 0.54, a
-//!   straight wall ~0) and the span is no longer than the piece itself.
-//!   The span is flagged in `gaps`; otherwise the loop is `closed: false`.
+//!   occlusion or sparse scan lines are joined end to end by bridges (each
+//!   flagged in `gaps`), the bridge that best continues both walls first,
+//!   a bridge never longer than `max_gap` nor than twice the shorter piece
+//!   it joins.
+//! * **Closure**: an open piece (a wall with an occlusion gap) is closed
+//!   over the gap between its ends when the closed shape is plausible — its
+//!   roundness `4πA/P²` with a straight span is at least
+//!   `closure_roundness` (a half circle closed by its diameter has 0.75, an
+//!   L closed by its diagonal 0.54, a straight wall ~0) and the span is no
+//!   longer than the piece itself. The span is flagged in `gaps`; otherwise
+//!   the loop is `closed: false`.
+//! * **Fill**: every bridged gap is filled by [`bridge::fill_gap`] — an arc
+//!   when a circle continues both sides, the corner where two straight
+//!   walls meet, else a straight span — and its record says which
+//!   (`fill`) and how many feature points were put in it (`inserted`).
 
 use glam::DVec2;
 
+#[cfg(test)]
+use super::bridge::GapFill;
+use super::bridge::{fill_gap, Bridge};
 use super::hull::{contains, signed_area};
 use super::spline::{interpolate_closed, BSpline2, Parametrization};
 use super::{GapSpan, Loop2};
@@ -47,9 +56,9 @@ pub fn roundness(poly: &[DVec2]) -> f64 {
     4.0 * std::f64::consts::PI * signed_area(poly).abs() / (per * per)
 }
 
-/// Closes an open piece by a straight span from its last point to its first
-/// when plausible (module doc); marks the span's ends as corners.
-pub fn close_open(mut l: RawLoop, closure_roundness: f64) -> RawLoop {
+/// Closes an open piece over the gap from its last point to its first when
+/// plausible (module doc), filling the gap by [`fill_gap`].
+pub fn close_open(mut l: RawLoop, closure_roundness: f64, eps: f64) -> RawLoop {
     let n = l.points.len();
     if l.closed || n < 3 {
         return l;
@@ -57,24 +66,46 @@ pub fn close_open(mut l: RawLoop, closure_roundness: f64) -> RawLoop {
     let span = l.points[n - 1].distance(l.points[0]);
     let arc: f64 = l.points.windows(2).map(|w| w[0].distance(w[1])).sum();
     if span <= arc && roundness(&l.points) >= closure_roundness {
+        let br = fill_gap(&l.points, &l.points, true, eps);
         l.closed = true;
-        l.corners[0] = true;
-        l.corners[n - 1] = true;
-        l.gaps.push(GapSpan {
-            after_feature: n - 1,
-            length: span,
-        });
+        append_bridge(&mut l, br, span);
     }
     l
 }
 
+/// Appends `br`'s points after `l`'s last point and records the gap from
+/// that point on; marks the ends as corners where the fill says so. The
+/// point after the bridge is the next one appended (or, closing, the first).
+fn append_bridge(l: &mut RawLoop, br: Bridge, span: f64) {
+    let from = l.points.len() - 1;
+    if br.ends_are_corners {
+        l.corners[from] = true;
+    }
+    l.gaps.push(GapSpan {
+        after_feature: from,
+        length: span,
+        fill: br.fill,
+        inserted: br.points.len(),
+    });
+    l.points.extend(br.points);
+    l.corners.extend(br.corners);
+}
+
 /// Joins open pieces (walls broken by occlusion gaps or sparse scan lines)
-/// into loops: the closest pair of free piece ends not farther apart than
-/// `max_gap` nor than the shorter of the two pieces is bridged first, each end at most once (a piece's own two ends
+/// into loops: of the pairs of free piece ends not farther apart than
+/// `max_gap` nor than twice the shorter of the two pieces, the cheapest is
+/// bridged first — cost = distance × (1 + 2 × how far the bridge turns
+/// off each wall, summed over both ends as `1 − cos`), so a wall is continued rather than joined to its
+/// neighbour across the material — each end at most once (a piece's own two ends
 /// may close it), until no pair is left. A chain that comes back to its
 /// start is a closed loop with every bridge flagged in `gaps`; a chain that
 /// does not is closed by [`close_open`] when plausible, else stays open.
-pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) -> Vec<RawLoop> {
+pub fn chain_open(
+    pieces: Vec<RawLoop>,
+    max_gap: f64,
+    closure_roundness: f64,
+    eps: f64,
+) -> Vec<RawLoop> {
     let m = pieces.len();
     if m == 0 {
         return pieces;
@@ -92,14 +123,35 @@ pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) ->
         .iter()
         .map(|p| p.points.windows(2).map(|w| w[0].distance(w[1])).sum())
         .collect();
+    // outward direction at each end, from a point about 2ε inside the piece
+    let out_dir = |e: usize| {
+        let p = &pieces[e / 2].points;
+        let tip = end_pt(e);
+        let inner = if e % 2 == 0 {
+            p.iter().find(|q| q.distance(tip) >= 2.0 * eps)
+        } else {
+            p.iter().rev().find(|q| q.distance(tip) >= 2.0 * eps)
+        };
+        inner
+            .and_then(|q| (tip - *q).try_normalize())
+            .unwrap_or(DVec2::ZERO)
+    };
+    let dirs: Vec<DVec2> = (0..2 * m).map(out_dir).collect();
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for a in 0..2 * m {
         for b in a + 1..2 * m {
             let d = end_pt(a).distance(end_pt(b));
-            // a bridge is never longer than the pieces it joins: stray
-            // fragments cannot string themselves across a slice
-            if d <= max_gap && d <= length[a / 2].min(length[b / 2]) {
-                pairs.push((d, a, b));
+            // a bridge is never longer than twice the shorter piece it
+            // joins: stray fragments cannot string themselves across a slice
+            if d <= max_gap && d <= 2.0 * length[a / 2].min(length[b / 2]) {
+                // a bridge that carries both walls on costs its length; one
+                // that turns off them (across a wall to its neighbour)
+                // costs up to 9 times as much
+                let u = (end_pt(b) - end_pt(a))
+                    .try_normalize()
+                    .unwrap_or(DVec2::ZERO);
+                let turn = (1.0 - dirs[a].dot(u)) + (1.0 - dirs[b].dot(-u));
+                pairs.push((d * (1.0 + 2.0 * turn), a, b));
             }
         }
     }
@@ -146,27 +198,24 @@ pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) ->
                 pts.reverse();
                 cs.reverse();
             }
-            if !acc.points.is_empty() {
-                let from = acc.points.len() - 1;
-                acc.corners[from] = true;
-                cs[0] = true;
-                acc.gaps.push(GapSpan {
-                    after_feature: from,
-                    length: acc.points[from].distance(pts[0]),
-                });
+            if let Some(&last) = acc.points.last() {
+                let br = fill_gap(&acc.points, &pts, false, eps);
+                if br.ends_are_corners {
+                    cs[0] = true;
+                }
+                append_bridge(&mut acc, br, last.distance(pts[0]));
             }
             acc.support += p.support;
             acc.points.extend(pts);
             acc.corners.extend(cs);
             let next = link[entry ^ 1];
             if next == first {
-                let last = acc.points.len() - 1;
-                acc.corners[last] = true;
-                acc.corners[0] = true;
-                acc.gaps.push(GapSpan {
-                    after_feature: last,
-                    length: acc.points[last].distance(acc.points[0]),
-                });
+                let span = acc.points[acc.points.len() - 1].distance(acc.points[0]);
+                let br = fill_gap(&acc.points, &acc.points, true, eps);
+                if br.ends_are_corners {
+                    acc.corners[0] = true;
+                }
+                append_bridge(&mut acc, br, span);
                 closed = true;
                 break;
             }
@@ -180,7 +229,7 @@ pub fn chain_open(pieces: Vec<RawLoop>, max_gap: f64, closure_roundness: f64) ->
             out.push(if closed {
                 acc
             } else {
-                close_open(acc, closure_roundness)
+                close_open(acc, closure_roundness, eps)
             });
         }
     }
@@ -191,8 +240,10 @@ fn reverse(l: &mut RawLoop) {
     let n = l.points.len();
     l.points.reverse();
     l.corners.reverse();
+    // a gap from feature a over k inserted points to a + k + 1 runs, reversed,
+    // from n - 1 - (a + k + 1) to n - 1 - a
     for g in &mut l.gaps {
-        g.after_feature = (2 * n - 2 - g.after_feature) % n;
+        g.after_feature = (2 * n - 2 - g.after_feature - g.inserted) % n;
     }
 }
 
@@ -334,7 +385,7 @@ mod tests {
             gaps: vec![],
             support: 10,
         };
-        let c = close_open(l, 0.2);
+        let c = close_open(l, 0.2, 0.3);
         assert!(c.closed);
         assert_eq!(c.gaps.len(), 1);
         assert!((c.gaps[0].length - 20.0).abs() < 1e-9);
@@ -348,7 +399,7 @@ mod tests {
             gaps: vec![],
             support: 10,
         };
-        assert!(!close_open(l, 0.2).closed);
+        assert!(!close_open(l, 0.2, 0.3).closed);
     }
 
     #[test]
@@ -372,7 +423,7 @@ mod tests {
             piece(DVec2::new(0.0, 1.0), DVec2::new(0.0, 9.0)),
             piece(DVec2::new(19.0, 10.0), DVec2::new(11.0, 10.0)),
         ];
-        let out = chain_open(pieces, 5.0, 0.2);
+        let out = chain_open(pieces, 5.0, 0.2, 0.3);
         assert_eq!(out.len(), 1, "{out:?}");
         let l = &out[0];
         assert!(l.closed);
@@ -391,11 +442,114 @@ mod tests {
         l.gaps.push(GapSpan {
             after_feature: 1,
             length: 2.0,
+            fill: GapFill::Straight,
+            inserted: 0,
         });
         let (a, b) = (l.points[1], l.points[2]);
         reverse(&mut l);
         let g = l.gaps[0].after_feature;
         let (c, d) = (l.points[g], l.points[(g + 1) % 4]);
         assert!((c == b && d == a) || (c == a && d == b));
+        // a gap over inserted points: 6 points, the gap from 1 over 2, 3 to 4
+        // and a closing gap from 5 over nothing to 0
+        let pts: Vec<DVec2> = (0..6)
+            .map(|i| DVec2::new(i as f64, (i * i) as f64))
+            .collect();
+        let mut l = RawLoop {
+            corners: vec![false; 6],
+            points: pts.clone(),
+            closed: true,
+            gaps: vec![
+                GapSpan {
+                    after_feature: 1,
+                    length: 1.0,
+                    fill: GapFill::Arc,
+                    inserted: 2,
+                },
+                GapSpan {
+                    after_feature: 5,
+                    length: 1.0,
+                    fill: GapFill::Straight,
+                    inserted: 0,
+                },
+            ],
+            support: 6,
+        };
+        reverse(&mut l);
+        let ends = |g: &GapSpan| {
+            let e = (g.after_feature + g.inserted + 1) % 6;
+            (l.points[g.after_feature], l.points[e])
+        };
+        assert_eq!(ends(&l.gaps[0]), (pts[4], pts[1]));
+        assert_eq!(ends(&l.gaps[1]), (pts[0], pts[5]));
+    }
+
+    #[test]
+    fn a_bore_broken_in_two_is_chained_round() {
+        // a circle r = 6 in two arcs with gaps of 60° and 40°
+        let arc = |a0: f64, a1: f64| {
+            let pts: Vec<DVec2> = (0..=30)
+                .map(|k| {
+                    let t = (a0 + (a1 - a0) * k as f64 / 30.0).to_radians();
+                    DVec2::new(t.cos(), t.sin()) * 6.0
+                })
+                .collect();
+            RawLoop {
+                corners: vec![false; pts.len()],
+                points: pts,
+                closed: false,
+                gaps: vec![],
+                support: 31,
+            }
+        };
+        let out = chain_open(vec![arc(0.0, 150.0), arc(210.0, 320.0)], 8.0, 0.2, 0.3);
+        assert_eq!(out.len(), 1);
+        let l = &out[0];
+        assert!(l.closed);
+        assert_eq!(l.gaps.len(), 2);
+        for g in &l.gaps {
+            assert_eq!(g.fill, GapFill::Arc, "{g:?}");
+            assert!(g.inserted >= 1);
+        }
+        for p in &l.points {
+            assert!((p.length() - 6.0).abs() < 0.02, "{p}");
+        }
+        let a = signed_area(&l.points).abs();
+        assert!((a - std::f64::consts::PI * 36.0).abs() < 1.5, "{a}");
+    }
+
+    #[test]
+    fn a_tube_broken_by_one_occluder_stays_two_rings() {
+        // walls r = 40 and r = 30 both missing 100°..140°: the ends of the
+        // two walls are closer to each other (10) than along the outer
+        // wall (27)
+        let arc = |r: f64| {
+            let pts: Vec<DVec2> = (0..=120)
+                .map(|k| {
+                    let t = (140.0 + 320.0 * k as f64 / 120.0f64).to_radians();
+                    DVec2::new(t.cos(), t.sin()) * r
+                })
+                .collect();
+            RawLoop {
+                corners: vec![false; pts.len()],
+                points: pts,
+                closed: false,
+                gaps: vec![],
+                support: 121,
+            }
+        };
+        let out = chain_open(vec![arc(40.0), arc(30.0)], 40.0, 0.2, 0.5);
+        // (the inner wall alone also closes over 21: check the outer first)
+        let outer = chain_open(vec![arc(40.0), arc(30.0).clone()], 40.0, 0.2, 0.5);
+        assert_eq!(outer.len(), 2);
+        assert_eq!(out.len(), 2, "{out:?}");
+        for l in &out {
+            assert!(l.closed);
+            assert_eq!(l.gaps.len(), 1);
+            let r = l.points[0].length();
+            for p in &l.points {
+                assert!((p.length() - r).abs() < 0.05, "{p} {r}");
+            }
+        }
     }
 }

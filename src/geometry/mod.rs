@@ -22,7 +22,8 @@
 //!    over its gap when plausible.
 //! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
 //!    corners are recovered, straight runs simplified.
-//! 6. [`loops`]: open pieces chained over occlusion gaps (flagged), nesting,
+//! 6. [`loops`]: open pieces chained over occlusion gaps (flagged, filled by
+//!    [`bridge`]: an arc, a corner or a straight span), nesting,
 //!    orientation, splines.
 //!
 //! With each point's height above the mid-plane ([`extract_outline_slab`]),
@@ -34,6 +35,7 @@
 //! concavity test ([`regions::partition_by_hull_edges`],
 //! [`regions::concave_regions`]).
 
+pub mod bridge;
 pub mod components;
 pub mod epsilon;
 pub mod grid;
@@ -48,6 +50,7 @@ pub mod voronoi;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+pub use bridge::GapFill;
 pub use spline::BSpline2;
 
 use grid::Grid;
@@ -134,14 +137,21 @@ impl Default for ExtractParams {
     }
 }
 
-/// A stretch of a loop that was bridged by a straight span because no points
-/// were measured there (occlusion).
+/// A stretch of a loop that was bridged because no points were measured
+/// there (occlusion); see [`bridge`] for how it is filled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GapSpan {
-    /// Index of the feature point where the gap starts (the gap runs to the next one).
+    /// Index of the last measured feature point before the gap.
     pub after_feature: usize,
-    /// Length of the bridged span, in model units.
+    /// Straight distance between the two measured ends, in model units.
     pub length: f64,
+    /// How the gap was filled.
+    #[serde(default)]
+    pub fill: GapFill,
+    /// Feature points put in the gap (0 for a straight span): the gap runs
+    /// from `after_feature` to `after_feature + inserted + 1` (cyclically).
+    #[serde(default)]
+    pub inserted: usize,
 }
 
 /// One boundary loop of a slice, in slice-plane (u, v) coordinates.
@@ -155,7 +165,7 @@ pub struct Loop2 {
     pub feature_points: Vec<DVec2>,
     /// The interpolating closed cubic B-spline.
     pub spline: BSpline2,
-    /// Occlusion gaps bridged by straight spans.
+    /// Occlusion gaps (not measured) and how each was filled.
     pub gaps: Vec<GapSpan>,
     /// Number of slice points that belong to this loop's component.
     pub points: usize,
@@ -408,6 +418,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         open_pieces,
         params.max_gap * eps,
         params.closure_roundness,
+        eps,
     ));
     out.loops = loops::assemble(raw_loops);
     out
