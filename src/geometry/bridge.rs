@@ -16,8 +16,8 @@
 //!    `max(ε/10, L/200)` over the longest run `L` of at most `max(chord, 4ε)`
 //!    and at least `max(3ε, chord/4)` that is straight — a curved wall is
 //!    straight over a short enough run), they turn by 15°–165°,
-//!    and their lines meet ahead of `a` and behind `b` no farther than 1.5
-//!    chords in all, and no wall is extended by more than twice its
+//!    and their lines meet ahead of `a` and behind `b` no farther than 3.5
+//!    chords in all (an acute tip of 36° has legs 3.2 chords long), and no wall is extended by more than twice its
 //!    measured straight run: the corner point is inserted. Two straight
 //!    walls turning back (165°–180°, the hidden end of a box) get two
 //!    corners: the shorter wall is extended square to the other's end. A box with one corner
@@ -434,7 +434,7 @@ fn corner_fill(
         return None;
     }
     let ahead = (x - a).dot(la) >= -eps && (b - x).dot(lb) >= -eps;
-    if !ahead || x.distance(a) + x.distance(b) > 1.5 * chord + 2.0 * eps {
+    if !ahead || x.distance(a) + x.distance(b) > 3.5 * chord + 2.0 * eps {
         return None;
     }
     // a straight wall is extended by at most twice its measured straight run
@@ -522,6 +522,22 @@ mod tests {
         // closer to the true top (0, 22) than the chord (y = 19.05)
         let top = br.points.iter().map(|p| p.y).fold(f64::MIN, f64::max);
         assert!((top - 22.0).abs() < 1.5, "{top}");
+    }
+
+    #[test]
+    fn a_hidden_star_tip_is_recovered() {
+        // the tip (0, 30) of a 36° spike, both flanks hidden over their last
+        // 8 units (tip legs 3.2 chords long)
+        let half = 18f64.to_radians();
+        let tip = DVec2::new(0.0, 30.0);
+        let left = DVec2::new(-half.sin(), -half.cos());
+        let right = DVec2::new(half.sin(), -half.cos());
+        // running ccw: up the right flank, down the left one
+        let before: Vec<DVec2> = (0..=20).map(|i| tip + right * (28.0 - i as f64)).collect();
+        let after: Vec<DVec2> = (0..=20).map(|i| tip + left * (8.0 + i as f64)).collect();
+        let br = fill_gap(&before, &after, false, 0.5);
+        assert_eq!(br.fill, GapFill::Corner, "{br:?}");
+        assert!(br.points[0].distance(tip) < 1e-6, "{br:?}");
     }
 
     #[test]
