@@ -3,6 +3,7 @@
 
 use glam::DVec3;
 
+use super::kernels::Probe;
 use super::{Bounds, PointSample, ReadStats};
 use crate::Result;
 
@@ -114,6 +115,30 @@ impl ChunkStats {
             self.skipped += (before - buf.len()) as u64;
         }
         self.take_finite(buf);
+    }
+
+    /// [`ChunkStats::take`] for a chunk filled by one of the
+    /// [`super::kernels`] loops: a clean probe already holds the chunk's
+    /// bounds; any other chunk goes through the exact filter, which moves the
+    /// finite points to the front. Returns how many points are kept.
+    #[inline]
+    pub(crate) fn take_probed(&mut self, buf: &mut [DVec3], probe: &Probe) -> usize {
+        if probe.clean() {
+            self.points += buf.len() as u64;
+            self.lo = Some(self.lo.map_or(probe.lo, |l| l.min(probe.lo)));
+            self.hi = Some(self.hi.map_or(probe.hi, |h| h.max(probe.hi)));
+            return buf.len();
+        }
+        let mut kept = 0;
+        for i in 0..buf.len() {
+            if buf[i].is_finite() {
+                buf[kept] = buf[i];
+                kept += 1;
+            }
+        }
+        self.skipped += (buf.len() - kept) as u64;
+        self.take_finite(&buf[..kept]);
+        kept
     }
 
     /// Updates bounds for a chunk known to hold only finite points.

@@ -236,6 +236,7 @@ pub mod bytes;
 pub mod detect;
 mod emit;
 pub mod info;
+mod kernels;
 pub mod las;
 pub mod ply;
 pub mod spacing;

@@ -12,6 +12,7 @@ use glam::DVec3;
 
 use super::LasLayout;
 use crate::source::emit::{merge_stats, ChunkStats, SplitMix};
+use crate::source::kernels;
 use crate::source::{
     ChunkSink, FileBytes, ParChunkSink, PointSample, PointSource, ReadStats, SourceDetails,
     SourceInfo,
@@ -77,28 +78,18 @@ impl LasSource {
         let rl = self.layout.record_length as usize;
         let cap = chunk_points.clamp(1, 1 << 24);
         let data = self.records(first, count);
-        let mut buf: Vec<DVec3> = Vec::with_capacity(cap.min(count as usize));
+        // Allocated (and zeroed) once; each chunk overwrites its front.
+        let mut buf = vec![DVec3::ZERO; cap.min(count as usize)];
         let s = self.layout.raw.scale;
         let o = self.layout.raw.offset;
         let mut st = ChunkStats::default();
         for block in data.chunks(cap * rl) {
-            buf.clear();
-            // `extend` over an exact-size iterator: no per-point capacity
-            // checks; `first_chunk` gives a fixed array: no index checks.
-            // Bounds come from the filled chunk (hot in cache) afterwards.
-            buf.extend(block.chunks_exact(rl).map(|r| {
-                let a = r.first_chunk::<12>().copied().unwrap_or([0; 12]);
-                let x = i32::from_le_bytes([a[0], a[1], a[2], a[3]]);
-                let y = i32::from_le_bytes([a[4], a[5], a[6], a[7]]);
-                let z = i32::from_le_bytes([a[8], a[9], a[10], a[11]]);
-                DVec3::new(
-                    f64::from(x) * s[0] + o[0],
-                    f64::from(y) * s[1] + o[1],
-                    f64::from(z) * s[2] + o[2],
-                )
-            }));
-            st.take_finite(&buf);
-            sink(&buf)?;
+            let n = (block.len() / rl).min(buf.len());
+            let out = &mut buf[..n];
+            // One vectorised pass converts and probes the bounds.
+            let probe = kernels::las_xyz(block, rl, s, o, out);
+            let kept = st.take_probed(out, &probe);
+            sink(&out[..kept])?;
         }
         Ok(st.finish(data.len() as u64))
     }

@@ -11,6 +11,7 @@ use super::header::{Element, PlyHeader, Property, Scalar};
 use super::VertexLayout;
 use crate::error::Location;
 use crate::source::emit::{merge_stats, SplitMix};
+use crate::source::kernels;
 use crate::source::{Emitter, ParChunkSink, PointSample, ReadStats};
 use crate::{Error, Result};
 
@@ -171,24 +172,36 @@ pub fn read_vertices(
         let cap = chunk_points.clamp(1, 1 << 24);
         let start = v.start + first as usize * stride;
         let data = &bytes[start..start + count as usize * stride];
-        let mut buf: Vec<DVec3> = Vec::with_capacity(cap.min(count as usize));
         let mut st = crate::source::emit::ChunkStats::default();
         let fast_f32 = !be && tx == Scalar::F32 && ty == Scalar::F32 && tz == Scalar::F32;
         let fast_f64 = !be && tx == Scalar::F64 && ty == Scalar::F64 && tz == Scalar::F64;
+        let adjacent_f32 = fast_f32 && oy == ox + 4 && oz == ox + 8;
+        let adjacent_f64 = fast_f64 && oy == ox + 8 && oz == ox + 16;
+        if adjacent_f32 || adjacent_f64 {
+            // The common layouts: x, y, z adjacent little-endian float32 or
+            // float64. One vectorised pass per chunk converts into a buffer
+            // allocated (and zeroed) once and probes bounds and NaNs.
+            let mut buf = vec![DVec3::ZERO; cap.min(count as usize)];
+            for block in data.chunks(cap * stride) {
+                let n = (block.len() / stride).min(buf.len());
+                let out = &mut buf[..n];
+                let probe = if adjacent_f32 {
+                    kernels::f32_xyz(block, stride, ox, out)
+                } else {
+                    kernels::f64_xyz(block, stride, ox, out)
+                };
+                let kept = st.take_probed(out, &probe);
+                if kept > 0 {
+                    sink(&out[..kept])?;
+                }
+            }
+            return Ok(st.finish(data.len() as u64));
+        }
+        let mut buf: Vec<DVec3> = Vec::with_capacity(cap.min(count as usize));
         for block in data.chunks(cap * stride) {
             buf.clear();
             let recs = block.chunks_exact(stride);
-            if fast_f32 && oy == ox + 4 && oz == ox + 8 {
-                // The common layout: x, y, z adjacent float32.
-                buf.extend(recs.map(|r| {
-                    let a = r[ox..].first_chunk::<12>().copied().unwrap_or([0; 12]);
-                    DVec3::new(
-                        f64::from(f32::from_le_bytes([a[0], a[1], a[2], a[3]])),
-                        f64::from(f32::from_le_bytes([a[4], a[5], a[6], a[7]])),
-                        f64::from(f32::from_le_bytes([a[8], a[9], a[10], a[11]])),
-                    )
-                }));
-            } else if fast_f32 {
+            if fast_f32 {
                 buf.extend(recs.map(|r| DVec3::new(f32le(r, ox), f32le(r, oy), f32le(r, oz))));
             } else if fast_f64 {
                 buf.extend(recs.map(|r| DVec3::new(f64le(r, ox), f64le(r, oy), f64le(r, oz))));
