@@ -1,14 +1,18 @@
 //! Read-throughput benchmark for xsect's point sources (not a test).
 //!
 //! ```text
-//! cargo run --release --bin xsect-bench-read -- [--repeat N] [--threads N] [--chunk POINTS] FILE...
+//! cargo run --release --bin xsect-bench-read -- [--repeat N] [--threads N] [--chunk POINTS] [--serial-sum] FILE...
 //! ```
 //!
 //! For every file: the memory-read limit (summing the mapped file as u64
 //! words, one thread and all threads), then `PointSource::read_parallel` with
 //! one thread and with all threads (LAZ: sequential vs parallel chunk
 //! decoding). The sink sums the coordinates so the points are really
-//! produced. Each figure is the best of `--repeat` runs (default 3) after one
+//! produced: in four independent accumulators, so that the sum runs at the
+//! adders' throughput. `--serial-sum` uses one accumulator (the sink of the
+//! first version of this benchmark), whose chain of dependent f64 additions
+//! alone costs about one add latency (3–4 cycles) per point and caps every
+//! reader at roughly 700–1000 Mpts/s per core. Each figure is the best of `--repeat` runs (default 3) after one
 //! warm-up pass that brings the file into the page cache. Rates in bytes/s
 //! use the file size, for the readers and the limit alike.
 //!
@@ -28,6 +32,19 @@ use std::time::Instant;
 
 use glam::DVec3;
 use xsect::source::{self, FileBytes};
+
+/// Sum of the points in four independent accumulators (see the module doc).
+fn sum_lanes(c: &[DVec3]) -> DVec3 {
+    let groups = c.chunks_exact(4);
+    let rest = groups.remainder();
+    let mut a = [DVec3::ZERO; 4];
+    for g in groups {
+        for k in 0..4 {
+            a[k] += g[k];
+        }
+    }
+    (a[0] + a[1]) + (a[2] + a[3]) + rest.iter().copied().sum::<DVec3>()
+}
 
 fn mem_sum(bytes: &[u8], threads: usize) -> u64 {
     let per = bytes.len().div_ceil(threads.max(1)).next_multiple_of(8);
@@ -94,16 +111,18 @@ fn main() -> std::process::ExitCode {
     let mut repeat = 3usize;
     let mut chunk = 1usize << 14;
     let mut threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut serial_sum = false;
     let mut files: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|v| v.parse().ok()).unwrap_or(3),
             "--chunk" => chunk = args.next().and_then(|v| v.parse().ok()).unwrap_or(chunk),
+            "--serial-sum" => serial_sum = true,
             "--threads" => threads = args.next().and_then(|v| v.parse().ok()).unwrap_or(threads),
             "-h" | "--help" => {
                 println!(
-                    "usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] FILE..."
+                    "usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] [--serial-sum] FILE..."
                 );
                 return std::process::ExitCode::SUCCESS;
             }
@@ -111,7 +130,7 @@ fn main() -> std::process::ExitCode {
         }
     }
     if files.is_empty() {
-        eprintln!("usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] FILE...");
+        eprintln!("usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] [--serial-sum] FILE...");
         return std::process::ExitCode::from(2);
     }
     println!(
@@ -169,7 +188,11 @@ fn main() -> std::process::ExitCode {
             let (t_read, c_read) = best(repeat, || {
                 let acc = Mutex::new(DVec3::ZERO);
                 let stats = src.read_parallel(chunk, t, &|c: &[DVec3]| {
-                    let s: DVec3 = c.iter().copied().sum();
+                    let s: DVec3 = if serial_sum {
+                        c.iter().copied().sum()
+                    } else {
+                        sum_lanes(c)
+                    };
                     *acc.lock().unwrap_or_else(|e| e.into_inner()) += s;
                     Ok(())
                 });
