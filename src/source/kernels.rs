@@ -13,8 +13,9 @@
 use glam::DVec3;
 
 /// How far ahead of the record being converted the input is prefetched.
-/// Measured on the 50M-point benchmark files: 1–4 KiB are all within noise
-/// of each other and 3–5 % faster than no prefetch.
+/// Measured on the 50M-point benchmark files (reader plus a summing sink,
+/// best of 3): without the prefetch float32 PLY is 10 % slower, float64 PLY
+/// 24 %, LAS PF1 17 %; 1–4 KiB ahead are all within noise of each other.
 const PREFETCH_AHEAD: usize = 2048;
 
 /// Asks the CPU to bring the cache line at `p` into L1 (a hint only).
