@@ -106,10 +106,16 @@ pub fn centre(
     let k = 2;
     let mut offs: Vec<f64> = Vec::new();
     let mut hs: Vec<f64> = Vec::new();
+    let mut scratch = Scratch::default();
     let mut passes = 0;
-    for _ in 0..CENTRE_PASSES {
+    let tol = radius * 0.02;
+    let mut prev = samples.to_vec();
+    // per sample, after the first pass: the slope of its wall fit (NaN
+    // where there was none)
+    let mut slope = vec![f64::NAN; n];
+    for pass in 0..CENTRE_PASSES {
         passes += 1;
-        let prev = samples.to_vec();
+        prev.copy_from_slice(samples);
         let mut max_move: f64 = 0.0;
         for i in 0..n {
             if fixed.get(i).copied().unwrap_or(false) {
@@ -146,18 +152,23 @@ pub fn centre(
                     keep(&mut hs);
                 }
             }
+            // later passes start at the peak found by the last one, which
+            // is where the sample now is
+            let warm = pass > 0;
             let peak = if heights.is_some() {
-                let sloped = wall_at_mid_plane_support(&offs, &hs, bandwidth);
-                let flat = density_peak_support(&mut offs, bandwidth);
+                let start = warm.then_some((0.0, slope[i]));
+                let sloped = wall_fit(&offs, &hs, bandwidth, start, &mut scratch);
+                slope[i] = sloped.map_or(f64::NAN, |s| s.2);
+                let flat = peak(&mut offs, bandwidth, warm.then_some(0.0), &mut scratch.w);
                 // a sloped fit reaching outside the window is an
                 // extrapolation from points at one height: not a wall
-                let sloped = sloped.filter(|s| s.0.abs() <= radius);
+                let sloped = sloped.filter(|s| s.0.abs() <= radius).map(|s| (s.0, s.1));
                 match (sloped, flat) {
                     (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
                     (s, f) => f.or(s).map(|x| x.0),
                 }
             } else {
-                density_peak(&mut offs, bandwidth)
+                peak(&mut offs, bandwidth, warm.then_some(0.0), &mut scratch.w).map(|x| x.0)
             };
             let Some(shift) = peak else {
                 continue;
@@ -165,47 +176,141 @@ pub fn centre(
             samples[i] = b + nrm * shift;
             max_move = max_move.max(shift.abs());
         }
-        if max_move < radius * 0.02 {
+        if max_move < tol {
             break;
         }
     }
     passes
 }
 
+/// Iterations of the mean shift / IRLS of [`density_peak`] and
+/// [`wall_at_mid_plane`] at most.
+pub const PEAK_ITERATIONS: usize = 12;
+
+/// Reusable buffers of the centring estimators.
+#[derive(Debug, Default)]
+struct Scratch {
+    /// Kernel weights, one per window point.
+    w: Vec<f64>,
+    /// De-sloped offsets of [`wall_fit`].
+    r: Vec<f64>,
+}
+
+/// `e^(-x)` for `0 ≤ x` (clamped to 700; relative error below `1e-12`):
+/// the Gaussian weights of the centring, inlined and branch-free so that the
+/// weight loops vectorise, instead of a libm call per point. Range
+/// reduction `x = n·ln 2 − r`, `|r| ≤ ln 2 / 2`, and the Taylor polynomial
+/// of degree 10 of `e^r`; the same operations in the same order on every
+/// platform, so results do not depend on the machine.
+#[inline(always)]
+fn exp_neg(x: f64) -> f64 {
+    // round to nearest by the 1.5·2^52 trick (0 ≤ x·log2 e < 1010)
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let x = x.clamp(0.0, 700.0);
+    let t = x * std::f64::consts::LOG2_E + MAGIC;
+    let n = t.to_bits() & 0x7ff; // 0 ..= 1010
+    let nf = t - MAGIC;
+    let r = (nf * LN2_HI - x) + nf * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (1.0 / 2.0
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0
+                            + r * (1.0 / 720.0
+                                + r * (1.0 / 5040.0
+                                    + r * (1.0 / 40320.0
+                                        + r * (1.0 / 362_880.0 + r * (1.0 / 3_628_800.0))))))))));
+    p * f64::from_bits((1023 - n) << 52)
+}
+
+/// `f(j)` summed over `j < n` in `L` interleaved partial sums (a fixed
+/// order, so the result is the same on every run), `K` sums at once.
+#[inline(always)]
+fn lane_sums<const K: usize, const L: usize>(n: usize, f: impl Fn(usize) -> [f64; K]) -> [f64; K] {
+    let mut acc = [[0.0f64; L]; K];
+    let full = n / L * L;
+    let mut c = 0;
+    while c < full {
+        for l in 0..L {
+            let v = f(c + l);
+            for k in 0..K {
+                acc[k][l] += v[k];
+            }
+        }
+        c += L;
+    }
+    for j in full..n {
+        let v = f(j);
+        for k in 0..K {
+            acc[k][j - full] += v[k];
+        }
+    }
+    let mut out = [0.0; K];
+    for k in 0..K {
+        out[k] = acc[k].iter().sum();
+    }
+    out
+}
+
 /// The outermost density peak of the 1D `offsets` (positive: inwards), by
 /// Gaussian mean shift with bandwidth `h` started at the outer edge (the
 /// 5 % quantile, so that a stray point cannot trap it): the middle of a band
 /// of samples, or the peak of the wall band at the edge of a filled face
-/// (where a plain median would be pulled into the face).
+/// (where a plain median would be pulled into the face). Where the density
+/// is concave (near the peak) the step is the Newton step instead, which
+/// reaches the same peak in two or three iterations rather than ten; it is
+/// taken only while it is at most 4 mean-shift steps long, so the ascent
+/// keeps to the peak it is climbing.
 pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
     density_peak_support(offsets, h).map(|x| x.0)
 }
 
 /// [`density_peak`] and its support (the sum of the final kernel weights).
 pub fn density_peak_support(offsets: &mut [f64], h: f64) -> Option<(f64, f64)> {
+    peak(offsets, h, None, &mut Vec::new())
+}
+
+/// [`density_peak_support`] with a reusable weight buffer.
+/// `start`: where the ascent starts instead of the outer edge.
+fn peak(offsets: &mut [f64], h: f64, start: Option<f64>, w: &mut Vec<f64>) -> Option<(f64, f64)> {
     if offsets.is_empty() || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let inv = 1.0 / (2.0 * h * h);
-    let q = offsets.len() / 20;
-    let (_, start, _) = offsets.select_nth_unstable_by(q, f64::total_cmp);
-    let mut m = *start;
-    let mut support = 0.0;
-    for _ in 0..12 {
-        let (mut sw, mut swo) = (0.0, 0.0);
-        for &o in offsets.iter() {
-            let w = (-(o - m) * (o - m) * inv).exp();
-            sw += w;
-            swo += w * o;
+    let mut m = match start {
+        Some(m) => m,
+        None => {
+            let q = offsets.len() / 20;
+            *offsets.select_nth_unstable_by(q, f64::total_cmp).1
         }
+    };
+    let offsets = &*offsets;
+    let n = offsets.len();
+    w.clear();
+    w.resize(n, 0.0);
+    let mut support = 0.0;
+    for _ in 0..PEAK_ITERATIONS {
+        for (wj, &o) in w.iter_mut().zip(offsets) {
+            let d = o - m;
+            *wj = exp_neg(d * d * inv);
+        }
+        let [sw, s1, s2] = lane_sums::<3, 4>(n, |j| {
+            let d = offsets[j] - m;
+            let wd = w[j] * d;
+            [w[j], wd, wd * d]
+        });
         if sw < 1e-9 {
             return None;
         }
         support = sw;
-        let next = swo / sw;
-        let done = (next - m).abs() < 1e-3 * h;
-        m = next;
-        if done {
+        // minus the density's curvature, in units of the mean-shift step
+        let c = sw - 2.0 * inv * s2;
+        let step = if c >= 0.25 * sw { s1 / c } else { s1 / sw };
+        m += step;
+        if step.abs() < 1e-3 * h {
             break;
         }
     }
@@ -217,50 +322,105 @@ pub fn density_peak_support(offsets: &mut [f64], h: f64) -> Option<(f64, f64)> {
 /// plane shifts across the slab) and `a`, the wall at the mid-plane, is
 /// returned. Robust weighted least squares with Gaussian weights of
 /// bandwidth `h`, started from the plain least-squares slope and the outer
-/// edge of the de-sloped offsets.
+/// edge of the de-sloped offsets; near the optimum (where the objective is
+/// concave and the Newton step at most about 4 IRLS steps long) the Newton
+/// step replaces the IRLS step, as in [`density_peak`].
 pub fn wall_at_mid_plane(offsets: &[f64], hs: &[f64], h: f64) -> Option<f64> {
     wall_at_mid_plane_support(offsets, hs, h).map(|x| x.0)
 }
 
 /// [`wall_at_mid_plane`] and its support (sum of the final weights).
 pub fn wall_at_mid_plane_support(offsets: &[f64], hs: &[f64], h: f64) -> Option<(f64, f64)> {
+    wall_fit(offsets, hs, h, None, &mut Scratch::default()).map(|x| (x.0, x.1))
+}
+
+/// [`wall_at_mid_plane_support`] with reusable buffers, and the slope.
+/// `start`: the `(a, b)` to start from instead of the outer edge and the
+/// plain least-squares slope (a NaN slope: that one).
+fn wall_fit(
+    offsets: &[f64],
+    hs: &[f64],
+    h: f64,
+    start: Option<(f64, f64)>,
+    buf: &mut Scratch,
+) -> Option<(f64, f64, f64)> {
     let n = offsets.len().min(hs.len());
     if n < 3 || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let fit = |w: &dyn Fn(usize) -> f64| -> Option<(f64, f64, f64)> {
-        let (mut sw, mut sh, mut shh, mut so, mut sho) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for j in 0..n {
-            let wj = w(j);
-            sw += wj;
-            sh += wj * hs[j];
-            shh += wj * hs[j] * hs[j];
-            so += wj * offsets[j];
-            sho += wj * hs[j] * offsets[j];
-        }
-        if sw < 1e-9 {
-            return None;
-        }
+    let (offsets, hs) = (&offsets[..n], &hs[..n]);
+    // the weighted least-squares line of the sums; slope 0 when the heights
+    // do not spread
+    let solve = |sw: f64, sh: f64, shh: f64, so: f64, sho: f64| -> (f64, f64) {
         let den = sw * shh - sh * sh;
         let b = if den > 1e-9 * sw * sw {
             (sw * sho - sh * so) / den
         } else {
             0.0
         };
-        Some(((so - b * sh) / sw, b, sw))
+        ((so - b * sh) / sw, b)
     };
-    let (_, b0, _) = fit(&|_| 1.0)?;
-    let mut r: Vec<f64> = (0..n).map(|j| offsets[j] - b0 * hs[j]).collect();
-    let q = n / 20;
-    let (_, start, _) = r.select_nth_unstable_by(q, f64::total_cmp);
-    let (mut a, mut b) = (*start, b0);
+    let (mut a, mut b) = match start {
+        Some((a, b)) if b.is_finite() => (a, b),
+        _ => {
+            let [sh, shh, so, sho] = lane_sums::<4, 2>(n, |j| {
+                let (o, z) = (offsets[j], hs[j]);
+                [z, z * z, o, z * o]
+            });
+            let (_, b0) = solve(n as f64, sh, shh, so, sho);
+            match start {
+                Some((a, _)) => (a, b0),
+                None => {
+                    let r = &mut buf.r;
+                    r.clear();
+                    r.extend(offsets.iter().zip(hs).map(|(&o, &z)| o - b0 * z));
+                    let q = n / 20;
+                    (*r.select_nth_unstable_by(q, f64::total_cmp).1, b0)
+                }
+            }
+        }
+    };
     let mut support = 0.0;
     let inv = 1.0 / (2.0 * h * h);
-    for _ in 0..12 {
-        let (a1, b1, sw) = fit(&|j| {
-            let e = offsets[j] - a - b * hs[j];
-            (-e * e * inv).exp()
-        })?;
+    let w = &mut buf.w;
+    w.clear();
+    w.resize(n, 0.0);
+    for _ in 0..PEAK_ITERATIONS {
+        for ((wj, &o), &z) in w.iter_mut().zip(offsets).zip(hs) {
+            let e = o - a - b * z;
+            *wj = exp_neg(e * e * inv);
+        }
+        // the IRLS sums, and Σ w·e²/h² · (1, z, z²) for the Newton step
+        let [sw, sh, shh, so, sho, c0, c1, c2] = lane_sums::<8, 2>(n, |j| {
+            let (o, z, wj) = (offsets[j], hs[j], w[j]);
+            let e = o - a - b * z;
+            let wz = wj * z;
+            let wq = 2.0 * inv * wj * e * e;
+            let wqz = wq * z;
+            [wj, wz, wz * z, wj * o, wz * o, wq, wqz, wqz * z]
+        });
+        if sw < 1e-9 {
+            return None;
+        }
+        let (ia, ib) = solve(sw, sh, shh, so, sho);
+        let (mut a1, mut b1) = (ia, ib);
+        let den = sw * shh - sh * sh;
+        if den > 1e-9 * sw * sw {
+            // Newton: (M − C)·δ = g with M the IRLS matrix, C the curvature
+            // terms and g the IRLS right-hand side at (a, b)
+            let (n00, n01, n11) = (sw - c0, sh - c1, shh - c2);
+            let det = n00 * n11 - n01 * n01;
+            if n00 >= 0.25 * sw && det >= 0.0625 * den {
+                let g0 = so - a * sw - b * sh;
+                let g1 = sho - a * sh - b * shh;
+                let da = (n11 * g0 - n01 * g1) / det;
+                let db = (n00 * g1 - n01 * g0) / det;
+                if da.abs() <= 4.0 * (ia - a).abs() + 1e-3 * h {
+                    a1 = a + da;
+                    b1 = b + db;
+                }
+            }
+        }
         let done = (a1 - a).abs() < 1e-3 * h;
         a = a1;
         b = b1;
@@ -269,7 +429,7 @@ pub fn wall_at_mid_plane_support(offsets: &[f64], hs: &[f64], h: f64) -> Option<
             break;
         }
     }
-    Some((a, support))
+    Some((a, support, b))
 }
 
 fn turn(poly: &[DVec2], i: usize, k: usize, closed: bool) -> f64 {
