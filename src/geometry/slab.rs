@@ -18,8 +18,6 @@
 
 use glam::DVec2;
 
-use super::grid::Grid;
-
 /// What the filter did.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SlabFilter {
@@ -56,25 +54,61 @@ pub fn filter(
         return (keep, stats);
     }
     let mut face_heights: Vec<f64> = Vec::new();
-    let cells = Grid::new(points, cell);
-    let query = Grid::new(points, radius);
-    cells.for_each_cell(|members| {
-        if members.is_empty() {
-            return;
+    let cells = Cells::new(points, heights, cell);
+    let r2 = radius * radius;
+    // the disk around a centroid in cell row `row` reaches rows
+    // `row - reach ..= row + reach`; per row offset, cursors into `key` at
+    // the first cell at or after the disk's column span and the first one
+    // past it (the span only moves forward as the cells are visited in
+    // order, so the cursors do too)
+    let reach = (radius / cell).ceil().min(1e6) as u64 + 1;
+    let mut lo_cur = vec![0usize; 2 * reach as usize + 1];
+    let mut hi_cur = lo_cur.clone();
+    for ci in 0..cells.key.len() {
+        let range = cells.start[ci] as usize..cells.start[ci + 1] as usize;
+        let members = &cells.index[range.clone()];
+        let mut c = DVec2::ZERO;
+        for (&x, &y) in cells.x[range.clone()].iter().zip(&cells.y[range.clone()]) {
+            c += DVec2::new(x, y);
         }
-        let c = members.iter().map(|&i| points[i as usize]).sum::<DVec2>() / members.len() as f64;
+        let c = c / members.len() as f64;
+        // every point within `radius` of the centroid
         let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0usize, 0usize);
-        query.for_each_within(points, c, radius, |j, _| {
-            let h = heights[j];
-            s += h;
-            s2 += h * h;
-            cnt += 1;
-            if h > 0.0 {
-                above += 1;
+        let (x0, y0) = cells.cell_xy(c - DVec2::splat(radius));
+        let (x1, y1) = cells.cell_xy(c + DVec2::splat(radius));
+        let row = cells.key[ci] >> 32;
+        for r in y0..=y1 {
+            let Some(d) = (r + reach).checked_sub(row).filter(|&d| d <= 2 * reach) else {
+                continue;
+            };
+            let d = d as usize;
+            let (from, to) = (r << 32 | x0, r << 32 | x1);
+            let a = &mut lo_cur[d];
+            while *a < cells.key.len() && cells.key[*a] < from {
+                *a += 1;
             }
-        });
+            let b = &mut hi_cur[d];
+            *b = (*b).max(*a);
+            while *b < cells.key.len() && cells.key[*b] <= to {
+                *b += 1;
+            }
+            let span = cells.start[*a] as usize..cells.start[*b] as usize;
+            for ((&x, &y), &h) in cells.x[span.clone()]
+                .iter()
+                .zip(&cells.y[span.clone()])
+                .zip(&cells.h[span])
+            {
+                let (dx, dy) = (x - c.x, y - c.y);
+                if dx * dx + dy * dy <= r2 {
+                    s += h;
+                    s2 += h * h;
+                    cnt += 1;
+                    above += usize::from(h > 0.0);
+                }
+            }
+        }
         if cnt < 3 {
-            return;
+            continue;
         }
         let mean = s / cnt as f64;
         let std = (s2 / cnt as f64 - mean * mean).max(0.0).sqrt();
@@ -92,12 +126,12 @@ pub fn filter(
             }
             if face {
                 stats.face_points += members.len();
-                face_heights.extend(members.iter().map(|&i| heights[i as usize]));
+                face_heights.extend_from_slice(&cells.h[range]);
             } else {
                 stats.non_crossing_points += members.len();
             }
         }
-    });
+    }
     // Face remnants: the cells where a face meets a wall hold both and are
     // kept whole above; drop from every kept cell the points at the heights
     // of the detected faces (histogram bins holding at least 5 % of the face
@@ -125,6 +159,67 @@ pub fn filter(
         }
     }
     (keep, stats)
+}
+
+/// The points sorted by square cell (row by row; within a cell by index),
+/// coordinates and heights copied in that order so that a row's run of
+/// cells is one contiguous stretch, and the non-empty cells' keys.
+struct Cells {
+    origin: DVec2,
+    cell: f64,
+    /// `row << 32 | column` of each non-empty cell, ascending.
+    key: Vec<u64>,
+    /// `start[c]..start[c + 1]`: cell `c`'s stretch of the arrays below.
+    start: Vec<u32>,
+    index: Vec<u32>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    h: Vec<f64>,
+}
+
+impl Cells {
+    fn new(points: &[DVec2], heights: &[f64], cell: f64) -> Cells {
+        let (origin, _) = super::grid::bounds(points);
+        let mut c = Cells {
+            origin,
+            cell,
+            key: Vec::new(),
+            start: Vec::new(),
+            index: Vec::with_capacity(points.len()),
+            x: Vec::with_capacity(points.len()),
+            y: Vec::with_capacity(points.len()),
+            h: Vec::with_capacity(points.len()),
+        };
+        let mut keys: Vec<(u64, u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                let (x, y) = c.cell_xy(p);
+                (y << 32 | x, i as u32)
+            })
+            .collect();
+        keys.sort_unstable();
+        for (j, &(k, i)) in keys.iter().enumerate() {
+            if c.key.last() != Some(&k) {
+                c.key.push(k);
+                c.start.push(j as u32);
+            }
+            c.index.push(i);
+            c.x.push(points[i as usize].x);
+            c.y.push(points[i as usize].y);
+            c.h.push(heights[i as usize]);
+        }
+        c.start.push(keys.len() as u32);
+        c
+    }
+
+    /// Column and row of the cell holding `p` (clamped to the grid's
+    /// quadrant and to 32 bits).
+    fn cell_xy(&self, p: DVec2) -> (u64, u64) {
+        let q = (p - self.origin) / self.cell;
+        let f = |v: f64| (v.max(0.0) as u64).min(u32::MAX as u64);
+        (f(q.x), f(q.y))
+    }
 }
 
 #[cfg(test)]
