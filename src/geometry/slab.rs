@@ -73,7 +73,7 @@ pub fn filter(
         }
         let c = c / members.len() as f64;
         // every point within `radius` of the centroid
-        let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0usize, 0usize);
+        let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0.0f64, 0.0f64);
         let (x0, y0) = cells.cell_xy(c - DVec2::splat(radius));
         let (x1, y1) = cells.cell_xy(c + DVec2::splat(radius));
         let row = cells.key[ci] >> 32;
@@ -98,15 +98,16 @@ pub fn filter(
                 .zip(&cells.y[span.clone()])
                 .zip(&cells.h[span])
             {
+                // branch-free: about half the points of the span are in
                 let (dx, dy) = (x - c.x, y - c.y);
-                if dx * dx + dy * dy <= r2 {
-                    s += h;
-                    s2 += h * h;
-                    cnt += 1;
-                    above += usize::from(h > 0.0);
-                }
+                let inside = f64::from(u8::from(dx * dx + dy * dy <= r2));
+                s += inside * h;
+                s2 += inside * (h * h);
+                cnt += inside;
+                above += inside * f64::from(u8::from(h > 0.0));
             }
         }
+        let (cnt, above) = (cnt as usize, above as usize);
         if cnt < 3 {
             continue;
         }
