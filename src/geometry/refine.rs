@@ -308,9 +308,12 @@ fn peak(offsets: &mut [f64], h: f64, start: Option<f64>, w: &mut Vec<f64>) -> Op
         support = sw;
         // minus the density's curvature, in units of the mean-shift step
         let c = sw - 2.0 * inv * s2;
-        let step = if c >= 0.25 * sw { s1 / c } else { s1 / sw };
+        let newton = c >= 0.25 * sw;
+        let step = if newton { s1 / c } else { s1 / sw };
         m += step;
-        if step.abs() < 1e-3 * h {
+        // a Newton step leaves an error of about step²/h: below the
+        // tolerance `1e-3·h` once the step is below `0.03·h`
+        if step.abs() < if newton { 0.03 * h } else { 1e-3 * h } {
             break;
         }
     }
@@ -404,6 +407,7 @@ fn wall_fit(
         }
         let (ia, ib) = solve(sw, sh, shh, so, sho);
         let (mut a1, mut b1) = (ia, ib);
+        let mut newton = false;
         let den = sw * shh - sh * sh;
         if den > 1e-9 * sw * sw {
             // Newton: (M − C)·δ = g with M the IRLS matrix, C the curvature
@@ -418,10 +422,12 @@ fn wall_fit(
                 if da.abs() <= 4.0 * (ia - a).abs() + 1e-3 * h {
                     a1 = a + da;
                     b1 = b + db;
+                    newton = true;
                 }
             }
         }
-        let done = (a1 - a).abs() < 1e-3 * h;
+        // as in `peak`: the error after a Newton step is about step²/h
+        let done = (a1 - a).abs() < if newton { 0.03 * h } else { 1e-3 * h };
         a = a1;
         b = b1;
         support = sw;
