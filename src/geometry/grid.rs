@@ -97,6 +97,27 @@ impl Grid {
         }
     }
 
+    /// The point indices sorted by cell (row by row; ascending within a
+    /// cell): what the ranges of [`Grid::for_each_span`] index.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Calls `f(range)` for each row of cells overlapping the square of
+    /// half-side `r` around `q`, `range` indexing [`Grid::order`]: the
+    /// candidates of a radius query, in the order [`Grid::for_each_within`]
+    /// visits them (a caller holding the points in that order reads them
+    /// contiguously).
+    pub fn for_each_span(&self, q: DVec2, r: f64, mut f: impl FnMut(std::ops::Range<usize>)) {
+        let (x0, y0) = self.cell_xy(q - DVec2::splat(r));
+        let (x1, y1) = self.cell_xy(q + DVec2::splat(r));
+        for cy in y0..=y1 {
+            let a = self.start[cy * self.nx + x0] as usize;
+            let b = self.start[cy * self.nx + x1 + 1] as usize;
+            f(a..b);
+        }
+    }
+
     /// Calls `f(index, squared distance)` for every point within `r` of `q`.
     pub fn for_each_within(
         &self,
@@ -215,6 +236,24 @@ mod tests {
                 .collect();
             assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn spans_hold_the_radius_query_in_its_order() {
+        let pts = lattice();
+        let g = Grid::new(&pts, 0.7);
+        let q = DVec2::new(3.1, 2.2);
+        let mut want = Vec::new();
+        g.for_each_within(&pts, q, 1.3, |i, _| want.push(i));
+        let mut got = Vec::new();
+        g.for_each_span(q, 1.3, |span| {
+            for &i in &g.order()[span] {
+                if pts[i as usize].distance(q) <= 1.3 {
+                    got.push(i as usize);
+                }
+            }
+        });
+        assert_eq!(got, want);
     }
 
     #[test]

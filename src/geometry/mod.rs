@@ -321,6 +321,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     };
 
     let raw_grid = Grid::new(&pts, eps * params.centre_radius);
+    let raw = refine::Sorted::new(&raw_grid, &pts, heights);
     let mut raw_loops: Vec<RawLoop> = Vec::new();
     let mut open_pieces: Vec<RawLoop> = Vec::new();
     let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); count];
@@ -362,9 +363,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         if width < params.band_width * eps {
             let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
             if biggest >= params.hollow_fraction * outer_area {
-                if let Some(l) =
-                    boundary_loop(&poly(outer), true, &pts, heights, &raw_grid, eps, params)
-                {
+                if let Some(l) = boundary_loop(&poly(outer), true, &raw, eps, params) {
                     raw_loops.push(RawLoop { support, ..l });
                 }
             } else {
@@ -375,24 +374,19 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                 let g = regions::eps_graph(&mpts, eps);
                 let path = regions::farthest_pair_path(&g, 0);
                 let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
-                if let Some(l) = boundary_loop(&line, false, &pts, heights, &raw_grid, eps, params)
-                {
+                if let Some(l) = boundary_loop(&line, false, &raw, eps, params) {
                     open_pieces.push(RawLoop { support, ..l });
                 }
             }
         } else {
-            if let Some(l) =
-                boundary_loop(&poly(outer), true, &pts, heights, &raw_grid, eps, params)
-            {
+            if let Some(l) = boundary_loop(&poly(outer), true, &raw, eps, params) {
                 raw_loops.push(RawLoop { support, ..l });
             }
             for &h in &holes {
                 if walks[h].area < params.min_hole_area * eps * eps {
                     continue;
                 }
-                if let Some(l) =
-                    boundary_loop(&poly(h), true, &pts, heights, &raw_grid, eps, params)
-                {
+                if let Some(l) = boundary_loop(&poly(h), true, &raw, eps, params) {
                     raw_loops.push(RawLoop { support: 0, ..l });
                 }
             }
@@ -418,9 +412,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
 fn boundary_loop(
     poly: &[DVec2],
     closed: bool,
-    pts: &[DVec2],
-    heights: Option<&[f64]>,
-    grid: &Grid,
+    raw: &refine::Sorted,
     eps: f64,
     params: &ExtractParams,
 ) -> Option<RawLoop> {
@@ -430,11 +422,9 @@ fn boundary_loop(
         return None;
     }
     let fixed = vec![false; s.len()];
-    refine::centre(
+    refine::centre_sorted(
         &mut s,
-        pts,
-        heights,
-        grid,
+        raw,
         params.centre_radius * eps,
         params.bandwidth * eps,
         closed,

@@ -85,6 +85,28 @@ pub fn tangent(poly: &[DVec2], i: usize, k: usize, closed: bool) -> DVec2 {
     d.try_normalize().unwrap_or(DVec2::X)
 }
 
+/// The points of a slice (and their heights) copied into the order of a
+/// [`Grid`] over them, so that the centring windows read them contiguously.
+#[derive(Debug, Clone)]
+pub struct Sorted<'a> {
+    grid: &'a Grid,
+    xy: Vec<DVec2>,
+    h: Option<Vec<f64>>,
+}
+
+impl<'a> Sorted<'a> {
+    /// Copies `points` (and `heights`, one per point) into `grid`'s order;
+    /// `grid` must have been built over `points`.
+    pub fn new(grid: &'a Grid, points: &[DVec2], heights: Option<&[f64]>) -> Sorted<'a> {
+        let order = grid.order();
+        Sorted {
+            grid,
+            xy: order.iter().map(|&i| points[i as usize]).collect(),
+            h: heights.map(|h| order.iter().map(|&i| h[i as usize]).collect()),
+        }
+    }
+}
+
 /// Moves each sample to the median normal offset of the `points` within
 /// `radius` (see the module doc for the termination rule). Samples flagged
 /// in `fixed` stay. Returns the number of passes made.
@@ -99,6 +121,21 @@ pub fn centre(
     closed: bool,
     fixed: &[bool],
 ) -> usize {
+    let sorted = Sorted::new(grid, points, heights);
+    centre_sorted(samples, &sorted, radius, bandwidth, closed, fixed)
+}
+
+/// [`centre`] over points already in grid order (one copy per slice
+/// instead of one per loop).
+pub fn centre_sorted(
+    samples: &mut [DVec2],
+    sorted: &Sorted,
+    radius: f64,
+    bandwidth: f64,
+    closed: bool,
+    fixed: &[bool],
+) -> usize {
+    let heights = sorted.h.as_deref();
     let n = samples.len();
     if n < 3 {
         return 0;
@@ -126,10 +163,16 @@ pub fn centre(
             let b = prev[i];
             offs.clear();
             hs.clear();
-            grid.for_each_within(points, b, radius, |j, _| {
-                offs.push((points[j] - b).dot(nrm));
-                if let Some(h) = heights {
-                    hs.push(h[j]);
+            let r2 = radius * radius;
+            sorted.grid.for_each_span(b, radius, |span| {
+                for j in span {
+                    let d = sorted.xy[j] - b;
+                    if d.length_squared() <= r2 {
+                        offs.push(d.dot(nrm));
+                        if let Some(h) = heights {
+                            hs.push(h[j]);
+                        }
+                    }
                 }
             });
             // with heights: the inclined-wall model where it explains more
