@@ -272,7 +272,10 @@ fn exp_neg(x: f64) -> f64 {
 /// `f(j)` summed over `j < n` in `L` interleaved partial sums (a fixed
 /// order, so the result is the same on every run), `K` sums at once.
 #[inline(always)]
-fn lane_sums<const K: usize, const L: usize>(n: usize, f: impl Fn(usize) -> [f64; K]) -> [f64; K] {
+pub(crate) fn lane_sums<const K: usize, const L: usize>(
+    n: usize,
+    f: impl Fn(usize) -> [f64; K],
+) -> [f64; K] {
     let mut acc = [[0.0f64; L]; K];
     let full = n / L * L;
     let mut c = 0;

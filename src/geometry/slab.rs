@@ -18,6 +18,8 @@
 
 use glam::DVec2;
 
+use super::refine::lane_sums;
+
 /// What the filter did.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SlabFilter {
@@ -93,19 +95,25 @@ pub fn filter(
                 *b += 1;
             }
             let span = cells.start[*a] as usize..cells.start[*b] as usize;
-            for ((&x, &y), &h) in cells.x[span.clone()]
-                .iter()
-                .zip(&cells.y[span.clone()])
-                .zip(&cells.h[span])
-            {
-                // branch-free: about half the points of the span are in
-                let (dx, dy) = (x - c.x, y - c.y);
+            let xs = &cells.x[span.clone()];
+            let ys = &cells.y[span.clone()][..xs.len()];
+            let hs = &cells.h[span][..xs.len()];
+            // branch-free, in interleaved partial sums: about half the
+            // points of the span are in
+            let [ds, ds2, dcnt, dabove] = lane_sums::<4, 4>(xs.len(), |j| {
+                let (dx, dy, h) = (xs[j] - c.x, ys[j] - c.y, hs[j]);
                 let inside = f64::from(u8::from(dx * dx + dy * dy <= r2));
-                s += inside * h;
-                s2 += inside * (h * h);
-                cnt += inside;
-                above += inside * f64::from(u8::from(h > 0.0));
-            }
+                [
+                    inside * h,
+                    inside * (h * h),
+                    inside,
+                    inside * f64::from(u8::from(h > 0.0)),
+                ]
+            });
+            s += ds;
+            s2 += ds2;
+            cnt += dcnt;
+            above += dabove;
         }
         let (cnt, above) = (cnt as usize, above as usize);
         if cnt < 3 {
