@@ -102,13 +102,9 @@ pub fn filter(
             // points of the span are in
             let [ds, ds2, dcnt, dabove] = lane_sums::<4, 4>(xs.len(), |j| {
                 let (dx, dy, h) = (xs[j] - c.x, ys[j] - c.y, hs[j]);
-                let inside = f64::from(u8::from(dx * dx + dy * dy <= r2));
-                [
-                    inside * h,
-                    inside * (h * h),
-                    inside,
-                    inside * f64::from(u8::from(h > 0.0)),
-                ]
+                let inside = if dx * dx + dy * dy <= r2 { 1.0 } else { 0.0 };
+                let up = if h > 0.0 { inside } else { 0.0 };
+                [inside * h, inside * (h * h), inside, up]
             });
             s += ds;
             s2 += ds2;
