@@ -164,16 +164,36 @@ pub fn centre_sorted(
             offs.clear();
             hs.clear();
             let r2 = radius * radius;
+            // branch-free compaction: every candidate is written, the end
+            // advances past the ones inside
             sorted.grid.for_each_span(b, radius, |span| {
-                for j in span {
-                    let d = sorted.xy[j] - b;
-                    if d.length_squared() <= r2 {
-                        offs.push(d.dot(nrm));
-                        if let Some(h) = heights {
-                            hs.push(h[j]);
+                let xy = &sorted.xy[span.clone()];
+                let mut k = offs.len();
+                offs.resize(k + xy.len(), 0.0);
+                match heights {
+                    Some(h) => {
+                        let h = &h[span][..xy.len()];
+                        let mut kh = hs.len();
+                        hs.resize(kh + xy.len(), 0.0);
+                        for (p, &z) in xy.iter().zip(h) {
+                            let d = *p - b;
+                            offs[k] = d.dot(nrm);
+                            hs[kh] = z;
+                            let inside = usize::from(d.length_squared() <= r2);
+                            k += inside;
+                            kh += inside;
+                        }
+                        hs.truncate(kh);
+                    }
+                    None => {
+                        for p in xy {
+                            let d = *p - b;
+                            offs[k] = d.dot(nrm);
+                            k += usize::from(d.length_squared() <= r2);
                         }
                     }
                 }
+                offs.truncate(k);
             });
             // with heights: the inclined-wall model where it explains more
             // points than the flat one (a face remnant next to a wall must
