@@ -27,20 +27,7 @@ impl Grid {
     pub fn new(points: &[DVec2], cell: f64) -> Grid {
         let (lo, hi) = bounds(points);
         let ext = (hi - lo).max(DVec2::splat(0.0));
-        let mut cell = if cell.is_finite() && cell > 0.0 {
-            cell
-        } else {
-            1.0
-        };
-        let cap = 16.0 * points.len() as f64 + 1024.0;
-        loop {
-            let nx = (ext.x / cell).floor() + 1.0;
-            let ny = (ext.y / cell).floor() + 1.0;
-            if nx * ny <= cap {
-                break;
-            }
-            cell *= ((nx * ny) / cap).sqrt().max(1.01);
-        }
+        let cell = capped_cell(ext, cell, points.len());
         let nx = ((ext.x / cell).floor() as usize + 1).max(1);
         let ny = ((ext.y / cell).floor() as usize + 1).max(1);
         let mut g = Grid {
@@ -189,6 +176,27 @@ impl Grid {
         }
         (best.len() == k).then(|| best[k - 1].sqrt())
     }
+}
+
+/// The cell size [`Grid::new`] uses for `n` points spanning `ext`: `cell`
+/// (1 when not positive and finite), grown until the grid has at most
+/// `16 n + 1024` cells.
+pub fn capped_cell(ext: DVec2, cell: f64, n: usize) -> f64 {
+    let mut cell = if cell.is_finite() && cell > 0.0 {
+        cell
+    } else {
+        1.0
+    };
+    let cap = 16.0 * n as f64 + 1024.0;
+    loop {
+        let nx = (ext.x / cell).floor() + 1.0;
+        let ny = (ext.y / cell).floor() + 1.0;
+        if nx * ny <= cap {
+            break;
+        }
+        cell *= ((nx * ny) / cap).sqrt().max(1.01);
+    }
+    cell
 }
 
 /// Axis-aligned bounds of a point set (`(0,0),(0,0)` when empty).

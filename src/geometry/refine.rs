@@ -269,8 +269,9 @@ struct Scratch {
 fn exp_neg(x: f64) -> f64 {
     // round to nearest by the 1.5·2^52 trick (0 ≤ x·log2 e < 1010)
     const MAGIC: f64 = 6_755_399_441_055_744.0;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // ln 2 split in two (fdlibm): n·LN2_HI is exact for n < 2^11
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     let x = x.clamp(0.0, 700.0);
     let t = x * std::f64::consts::LOG2_E + MAGIC;
     let n = t.to_bits() & 0x7ff; // 0 ..= 1010
@@ -292,6 +293,7 @@ fn exp_neg(x: f64) -> f64 {
 /// `f(j)` summed over `j < n` in `L` interleaved partial sums (a fixed
 /// order, so the result is the same on every run), `K` sums at once.
 #[inline(always)]
+#[allow(clippy::needless_range_loop)]
 pub(crate) fn lane_sums<const K: usize, const L: usize>(
     n: usize,
     f: impl Fn(usize) -> [f64; K],
@@ -1028,6 +1030,48 @@ mod tests {
         for p in &s[2..58] {
             assert!(p.y.abs() < 0.02, "{p:?}");
         }
+    }
+
+    #[test]
+    fn fast_exp_matches_libm() {
+        for i in 0..=70_000 {
+            let x = i as f64 * 0.01;
+            let (got, want) = (exp_neg(x), (-x).exp());
+            assert!((got - want).abs() <= 1e-12 * want, "{x}: {got} vs {want}");
+        }
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!(exp_neg(1e6) < 1e-300);
+    }
+
+    #[test]
+    fn peaks_match_plain_mean_shift() {
+        // two bands: the outer one at 0.3 (weaker), the inner one at 1.0
+        let mut rng = super::super::tests::Rng::new(11);
+        let h = 0.1;
+        let mut offs: Vec<f64> = (0..60).map(|_| 0.3 + 0.05 * rng.normal()).collect();
+        offs.extend((0..120).map(|_| 1.0 + 0.05 * rng.normal()));
+        // plain Gaussian mean shift from the 5 % quantile to convergence
+        let mut sorted = offs.clone();
+        sorted.sort_by(f64::total_cmp);
+        let mut m = sorted[offs.len() / 20];
+        for _ in 0..1000 {
+            let (sw, swo) = offs.iter().fold((0.0, 0.0), |(a, b), &o| {
+                let w = (-(o - m) * (o - m) / (2.0 * h * h)).exp();
+                (a + w, b + w * o)
+            });
+            m = swo / sw;
+        }
+        let got = density_peak(&mut offs.clone(), h).unwrap();
+        assert!((got - m).abs() < 2e-3 * h, "{got} vs {m}");
+        assert!((got - 0.3).abs() < 0.05, "the outer band: {got}");
+        // the sloped model on a wall inclined by 0.2 per unit height
+        let hs: Vec<f64> = (0..200).map(|_| rng.uniform() - 0.5).collect();
+        let wall: Vec<f64> = hs
+            .iter()
+            .map(|z| 0.5 + 0.2 * z + 0.03 * rng.normal())
+            .collect();
+        let a = wall_at_mid_plane(&wall, &hs, h).unwrap();
+        assert!((a - 0.5).abs() < 0.01, "{a}");
     }
 
     #[test]

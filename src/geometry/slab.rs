@@ -63,7 +63,7 @@ pub fn filter(
     // the first cell at or after the disk's column span and the first one
     // past it (the span only moves forward as the cells are visited in
     // order, so the cursors do too)
-    let reach = (radius / cell).ceil().min(1e6) as u64 + 1;
+    let reach = (radius / cells.cell).ceil().min(1e6) as u64 + 1;
     let mut lo_cur = vec![0usize; 2 * reach as usize + 1];
     let mut hi_cur = lo_cur.clone();
     for ci in 0..cells.key.len() {
@@ -184,7 +184,10 @@ struct Cells {
 
 impl Cells {
     fn new(points: &[DVec2], heights: &[f64], cell: f64) -> Cells {
-        let (origin, _) = super::grid::bounds(points);
+        // the cells of a `Grid` over the points (coarser where a sparse
+        // slice spans a large box)
+        let (origin, hi) = super::grid::bounds(points);
+        let cell = super::grid::capped_cell((hi - origin).max(DVec2::ZERO), cell, points.len());
         let mut c = Cells {
             origin,
             cell,
