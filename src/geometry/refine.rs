@@ -8,11 +8,14 @@
 //! 2. [`centre`]: move every sample along its normal to the outermost
 //!    density peak ([`density_peak`]) of the normal offsets of the input
 //!    points within `ε/2` (the middle of the band, or the wall band at the
-//!    edge of a filled face). This is
+//!    edge of a filled face; with heights, [`wall_at_mid_plane`] where an
+//!    inclined wall explains the window better). This is
 //!    repeated; **termination rule**: stop after the pass in which no sample
-//!    moved more than `ε/100`, or after `CENTRE_PASSES` passes (the shift
-//!    shrinks geometrically once the window is centred on the band, so two
-//!    or three passes suffice in practice);
+//!    moved more than `ε/100`, or after `CENTRE_PASSES` passes (on real
+//!    slabs some sample always moves more, so all passes run). The first
+//!    pass climbs from the outer edge of each window; later passes start at
+//!    the peak the last one found (where the sample now is), so they cost
+//!    about two kernel evaluations per window point;
 //! 3. [`find_corners`]: a sample is a corner when the turn over `±ε` is at
 //!    least `corner_angle` and the turn over `±2ε` is less than 1.5 times
 //!    that (a corner's turn is concentrated, an arc's keeps growing), at a
@@ -107,9 +110,10 @@ impl<'a> Sorted<'a> {
     }
 }
 
-/// Moves each sample to the median normal offset of the `points` within
-/// `radius` (see the module doc for the termination rule). Samples flagged
-/// in `fixed` stay. Returns the number of passes made.
+/// Moves each sample along its normal to the density peak of the normal
+/// offsets of the `points` within `radius` (see the module doc for the
+/// termination rule). Samples flagged in `fixed` stay. Returns the number
+/// of passes made.
 #[allow(clippy::too_many_arguments)]
 pub fn centre(
     samples: &mut [DVec2],
