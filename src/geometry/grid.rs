@@ -27,20 +27,7 @@ impl Grid {
     pub fn new(points: &[DVec2], cell: f64) -> Grid {
         let (lo, hi) = bounds(points);
         let ext = (hi - lo).max(DVec2::splat(0.0));
-        let mut cell = if cell.is_finite() && cell > 0.0 {
-            cell
-        } else {
-            1.0
-        };
-        let cap = 16.0 * points.len() as f64 + 1024.0;
-        loop {
-            let nx = (ext.x / cell).floor() + 1.0;
-            let ny = (ext.y / cell).floor() + 1.0;
-            if nx * ny <= cap {
-                break;
-            }
-            cell *= ((nx * ny) / cap).sqrt().max(1.01);
-        }
+        let cell = capped_cell(ext, cell, points.len());
         let nx = ((ext.x / cell).floor() as usize + 1).max(1);
         let ny = ((ext.y / cell).floor() as usize + 1).max(1);
         let mut g = Grid {
@@ -94,6 +81,27 @@ impl Grid {
     pub fn for_each_cell(&self, mut f: impl FnMut(&[u32])) {
         for c in 0..self.nx * self.ny {
             f(&self.order[self.start[c] as usize..self.start[c + 1] as usize]);
+        }
+    }
+
+    /// The point indices sorted by cell (row by row; ascending within a
+    /// cell): what the ranges of [`Grid::for_each_span`] index.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Calls `f(range)` for each row of cells overlapping the square of
+    /// half-side `r` around `q`, `range` indexing [`Grid::order`]: the
+    /// candidates of a radius query, in the order [`Grid::for_each_within`]
+    /// visits them (a caller holding the points in that order reads them
+    /// contiguously).
+    pub fn for_each_span(&self, q: DVec2, r: f64, mut f: impl FnMut(std::ops::Range<usize>)) {
+        let (x0, y0) = self.cell_xy(q - DVec2::splat(r));
+        let (x1, y1) = self.cell_xy(q + DVec2::splat(r));
+        for cy in y0..=y1 {
+            let a = self.start[cy * self.nx + x0] as usize;
+            let b = self.start[cy * self.nx + x1 + 1] as usize;
+            f(a..b);
         }
     }
 
@@ -170,6 +178,27 @@ impl Grid {
     }
 }
 
+/// The cell size [`Grid::new`] uses for `n` points spanning `ext`: `cell`
+/// (1 when not positive and finite), grown until the grid has at most
+/// `16 n + 1024` cells.
+pub fn capped_cell(ext: DVec2, cell: f64, n: usize) -> f64 {
+    let mut cell = if cell.is_finite() && cell > 0.0 {
+        cell
+    } else {
+        1.0
+    };
+    let cap = 16.0 * n as f64 + 1024.0;
+    loop {
+        let nx = (ext.x / cell).floor() + 1.0;
+        let ny = (ext.y / cell).floor() + 1.0;
+        if nx * ny <= cap {
+            break;
+        }
+        cell *= ((nx * ny) / cap).sqrt().max(1.01);
+    }
+    cell
+}
+
 /// Axis-aligned bounds of a point set (`(0,0),(0,0)` when empty).
 pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
     if points.is_empty() {
@@ -215,6 +244,24 @@ mod tests {
                 .collect();
             assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn spans_hold_the_radius_query_in_its_order() {
+        let pts = lattice();
+        let g = Grid::new(&pts, 0.7);
+        let q = DVec2::new(3.1, 2.2);
+        let mut want = Vec::new();
+        g.for_each_within(&pts, q, 1.3, |i, _| want.push(i));
+        let mut got = Vec::new();
+        g.for_each_span(q, 1.3, |span| {
+            for &i in &g.order()[span] {
+                if pts[i as usize].distance(q) <= 1.3 {
+                    got.push(i as usize);
+                }
+            }
+        });
+        assert_eq!(got, want);
     }
 
     #[test]

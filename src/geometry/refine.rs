@@ -8,11 +8,14 @@
 //! 2. [`centre`]: move every sample along its normal to the outermost
 //!    density peak ([`density_peak`]) of the normal offsets of the input
 //!    points within `ε/2` (the middle of the band, or the wall band at the
-//!    edge of a filled face). This is
+//!    edge of a filled face; with heights, [`wall_at_mid_plane`] where an
+//!    inclined wall explains the window better). This is
 //!    repeated; **termination rule**: stop after the pass in which no sample
-//!    moved more than `ε/100`, or after `CENTRE_PASSES` passes (the shift
-//!    shrinks geometrically once the window is centred on the band, so two
-//!    or three passes suffice in practice);
+//!    moved more than `ε/100`, or after `CENTRE_PASSES` passes (on real
+//!    slabs some sample always moves more, so all passes run). The first
+//!    pass climbs from the outer edge of each window; later passes start at
+//!    the peak the last one found (where the sample now is), so they cost
+//!    about two kernel evaluations per window point;
 //! 3. [`find_corners`]: a sample is a corner when the turn over `±ε` is at
 //!    least `corner_angle` and the turn over `±2ε` is less than 1.5 times
 //!    that (a corner's turn is concentrated, an arc's keeps growing), at a
@@ -85,9 +88,32 @@ pub fn tangent(poly: &[DVec2], i: usize, k: usize, closed: bool) -> DVec2 {
     d.try_normalize().unwrap_or(DVec2::X)
 }
 
-/// Moves each sample to the median normal offset of the `points` within
-/// `radius` (see the module doc for the termination rule). Samples flagged
-/// in `fixed` stay. Returns the number of passes made.
+/// The points of a slice (and their heights) copied into the order of a
+/// [`Grid`] over them, so that the centring windows read them contiguously.
+#[derive(Debug, Clone)]
+pub struct Sorted<'a> {
+    grid: &'a Grid,
+    xy: Vec<DVec2>,
+    h: Option<Vec<f64>>,
+}
+
+impl<'a> Sorted<'a> {
+    /// Copies `points` (and `heights`, one per point) into `grid`'s order;
+    /// `grid` must have been built over `points`.
+    pub fn new(grid: &'a Grid, points: &[DVec2], heights: Option<&[f64]>) -> Sorted<'a> {
+        let order = grid.order();
+        Sorted {
+            grid,
+            xy: order.iter().map(|&i| points[i as usize]).collect(),
+            h: heights.map(|h| order.iter().map(|&i| h[i as usize]).collect()),
+        }
+    }
+}
+
+/// Moves each sample along its normal to the density peak of the normal
+/// offsets of the `points` within `radius` (see the module doc for the
+/// termination rule). Samples flagged in `fixed` stay. Returns the number
+/// of passes made.
 #[allow(clippy::too_many_arguments)]
 pub fn centre(
     samples: &mut [DVec2],
@@ -99,6 +125,21 @@ pub fn centre(
     closed: bool,
     fixed: &[bool],
 ) -> usize {
+    let sorted = Sorted::new(grid, points, heights);
+    centre_sorted(samples, &sorted, radius, bandwidth, closed, fixed)
+}
+
+/// [`centre`] over points already in grid order (one copy per slice
+/// instead of one per loop).
+pub fn centre_sorted(
+    samples: &mut [DVec2],
+    sorted: &Sorted,
+    radius: f64,
+    bandwidth: f64,
+    closed: bool,
+    fixed: &[bool],
+) -> usize {
+    let heights = sorted.h.as_deref();
     let n = samples.len();
     if n < 3 {
         return 0;
@@ -106,10 +147,16 @@ pub fn centre(
     let k = 2;
     let mut offs: Vec<f64> = Vec::new();
     let mut hs: Vec<f64> = Vec::new();
+    let mut scratch = Scratch::default();
     let mut passes = 0;
-    for _ in 0..CENTRE_PASSES {
+    let tol = radius * 0.02;
+    let mut prev = samples.to_vec();
+    // per sample, after the first pass: the slope of its wall fit (NaN
+    // where there was none)
+    let mut slope = vec![f64::NAN; n];
+    for pass in 0..CENTRE_PASSES {
         passes += 1;
-        let prev = samples.to_vec();
+        prev.copy_from_slice(samples);
         let mut max_move: f64 = 0.0;
         for i in 0..n {
             if fixed.get(i).copied().unwrap_or(false) {
@@ -120,11 +167,37 @@ pub fn centre(
             let b = prev[i];
             offs.clear();
             hs.clear();
-            grid.for_each_within(points, b, radius, |j, _| {
-                offs.push((points[j] - b).dot(nrm));
-                if let Some(h) = heights {
-                    hs.push(h[j]);
+            let r2 = radius * radius;
+            // branch-free compaction: every candidate is written, the end
+            // advances past the ones inside
+            sorted.grid.for_each_span(b, radius, |span| {
+                let xy = &sorted.xy[span.clone()];
+                let mut k = offs.len();
+                offs.resize(k + xy.len(), 0.0);
+                match heights {
+                    Some(h) => {
+                        let h = &h[span][..xy.len()];
+                        let mut kh = hs.len();
+                        hs.resize(kh + xy.len(), 0.0);
+                        for (p, &z) in xy.iter().zip(h) {
+                            let d = *p - b;
+                            offs[k] = d.dot(nrm);
+                            hs[kh] = z;
+                            let inside = usize::from(d.length_squared() <= r2);
+                            k += inside;
+                            kh += inside;
+                        }
+                        hs.truncate(kh);
+                    }
+                    None => {
+                        for p in xy {
+                            let d = *p - b;
+                            offs[k] = d.dot(nrm);
+                            k += usize::from(d.length_squared() <= r2);
+                        }
+                    }
                 }
+                offs.truncate(k);
             });
             // with heights: the inclined-wall model where it explains more
             // points than the flat one (a face remnant next to a wall must
@@ -146,18 +219,23 @@ pub fn centre(
                     keep(&mut hs);
                 }
             }
+            // later passes start at the peak found by the last one, which
+            // is where the sample now is
+            let warm = pass > 0;
             let peak = if heights.is_some() {
-                let sloped = wall_at_mid_plane_support(&offs, &hs, bandwidth);
-                let flat = density_peak_support(&mut offs, bandwidth);
+                let start = warm.then_some((0.0, slope[i]));
+                let sloped = wall_fit(&offs, &hs, bandwidth, start, &mut scratch);
+                slope[i] = sloped.map_or(f64::NAN, |s| s.2);
+                let flat = peak(&mut offs, bandwidth, warm.then_some(0.0), &mut scratch.w);
                 // a sloped fit reaching outside the window is an
                 // extrapolation from points at one height: not a wall
-                let sloped = sloped.filter(|s| s.0.abs() <= radius);
+                let sloped = sloped.filter(|s| s.0.abs() <= radius).map(|s| (s.0, s.1));
                 match (sloped, flat) {
                     (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
                     (s, f) => f.or(s).map(|x| x.0),
                 }
             } else {
-                density_peak(&mut offs, bandwidth)
+                peak(&mut offs, bandwidth, warm.then_some(0.0), &mut scratch.w).map(|x| x.0)
             };
             let Some(shift) = peak else {
                 continue;
@@ -165,47 +243,149 @@ pub fn centre(
             samples[i] = b + nrm * shift;
             max_move = max_move.max(shift.abs());
         }
-        if max_move < radius * 0.02 {
+        if max_move < tol {
             break;
         }
     }
     passes
 }
 
+/// Iterations of the mean shift / IRLS of [`density_peak`] and
+/// [`wall_at_mid_plane`] at most.
+pub const PEAK_ITERATIONS: usize = 12;
+
+/// Reusable buffers of the centring estimators.
+#[derive(Debug, Default)]
+struct Scratch {
+    /// Kernel weights, one per window point.
+    w: Vec<f64>,
+    /// De-sloped offsets of [`wall_fit`].
+    r: Vec<f64>,
+}
+
+/// `e^(-x)` for `0 ≤ x` (clamped to 700; relative error below `1e-12`):
+/// the Gaussian weights of the centring, inlined and branch-free so that the
+/// weight loops vectorise, instead of a libm call per point. Range
+/// reduction `x = n·ln 2 − r`, `|r| ≤ ln 2 / 2`, and the Taylor polynomial
+/// of degree 10 of `e^r`; the same operations in the same order on every
+/// platform, so results do not depend on the machine.
+#[inline(always)]
+fn exp_neg(x: f64) -> f64 {
+    // round to nearest by the 1.5·2^52 trick (0 ≤ x·log2 e < 1010)
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    // ln 2 split in two (fdlibm): n·LN2_HI is exact for n < 2^11
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    let x = x.clamp(0.0, 700.0);
+    let t = x * std::f64::consts::LOG2_E + MAGIC;
+    let n = t.to_bits() & 0x7ff; // 0 ..= 1010
+    let nf = t - MAGIC;
+    let r = (nf * LN2_HI - x) + nf * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (1.0 / 2.0
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0
+                            + r * (1.0 / 720.0
+                                + r * (1.0 / 5040.0
+                                    + r * (1.0 / 40320.0
+                                        + r * (1.0 / 362_880.0 + r * (1.0 / 3_628_800.0))))))))));
+    p * f64::from_bits((1023 - n) << 52)
+}
+
+/// `f(j)` summed over `j < n` in `L` interleaved partial sums (a fixed
+/// order, so the result is the same on every run), `K` sums at once.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+pub(crate) fn lane_sums<const K: usize, const L: usize>(
+    n: usize,
+    f: impl Fn(usize) -> [f64; K],
+) -> [f64; K] {
+    let mut acc = [[0.0f64; L]; K];
+    let full = n / L * L;
+    let mut c = 0;
+    while c < full {
+        for l in 0..L {
+            let v = f(c + l);
+            for k in 0..K {
+                acc[k][l] += v[k];
+            }
+        }
+        c += L;
+    }
+    for j in full..n {
+        let v = f(j);
+        for k in 0..K {
+            acc[k][j - full] += v[k];
+        }
+    }
+    let mut out = [0.0; K];
+    for k in 0..K {
+        out[k] = acc[k].iter().sum();
+    }
+    out
+}
+
 /// The outermost density peak of the 1D `offsets` (positive: inwards), by
 /// Gaussian mean shift with bandwidth `h` started at the outer edge (the
 /// 5 % quantile, so that a stray point cannot trap it): the middle of a band
 /// of samples, or the peak of the wall band at the edge of a filled face
-/// (where a plain median would be pulled into the face).
+/// (where a plain median would be pulled into the face). Where the density
+/// is concave (near the peak) the step is the Newton step instead, which
+/// reaches the same peak in two or three iterations rather than ten; it is
+/// taken only while it is at most 4 mean-shift steps long, so the ascent
+/// keeps to the peak it is climbing.
 pub fn density_peak(offsets: &mut [f64], h: f64) -> Option<f64> {
     density_peak_support(offsets, h).map(|x| x.0)
 }
 
 /// [`density_peak`] and its support (the sum of the final kernel weights).
 pub fn density_peak_support(offsets: &mut [f64], h: f64) -> Option<(f64, f64)> {
+    peak(offsets, h, None, &mut Vec::new())
+}
+
+/// [`density_peak_support`] with a reusable weight buffer.
+/// `start`: where the ascent starts instead of the outer edge.
+fn peak(offsets: &mut [f64], h: f64, start: Option<f64>, w: &mut Vec<f64>) -> Option<(f64, f64)> {
     if offsets.is_empty() || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let inv = 1.0 / (2.0 * h * h);
-    let q = offsets.len() / 20;
-    let (_, start, _) = offsets.select_nth_unstable_by(q, f64::total_cmp);
-    let mut m = *start;
-    let mut support = 0.0;
-    for _ in 0..12 {
-        let (mut sw, mut swo) = (0.0, 0.0);
-        for &o in offsets.iter() {
-            let w = (-(o - m) * (o - m) * inv).exp();
-            sw += w;
-            swo += w * o;
+    let mut m = match start {
+        Some(m) => m,
+        None => {
+            let q = offsets.len() / 20;
+            *offsets.select_nth_unstable_by(q, f64::total_cmp).1
         }
+    };
+    let offsets = &*offsets;
+    let n = offsets.len();
+    w.clear();
+    w.resize(n, 0.0);
+    let mut support = 0.0;
+    for _ in 0..PEAK_ITERATIONS {
+        for (wj, &o) in w.iter_mut().zip(offsets) {
+            let d = o - m;
+            *wj = exp_neg(d * d * inv);
+        }
+        let [sw, s1, s2] = lane_sums::<3, 4>(n, |j| {
+            let d = offsets[j] - m;
+            let wd = w[j] * d;
+            [w[j], wd, wd * d]
+        });
         if sw < 1e-9 {
             return None;
         }
         support = sw;
-        let next = swo / sw;
-        let done = (next - m).abs() < 1e-3 * h;
-        m = next;
-        if done {
+        // minus the density's curvature, in units of the mean-shift step
+        let c = sw - 2.0 * inv * s2;
+        let newton = c >= 0.25 * sw;
+        let step = if newton { s1 / c } else { s1 / sw };
+        m += step;
+        // a Newton step leaves an error of about step²/h: below the
+        // tolerance `1e-3·h` once the step is below `0.03·h`
+        if step.abs() < if newton { 0.03 * h } else { 1e-3 * h } {
             break;
         }
     }
@@ -217,51 +397,109 @@ pub fn density_peak_support(offsets: &mut [f64], h: f64) -> Option<(f64, f64)> {
 /// plane shifts across the slab) and `a`, the wall at the mid-plane, is
 /// returned. Robust weighted least squares with Gaussian weights of
 /// bandwidth `h`, started from the plain least-squares slope and the outer
-/// edge of the de-sloped offsets.
+/// edge of the de-sloped offsets; near the optimum (where the objective is
+/// concave and the Newton step at most about 4 IRLS steps long) the Newton
+/// step replaces the IRLS step, as in [`density_peak`].
 pub fn wall_at_mid_plane(offsets: &[f64], hs: &[f64], h: f64) -> Option<f64> {
     wall_at_mid_plane_support(offsets, hs, h).map(|x| x.0)
 }
 
 /// [`wall_at_mid_plane`] and its support (sum of the final weights).
 pub fn wall_at_mid_plane_support(offsets: &[f64], hs: &[f64], h: f64) -> Option<(f64, f64)> {
+    wall_fit(offsets, hs, h, None, &mut Scratch::default()).map(|x| (x.0, x.1))
+}
+
+/// [`wall_at_mid_plane_support`] with reusable buffers, and the slope.
+/// `start`: the `(a, b)` to start from instead of the outer edge and the
+/// plain least-squares slope (a NaN slope: that one).
+fn wall_fit(
+    offsets: &[f64],
+    hs: &[f64],
+    h: f64,
+    start: Option<(f64, f64)>,
+    buf: &mut Scratch,
+) -> Option<(f64, f64, f64)> {
     let n = offsets.len().min(hs.len());
     if n < 3 || h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let fit = |w: &dyn Fn(usize) -> f64| -> Option<(f64, f64, f64)> {
-        let (mut sw, mut sh, mut shh, mut so, mut sho) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for j in 0..n {
-            let wj = w(j);
-            sw += wj;
-            sh += wj * hs[j];
-            shh += wj * hs[j] * hs[j];
-            so += wj * offsets[j];
-            sho += wj * hs[j] * offsets[j];
-        }
-        if sw < 1e-9 {
-            return None;
-        }
+    let (offsets, hs) = (&offsets[..n], &hs[..n]);
+    // the weighted least-squares line of the sums; slope 0 when the heights
+    // do not spread
+    let solve = |sw: f64, sh: f64, shh: f64, so: f64, sho: f64| -> (f64, f64) {
         let den = sw * shh - sh * sh;
         let b = if den > 1e-9 * sw * sw {
             (sw * sho - sh * so) / den
         } else {
             0.0
         };
-        Some(((so - b * sh) / sw, b, sw))
+        ((so - b * sh) / sw, b)
     };
-    let (_, b0, _) = fit(&|_| 1.0)?;
-    let mut r: Vec<f64> = (0..n).map(|j| offsets[j] - b0 * hs[j]).collect();
-    let q = n / 20;
-    let (_, start, _) = r.select_nth_unstable_by(q, f64::total_cmp);
-    let (mut a, mut b) = (*start, b0);
+    let (mut a, mut b) = match start {
+        Some((a, b)) if b.is_finite() => (a, b),
+        _ => {
+            let [sh, shh, so, sho] = lane_sums::<4, 2>(n, |j| {
+                let (o, z) = (offsets[j], hs[j]);
+                [z, z * z, o, z * o]
+            });
+            let (_, b0) = solve(n as f64, sh, shh, so, sho);
+            match start {
+                Some((a, _)) => (a, b0),
+                None => {
+                    let r = &mut buf.r;
+                    r.clear();
+                    r.extend(offsets.iter().zip(hs).map(|(&o, &z)| o - b0 * z));
+                    let q = n / 20;
+                    (*r.select_nth_unstable_by(q, f64::total_cmp).1, b0)
+                }
+            }
+        }
+    };
     let mut support = 0.0;
     let inv = 1.0 / (2.0 * h * h);
-    for _ in 0..12 {
-        let (a1, b1, sw) = fit(&|j| {
-            let e = offsets[j] - a - b * hs[j];
-            (-e * e * inv).exp()
-        })?;
-        let done = (a1 - a).abs() < 1e-3 * h;
+    let w = &mut buf.w;
+    w.clear();
+    w.resize(n, 0.0);
+    for _ in 0..PEAK_ITERATIONS {
+        for ((wj, &o), &z) in w.iter_mut().zip(offsets).zip(hs) {
+            let e = o - a - b * z;
+            *wj = exp_neg(e * e * inv);
+        }
+        // the IRLS sums, and Σ w·e²/h² · (1, z, z²) for the Newton step
+        let [sw, sh, shh, so, sho, c0, c1, c2] = lane_sums::<8, 2>(n, |j| {
+            let (o, z, wj) = (offsets[j], hs[j], w[j]);
+            let e = o - a - b * z;
+            let wz = wj * z;
+            let wq = 2.0 * inv * wj * e * e;
+            let wqz = wq * z;
+            [wj, wz, wz * z, wj * o, wz * o, wq, wqz, wqz * z]
+        });
+        if sw < 1e-9 {
+            return None;
+        }
+        let (ia, ib) = solve(sw, sh, shh, so, sho);
+        let (mut a1, mut b1) = (ia, ib);
+        let mut newton = false;
+        let den = sw * shh - sh * sh;
+        if den > 1e-9 * sw * sw {
+            // Newton: (M − C)·δ = g with M the IRLS matrix, C the curvature
+            // terms and g the IRLS right-hand side at (a, b)
+            let (n00, n01, n11) = (sw - c0, sh - c1, shh - c2);
+            let det = n00 * n11 - n01 * n01;
+            if n00 >= 0.25 * sw && det >= 0.0625 * den {
+                let g0 = so - a * sw - b * sh;
+                let g1 = sho - a * sh - b * shh;
+                let da = (n11 * g0 - n01 * g1) / det;
+                let db = (n00 * g1 - n01 * g0) / det;
+                if da.abs() <= 4.0 * (ia - a).abs() + 1e-3 * h {
+                    a1 = a + da;
+                    b1 = b + db;
+                    newton = true;
+                }
+            }
+        }
+        // as in `peak`: the error after a Newton step is about step²/h
+        let done = (a1 - a).abs() < if newton { 0.03 * h } else { 1e-3 * h };
         a = a1;
         b = b1;
         support = sw;
@@ -269,7 +507,7 @@ pub fn wall_at_mid_plane_support(offsets: &[f64], hs: &[f64], h: f64) -> Option<
             break;
         }
     }
-    Some((a, support))
+    Some((a, support, b))
 }
 
 fn turn(poly: &[DVec2], i: usize, k: usize, closed: bool) -> f64 {
@@ -796,6 +1034,48 @@ mod tests {
         for p in &s[2..58] {
             assert!(p.y.abs() < 0.02, "{p:?}");
         }
+    }
+
+    #[test]
+    fn fast_exp_matches_libm() {
+        for i in 0..=70_000 {
+            let x = i as f64 * 0.01;
+            let (got, want) = (exp_neg(x), (-x).exp());
+            assert!((got - want).abs() <= 1e-12 * want, "{x}: {got} vs {want}");
+        }
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!(exp_neg(1e6) < 1e-300);
+    }
+
+    #[test]
+    fn peaks_match_plain_mean_shift() {
+        // two bands: the outer one at 0.3 (weaker), the inner one at 1.0
+        let mut rng = super::super::tests::Rng::new(11);
+        let h = 0.1;
+        let mut offs: Vec<f64> = (0..60).map(|_| 0.3 + 0.05 * rng.normal()).collect();
+        offs.extend((0..120).map(|_| 1.0 + 0.05 * rng.normal()));
+        // plain Gaussian mean shift from the 5 % quantile to convergence
+        let mut sorted = offs.clone();
+        sorted.sort_by(f64::total_cmp);
+        let mut m = sorted[offs.len() / 20];
+        for _ in 0..1000 {
+            let (sw, swo) = offs.iter().fold((0.0, 0.0), |(a, b), &o| {
+                let w = (-(o - m) * (o - m) / (2.0 * h * h)).exp();
+                (a + w, b + w * o)
+            });
+            m = swo / sw;
+        }
+        let got = density_peak(&mut offs.clone(), h).unwrap();
+        assert!((got - m).abs() < 2e-3 * h, "{got} vs {m}");
+        assert!((got - 0.3).abs() < 0.05, "the outer band: {got}");
+        // the sloped model on a wall inclined by 0.2 per unit height
+        let hs: Vec<f64> = (0..200).map(|_| rng.uniform() - 0.5).collect();
+        let wall: Vec<f64> = hs
+            .iter()
+            .map(|z| 0.5 + 0.2 * z + 0.03 * rng.normal())
+            .collect();
+        let a = wall_at_mid_plane(&wall, &hs, h).unwrap();
+        assert!((a - 0.5).abs() < 0.01, "{a}");
     }
 
     #[test]
