@@ -23,7 +23,7 @@
 //! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
 //!    corners are recovered, straight runs simplified.
 //! 6. [`loops`]: open pieces chained over occlusion gaps (flagged, filled by
-//!    [`bridge`]: an arc, a corner or a straight span), nesting,
+//!    [`bridge`]: an arc, a corner, a smooth curve or a straight span), nesting,
 //!    orientation, splines.
 //!
 //! With each point's height above the mid-plane ([`extract_outline_slab`]),
