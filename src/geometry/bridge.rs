@@ -65,6 +65,28 @@ pub struct Bridge {
     pub ends_are_corners: bool,
 }
 
+impl Bridge {
+    /// A corner fill: one corner point, the ends corners too (straight sides).
+    fn corner(x: DVec2) -> Self {
+        Bridge {
+            fill: GapFill::Corner,
+            points: vec![x],
+            corners: vec![true],
+            ends_are_corners: true,
+        }
+    }
+
+    /// A smooth fill: no corners, the ends not corners either.
+    fn smooth(fill: GapFill, points: Vec<DVec2>) -> Self {
+        Bridge {
+            fill,
+            corners: vec![false; points.len()],
+            points,
+            ends_are_corners: false,
+        }
+    }
+}
+
 /// Largest arc a fill may sweep.
 const MAX_SWEEP: f64 = std::f64::consts::PI;
 /// Angle between a fitted tangent and the measured wall direction.
@@ -282,12 +304,7 @@ fn arc_fill(side_a: &[DVec2], side_b: &[DVec2], a: DVec2, b: DVec2, eps: f64) ->
             c + DVec2::new(t.cos(), t.sin()) * r
         })
         .collect();
-    Some(Bridge {
-        fill: GapFill::Arc,
-        corners: vec![false; points.len()],
-        points,
-        ends_are_corners: false,
-    })
+    Some(Bridge::smooth(GapFill::Arc, points))
 }
 
 /// Angle a polyline subtends about `c` (sum of its segments' turns).
@@ -333,12 +350,7 @@ fn box_end(
     } else {
         return None;
     };
-    Some(Bridge {
-        fill: GapFill::Corner,
-        points: vec![x],
-        corners: vec![true],
-        ends_are_corners: true,
-    })
+    Some(Bridge::corner(x))
 }
 
 /// A cubic Hermite curve leaving `a` along the wall's direction and
@@ -387,12 +399,7 @@ fn hermite_fill(side_a: &[DVec2], side_b: &[DVec2], a: DVec2, b: DVec2) -> Optio
             a * h00 + da * (m * h10) + b * h01 + db * (m * h11)
         })
         .collect();
-    Some(Bridge {
-        fill: GapFill::Curve,
-        corners: vec![false; points.len()],
-        points,
-        ends_are_corners: false,
-    })
+    Some(Bridge::smooth(GapFill::Curve, points))
 }
 
 /// How far a straight wall's points may lie from its fitted line.
@@ -441,12 +448,7 @@ fn corner_fill(
     if x.distance(a) > 2.0 * length(side_a) || x.distance(b) > 2.0 * length(side_b) {
         return None;
     }
-    Some(Bridge {
-        fill: GapFill::Corner,
-        points: vec![x],
-        corners: vec![true],
-        ends_are_corners: true,
-    })
+    Some(Bridge::corner(x))
 }
 
 #[cfg(test)]

@@ -330,6 +330,24 @@ pub fn polyline_spline(points: &[DVec2], closed: bool) -> BSpline2 {
 mod tests {
     use super::*;
 
+    /// An open piece along the circle of radius `r` from `a0` to `a1`
+    /// degrees, `n` segments.
+    fn arc_piece(r: f64, a0: f64, a1: f64, n: usize) -> RawLoop {
+        let pts: Vec<DVec2> = (0..=n)
+            .map(|k| {
+                let t = (a0 + (a1 - a0) * k as f64 / n as f64).to_radians();
+                DVec2::new(t.cos(), t.sin()) * r
+            })
+            .collect();
+        RawLoop {
+            corners: vec![false; pts.len()],
+            points: pts,
+            closed: false,
+            gaps: vec![],
+            support: n + 1,
+        }
+    }
+
     fn square(c: DVec2, h: f64, ccw: bool) -> RawLoop {
         let mut p = vec![
             c + DVec2::new(-h, -h),
@@ -487,22 +505,11 @@ mod tests {
     #[test]
     fn a_bore_broken_in_two_is_chained_round() {
         // a circle r = 6 in two arcs with gaps of 60° and 40°
-        let arc = |a0: f64, a1: f64| {
-            let pts: Vec<DVec2> = (0..=30)
-                .map(|k| {
-                    let t = (a0 + (a1 - a0) * k as f64 / 30.0).to_radians();
-                    DVec2::new(t.cos(), t.sin()) * 6.0
-                })
-                .collect();
-            RawLoop {
-                corners: vec![false; pts.len()],
-                points: pts,
-                closed: false,
-                gaps: vec![],
-                support: 31,
-            }
-        };
-        let out = chain_open(vec![arc(0.0, 150.0), arc(210.0, 320.0)], 8.0, 0.2, 0.3);
+        let pieces = vec![
+            arc_piece(6.0, 0.0, 150.0, 30),
+            arc_piece(6.0, 210.0, 320.0, 30),
+        ];
+        let out = chain_open(pieces, 8.0, 0.2, 0.3);
         assert_eq!(out.len(), 1);
         let l = &out[0];
         assert!(l.closed);
@@ -523,25 +530,8 @@ mod tests {
         // walls r = 40 and r = 30 both missing 100°..140°: the ends of the
         // two walls are closer to each other (10) than along the outer
         // wall (27)
-        let arc = |r: f64| {
-            let pts: Vec<DVec2> = (0..=120)
-                .map(|k| {
-                    let t = (140.0 + 320.0 * k as f64 / 120.0f64).to_radians();
-                    DVec2::new(t.cos(), t.sin()) * r
-                })
-                .collect();
-            RawLoop {
-                corners: vec![false; pts.len()],
-                points: pts,
-                closed: false,
-                gaps: vec![],
-                support: 121,
-            }
-        };
+        let arc = |r: f64| arc_piece(r, 140.0, 460.0, 120);
         let out = chain_open(vec![arc(40.0), arc(30.0)], 40.0, 0.2, 0.5);
-        // (the inner wall alone also closes over 21: check the outer first)
-        let outer = chain_open(vec![arc(40.0), arc(30.0).clone()], 40.0, 0.2, 0.5);
-        assert_eq!(outer.len(), 2);
         assert_eq!(out.len(), 2, "{out:?}");
         for l in &out {
             assert!(l.closed);
