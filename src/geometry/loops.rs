@@ -8,8 +8,8 @@
 //! * **Chaining** ([`chain_open`]): open pieces of one wall broken by
 //!   occlusion or sparse scan lines are joined end to end by bridges (each
 //!   flagged in `gaps`), the bridge that best continues both walls first,
-//!   a bridge never longer than `max_gap` nor than twice the shorter piece
-//!   it joins.
+//!   a bridge never longer than `max_gap` nor than three times the shorter
+//!   piece it joins.
 //! * **Closure**: an open piece (a wall with an occlusion gap) is closed
 //!   over the gap between its ends when the closed shape is plausible — its
 //!   roundness `4πA/P²` with a straight span is at least
@@ -93,7 +93,7 @@ fn append_bridge(l: &mut RawLoop, br: Bridge, span: f64) {
 
 /// Joins open pieces (walls broken by occlusion gaps or sparse scan lines)
 /// into loops: of the pairs of free piece ends not farther apart than
-/// `max_gap` nor than twice the shorter of the two pieces, the cheapest is
+/// `max_gap` nor than three times the shorter of the two pieces, the cheapest is
 /// bridged first — cost = distance × (1 + 2 × how far the bridge turns
 /// off each wall, summed over both ends as `1 − cos`), so a wall is continued rather than joined to its
 /// neighbour across the material — each end at most once (a piece's own two ends
@@ -141,9 +141,10 @@ pub fn chain_open(
     for a in 0..2 * m {
         for b in a + 1..2 * m {
             let d = end_pt(a).distance(end_pt(b));
-            // a bridge is never longer than twice the shorter piece it
-            // joins: stray fragments cannot string themselves across a slice
-            if d <= max_gap && d <= 2.0 * length[a / 2].min(length[b / 2]) {
+            // a bridge is never longer than three times the shorter piece
+            // it joins: stray fragments cannot string themselves across a
+            // slice
+            if d <= max_gap && d <= 3.0 * length[a / 2].min(length[b / 2]) {
                 // a bridge that carries both walls on costs its length; one
                 // that turns off them (across a wall to its neighbour)
                 // costs up to 9 times as much
@@ -541,5 +542,20 @@ mod tests {
                 assert!((p.length() - r).abs() < 0.05, "{p} {r}");
             }
         }
+    }
+
+    #[test]
+    fn a_wall_fragment_inside_a_wide_gap_is_chained_in() {
+        // a ring r = 13: 0°..144° measured, a 30° fragment at 237°..267°,
+        // the rest hidden; each sub-gap (93°, chord 18.9) is 2.8 times the
+        // fragment's length
+        let pieces = vec![
+            arc_piece(13.0, 0.0, 144.0, 48),
+            arc_piece(13.0, 237.0, 267.0, 10),
+        ];
+        let out = chain_open(pieces, 25.0, 0.2, 1.0);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert!(out[0].closed);
+        assert_eq!(out[0].gaps.len(), 2);
     }
 }
