@@ -817,18 +817,7 @@ pub fn simplify(pts: &[DVec2], flags: &[bool], tol: f64, closed: bool) -> (Vec<D
         ext.extend_from_slice(pts);
     }
     let mut keep_ext = vec![false; ext.len()];
-    let runs = if closed {
-        anchors.len()
-    } else {
-        anchors.len() - 1
-    };
-    for r in 0..runs {
-        let lo = anchors[r];
-        let hi = if r + 1 < anchors.len() {
-            anchors[r + 1]
-        } else {
-            anchors[0] + n
-        };
+    for (lo, hi) in runs_between(&anchors, n, closed) {
         dp(&ext, tol, &mut keep_ext, lo, hi);
     }
     for (i, k) in keep_ext.iter().enumerate() {
@@ -836,9 +825,34 @@ pub fn simplify(pts: &[DVec2], flags: &[bool], tol: f64, closed: bool) -> (Vec<D
             keep[i % n] = true;
         }
     }
-    let out: Vec<DVec2> = (0..n).filter(|&i| keep[i]).map(|i| pts[i]).collect();
-    let f: Vec<bool> = (0..n).filter(|&i| keep[i]).map(|i| flags[i]).collect();
-    (out, f)
+    select(pts, flags, |i| keep[i])
+}
+
+/// The runs between consecutive marked indices `marks` (sorted, of a
+/// polyline of `n` points) as `(from, to)` with `to > from`; closed, the last
+/// run wraps round to `marks[0] + n` (index it modulo `n`).
+fn runs_between(
+    marks: &[usize],
+    n: usize,
+    closed: bool,
+) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let runs = if closed {
+        marks.len()
+    } else {
+        marks.len().saturating_sub(1)
+    };
+    (0..runs).map(move |r| {
+        let to = marks.get(r + 1).copied().unwrap_or(marks[0] + n);
+        (marks[r], to)
+    })
+}
+
+/// The points `i` with `keep(i)` and their flags.
+fn select(pts: &[DVec2], flags: &[bool], keep: impl Fn(usize) -> bool) -> (Vec<DVec2>, Vec<bool>) {
+    (0..pts.len())
+        .filter(|&i| keep(i))
+        .map(|i| (pts[i], flags[i]))
+        .unzip()
 }
 
 /// Collapses every run between two consecutive corners that is straight
@@ -857,18 +871,7 @@ pub fn collapse_straight_runs(
         return (pts.to_vec(), flags.to_vec());
     }
     let mut drop = vec![false; n];
-    let runs = if closed {
-        corners.len()
-    } else {
-        corners.len() - 1
-    };
-    for r in 0..runs {
-        let a = corners[r];
-        let b = if r + 1 < corners.len() {
-            corners[r + 1]
-        } else {
-            corners[0] + n
-        };
+    for (a, b) in runs_between(&corners, n, closed) {
         if b <= a + 1 {
             continue;
         }
@@ -880,9 +883,7 @@ pub fn collapse_straight_runs(
             }
         }
     }
-    let out: Vec<DVec2> = (0..n).filter(|&i| !drop[i]).map(|i| pts[i]).collect();
-    let f: Vec<bool> = (0..n).filter(|&i| !drop[i]).map(|i| flags[i]).collect();
-    (out, f)
+    select(pts, flags, |i| !drop[i])
 }
 
 /// Splits every exact straight segment (both ends corners) longer than
