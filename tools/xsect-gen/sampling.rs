@@ -88,19 +88,10 @@ fn in_gaps(gaps: &[Gap], p: [f64; 3]) -> bool {
 /// `k` gaps of radius 4..10 centred on area-uniform surface points (seeded).
 pub fn make_gaps(shape: &Shape, k: usize, seed: u64) -> Vec<Gap> {
     let mut rng = Rng::new(seed, u64::MAX);
-    let total = shape.area();
+    let pick = shape.patch_picker();
     (0..k)
         .map(|_| {
-            let mut x = rng.f64() * total;
-            let mut patch = &shape.patches[0];
-            for p in &shape.patches {
-                patch = p;
-                let a = p.area(p.domain());
-                if x < a {
-                    break;
-                }
-                x -= a;
-            }
+            let patch = pick(&mut rng);
             let centre = patch.sample(patch.domain(), &mut rng).pos;
             Gap {
                 centre,
@@ -116,20 +107,11 @@ pub fn uncovered_fraction(shape: &Shape, gaps: &[Gap], seed: u64) -> f64 {
         return 1.0;
     }
     let mut rng = Rng::new(seed, u64::MAX - 1);
-    let total = shape.area();
     let n = 200_000;
     let mut outside = 0usize;
+    let pick = shape.patch_picker();
     for _ in 0..n {
-        let mut x = rng.f64() * total;
-        let mut patch = &shape.patches[0];
-        for p in &shape.patches {
-            patch = p;
-            let a = p.area(p.domain());
-            if x < a {
-                break;
-            }
-            x -= a;
-        }
+        let patch = pick(&mut rng);
         if !in_gaps(gaps, patch.sample(patch.domain(), &mut rng).pos) {
             outside += 1;
         }

@@ -533,6 +533,25 @@ impl Shape {
     pub fn area(&self) -> f64 {
         self.patches.iter().map(|p| p.area(p.domain())).sum()
     }
+
+    /// A sampler of patches with probability proportional to their area
+    /// (one draw of the `Rng` per pick); the areas are computed once.
+    pub fn patch_picker<'s>(&'s self) -> impl Fn(&mut Rng) -> &'s Patch + 's {
+        let areas: Vec<f64> = self.patches.iter().map(|p| p.area(p.domain())).collect();
+        let total: f64 = areas.iter().sum();
+        move |rng| {
+            let mut x = rng.f64() * total;
+            let mut patch = &self.patches[0];
+            for (p, &a) in self.patches.iter().zip(&areas) {
+                patch = p;
+                if x < a {
+                    break;
+                }
+                x -= a;
+            }
+            patch
+        }
+    }
 }
 
 /// A one-paragraph description of each shape for `xsect-gen list`.
