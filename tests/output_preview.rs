@@ -2,7 +2,7 @@
 
 use std::f64::consts::TAU;
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Output};
 
 fn xsect() -> Command {
     Command::new(env!("CARGO_BIN_EXE_xsect"))
@@ -10,6 +10,17 @@ fn xsect() -> Command {
 
 /// A 100 × 80 plate (z in [0, 20)) with a hole of radius 6 at (30, 40): the
 /// points on its side walls, written as XYZ text. Returns the z values.
+/// Runs `xsect preview INPUT ARGS… OUT` (ARGS end with the flag for OUT).
+fn preview(input: &Path, args: &[&str], out: &Path) -> Output {
+    xsect()
+        .arg("preview")
+        .arg(input)
+        .args(args)
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 fn plate_xyz(path: &Path) -> Vec<f64> {
     let mut text = String::new();
     let mut zs = Vec::new();
@@ -49,13 +60,7 @@ fn preview_renders_the_slab_of_a_generated_plate() {
     let input = dir.path().join("plate.xyz");
     let zs = plate_xyz(&input);
     let out = dir.path().join("slice.svg");
-    let o = xsect()
-        .arg("preview")
-        .arg(&input)
-        .args(["--at", "10", "--thickness", "0.5", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = preview(&input, &["--at", "10", "--thickness", "0.5", "-o"], &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     let inside = zs.iter().filter(|&&z| (9.75..10.25).contains(&z)).count();
@@ -97,13 +102,7 @@ fn preview_renders_the_slab_of_a_generated_plate() {
     let dots = dots.split("\"/>").next().unwrap().matches('M').count();
     assert!((50..=100).contains(&dots), "{dots}");
     // default thickness: 1/100 of the extent along the axis
-    let o = xsect()
-        .arg("preview")
-        .arg(&input)
-        .args(["--at", "50", "--axis", "x", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = preview(&input, &["--at", "50", "--axis", "x", "-o"], &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("thickness 1 "), "{err}");
@@ -152,13 +151,7 @@ fn preview_reads_a_real_las_file() {
     let mid = (b.min[2] + b.max[2]) / 2.0;
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s.svg");
-    let o = xsect()
-        .arg("preview")
-        .arg(&data)
-        .args(["--at", &mid.to_string(), "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = preview(&data, &["--at", &mid.to_string(), "-o"], &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     let svg = std::fs::read_to_string(&out).unwrap();
@@ -191,13 +184,7 @@ fn preview_finds_the_plate_holes_of_a_generated_cloud() {
         .unwrap();
     assert!(st.success());
     let out = dir.path().join("slice.svg");
-    let o = xsect()
-        .arg("preview")
-        .arg(&las)
-        .args(["--at", "10", "--thickness", "0.5", "-o"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = preview(&las, &["--at", "10", "--thickness", "0.5", "-o"], &out);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("5 loops (4 holes)"), "{err}");
@@ -247,13 +234,7 @@ fn preview_of_a_run_slice_uses_its_axis_and_range() {
         "{svg:.300}"
     );
     // a slice the run does not have
-    let o = xsect()
-        .arg("preview")
-        .arg(&input)
-        .args(["--slice", "40", "--run"])
-        .arg(&run)
-        .output()
-        .unwrap();
+    let o = preview(&input, &["--slice", "40", "--run"], &run);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("slice 40"));
 }
