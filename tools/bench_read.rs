@@ -8,11 +8,13 @@
 //! words, one thread and all threads), then `PointSource::read_parallel` with
 //! one thread and with all threads (LAZ: sequential vs parallel chunk
 //! decoding). The sink sums the coordinates so the points are really
-//! produced: in four independent accumulators, so that the sum runs at the
+//! produced: in four independent accumulators, held as twelve f64 lanes so
+//! that the adds vectorise (two per SSE2 instruction) and the sum runs at the
 //! adders' throughput. `--serial-sum` uses one accumulator (the sink of the
 //! first version of this benchmark), whose chain of dependent f64 additions
 //! alone costs about one add latency (3–4 cycles) per point and caps every
-//! reader at roughly 700–1000 Mpts/s per core. Each figure is the best of `--repeat` runs (default 3) after one
+//! reader at roughly 700–1000 Mpts/s per core.
+//! Each figure is the best of `--repeat` runs (default 3) after one
 //! warm-up pass that brings the file into the page cache. Rates in bytes/s
 //! use the file size, for the readers and the limit alike.
 //!
@@ -33,17 +35,23 @@ use std::time::Instant;
 use glam::DVec3;
 use xsect::source::{self, FileBytes};
 
-/// Sum of the points in four independent accumulators (see the module doc).
+/// Sum of the points in four independent accumulators (see the module doc),
+/// kept as twelve f64 lanes so that the adds vectorise.
 fn sum_lanes(c: &[DVec3]) -> DVec3 {
     let groups = c.chunks_exact(4);
     let rest = groups.remainder();
-    let mut a = [DVec3::ZERO; 4];
+    let mut a = [0f64; 12];
     for g in groups {
-        for k in 0..4 {
-            a[k] += g[k];
+        let f = [
+            g[0].x, g[0].y, g[0].z, g[1].x, g[1].y, g[1].z, g[2].x, g[2].y, g[2].z, g[3].x, g[3].y,
+            g[3].z,
+        ];
+        for k in 0..12 {
+            a[k] += f[k];
         }
     }
-    (a[0] + a[1]) + (a[2] + a[3]) + rest.iter().copied().sum::<DVec3>()
+    let lane = |k: usize| DVec3::new(a[3 * k], a[3 * k + 1], a[3 * k + 2]);
+    (lane(0) + lane(1)) + (lane(2) + lane(3)) + rest.iter().copied().sum::<DVec3>()
 }
 
 fn mem_sum(bytes: &[u8], threads: usize) -> u64 {

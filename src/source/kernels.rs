@@ -12,6 +12,10 @@
 
 use glam::DVec3;
 
+// The packed kernels store f64 lanes straight into `[DVec3]`: glam's `DVec3`
+// is `repr(C)` { x, y, z } with no padding.
+const _: () = assert!(core::mem::size_of::<DVec3>() == 24 && core::mem::align_of::<DVec3>() == 8);
+
 /// How far ahead of the record being converted the input is prefetched.
 /// Measured on the 50M-point benchmark files (reader plus a summing sink,
 /// best of 3): without the prefetch float32 PLY is 10 % slower, float64 PLY
@@ -158,24 +162,17 @@ fn f32_strided(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]) -> Pr
 #[target_feature(enable = "sse2")]
 fn f32_packed_sse2(block: &[u8], out: &mut [DVec3]) -> Probe {
     use core::arch::x86_64::{
-        __m128, _mm_add_ps, _mm_cvtps_pd, _mm_cvtsd_f64, _mm_cvtss_f32, _mm_max_ps, _mm_min_ps,
-        _mm_movehl_ps, _mm_set1_ps, _mm_set_ps, _mm_setzero_ps, _mm_shuffle_ps, _mm_unpackhi_pd,
+        __m128, _mm_add_ps, _mm_cvtps_pd, _mm_loadu_ps, _mm_max_ps, _mm_min_ps, _mm_movehl_ps,
+        _mm_set1_ps, _mm_setzero_ps, _mm_storeu_pd, _mm_storeu_ps,
     };
     #[inline]
     #[target_feature(enable = "sse2")]
-    fn load(g: &[u8; 48], i: usize) -> __m128 {
-        let f = |k: usize| f32::from_le_bytes(bytes_at(g, 16 * i + 4 * k));
-        _mm_set_ps(f(3), f(2), f(1), f(0))
-    }
-    #[inline]
-    #[target_feature(enable = "sse2")]
     fn lanes(v: __m128) -> [f64; 4] {
-        [
-            f64::from(_mm_cvtss_f32(v)),
-            f64::from(_mm_cvtss_f32(_mm_shuffle_ps::<0x55>(v, v))),
-            f64::from(_mm_cvtss_f32(_mm_shuffle_ps::<0xaa>(v, v))),
-            f64::from(_mm_cvtss_f32(_mm_shuffle_ps::<0xff>(v, v))),
-        ]
+        let mut f = [0f32; 4];
+        // SAFETY: `f` is 16 writable bytes; `_mm_storeu_ps` has no alignment
+        // requirement.
+        unsafe { _mm_storeu_ps(f.as_mut_ptr(), v) };
+        f.map(f64::from)
     }
     let mut lo = [_mm_set1_ps(f32::INFINITY); 3];
     let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
@@ -188,26 +185,31 @@ fn f32_packed_sse2(block: &[u8], out: &mut [DVec3]) -> Probe {
         let Ok(g) = <&[u8; 48]>::try_from(g) else {
             continue;
         };
-        let mut f = [0f64; 12];
+        let Ok(o) = <&mut [DVec3; 4]>::try_from(o) else {
+            continue;
+        };
+        // The 48 input bytes are 12 float32 in output order (x0 y0 z0 x1 |
+        // y1 z1 x2 y2 | z2 x3 y3 z3), and `[DVec3; 4]` is 12 f64 in the same
+        // order (`DVec3` is `repr(C)` { x, y, z }): each half register
+        // converts to two output doubles, stored 16 bytes at a time.
+        let src = g.as_ptr().cast::<f32>();
+        let dst = o.as_mut_ptr().cast::<f64>();
         for i in 0..3 {
-            let v = load(g, i);
-            // `min(v, lo)` returns `lo` when `v` is NaN; the sum catches it.
-            lo[i] = _mm_min_ps(v, lo[i]);
-            hi[i] = _mm_max_ps(v, hi[i]);
-            sum[i] = _mm_add_ps(sum[i], v);
-            let d0 = _mm_cvtps_pd(v);
-            let d1 = _mm_cvtps_pd(_mm_movehl_ps(v, v));
-            f[4 * i] = _mm_cvtsd_f64(d0);
-            f[4 * i + 1] = _mm_cvtsd_f64(_mm_unpackhi_pd(d0, d0));
-            f[4 * i + 2] = _mm_cvtsd_f64(d1);
-            f[4 * i + 3] = _mm_cvtsd_f64(_mm_unpackhi_pd(d1, d1));
+            // SAFETY: `g` holds 48 readable bytes, so `src + 4i .. + 4` is in
+            // bounds (16 bytes at offset 16i); `o` holds 96 writable bytes
+            // (four `repr(C)` DVec3 of three f64), so `dst + 4i .. + 4` is in
+            // bounds; unaligned loads and stores have no alignment
+            // requirement.
+            unsafe {
+                let v = _mm_loadu_ps(src.add(4 * i));
+                // `min(v, lo)` returns `lo` when `v` is NaN; the sum catches it.
+                lo[i] = _mm_min_ps(v, lo[i]);
+                hi[i] = _mm_max_ps(v, hi[i]);
+                sum[i] = _mm_add_ps(sum[i], v);
+                _mm_storeu_pd(dst.add(4 * i), _mm_cvtps_pd(v));
+                _mm_storeu_pd(dst.add(4 * i + 2), _mm_cvtps_pd(_mm_movehl_ps(v, v)));
+            }
         }
-        o.copy_from_slice(&[
-            DVec3::new(f[0], f[1], f[2]),
-            DVec3::new(f[3], f[4], f[5]),
-            DVec3::new(f[6], f[7], f[8]),
-            DVec3::new(f[9], f[10], f[11]),
-        ]);
     }
     let flat = |a: [__m128; 3]| {
         let mut r = [0f64; 12];
