@@ -120,12 +120,76 @@ fn higher<T: PartialOrd + Copy>(v: T, m: T) -> T {
 pub(crate) fn f32_xyz(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]) -> Probe {
     if stride == 12 && off == 0 {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: SSE2 is part of the x86_64 baseline: every x86_64 CPU has it.
-        return unsafe { f32_packed_sse2(block, out) };
+        {
+            if std::is_x86_feature_detected!("avx") {
+                // SAFETY: the CPU was just found to support AVX.
+                return unsafe { f32_packed_avx(block, out) };
+            }
+            // SAFETY: SSE2 is part of the x86_64 baseline: every x86_64 CPU has it.
+            return unsafe { f32_packed_sse2(block, out) };
+        }
         #[cfg(not(target_arch = "x86_64"))]
         return f32_packed(block, out);
     }
     f32_strided(block, stride, off, out)
+}
+
+/// [`f32_packed_sse2`] for CPUs with AVX: the three-operand VEX forms save
+/// the register copies SSE's destructive min/max need, and one 256-bit
+/// `vcvtps2pd` converts four floats into four doubles stored 32 bytes at a
+/// time (13 instead of 25 instructions per four points; measured ~10 %
+/// faster on the 50M-point float32 PLY benchmark, see BENCHMARKS.md).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn f32_packed_avx(block: &[u8], out: &mut [DVec3]) -> Probe {
+    use core::arch::x86_64::{
+        __m128, _mm256_cvtps_pd, _mm256_storeu_pd, _mm_add_ps, _mm_loadu_ps, _mm_max_ps,
+        _mm_min_ps, _mm_set1_ps, _mm_setzero_ps, _mm_storeu_ps,
+    };
+    let mut lo = [_mm_set1_ps(f32::INFINITY); 3];
+    let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
+    let mut sum = [_mm_setzero_ps(); 3];
+    let groups = block.chunks_exact(48);
+    let rest = groups.remainder();
+    let mut outs = out.chunks_exact_mut(4);
+    for (g, o) in groups.zip(outs.by_ref()) {
+        prefetch(g.as_ptr().wrapping_add(PREFETCH_AHEAD));
+        let Ok(g) = <&[u8; 48]>::try_from(g) else {
+            continue;
+        };
+        let Ok(o) = <&mut [DVec3; 4]>::try_from(o) else {
+            continue;
+        };
+        // Same layout argument as in `f32_packed_sse2`.
+        let src = g.as_ptr().cast::<f32>();
+        let dst = o.as_mut_ptr().cast::<f64>();
+        for i in 0..3 {
+            // SAFETY: `src + 4i .. + 4` lies in the 48 bytes of `g`,
+            // `dst + 4i .. + 4` in the 96 bytes of `o`; unaligned loads and
+            // stores have no alignment requirement.
+            unsafe {
+                let v = _mm_loadu_ps(src.add(4 * i));
+                lo[i] = _mm_min_ps(v, lo[i]);
+                hi[i] = _mm_max_ps(v, hi[i]);
+                sum[i] = _mm_add_ps(sum[i], v);
+                _mm256_storeu_pd(dst.add(4 * i), _mm256_cvtps_pd(v));
+            }
+        }
+    }
+    let flat = |a: [__m128; 3]| {
+        let mut r = [0f64; 12];
+        for (i, v) in a.into_iter().enumerate() {
+            let mut f = [0f32; 4];
+            // SAFETY: `f` is 16 writable bytes; no alignment requirement.
+            unsafe { _mm_storeu_ps(f.as_mut_ptr(), v) };
+            for (k, x) in f.into_iter().enumerate() {
+                r[4 * i + k] = f64::from(x);
+            }
+        }
+        r
+    };
+    let tail = f32_strided(rest, 12, 0, outs.into_remainder());
+    Probe::from_lanes(&flat(lo), &flat(hi), &flat(sum)).merge(&tail)
 }
 
 /// [`f32_xyz`] one record at a time.
@@ -484,6 +548,16 @@ mod tests {
                     check(n, &pts, &|out| f32_xyz(&bytes, stride, off, out), &want);
                     if stride == 12 {
                         check(n, &pts, &|out| f32_packed(&bytes, out), &want);
+                        // `f32_xyz` takes the AVX kernel where the CPU has it;
+                        // the SSE2 one must agree as well.
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: SSE2 is part of the x86_64 baseline.
+                        check(
+                            n,
+                            &pts,
+                            &|out| unsafe { f32_packed_sse2(&bytes, out) },
+                            &want,
+                        );
                     }
                 }
                 // float64, packed (stride 24) and inside a 32-byte record at byte 8
