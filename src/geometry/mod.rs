@@ -12,14 +12,21 @@
 //!    spacing; every other length is a multiple of ε.
 //! 2. [`components`]: thinning to one centroid per `ε/3` cell, ε-graph
 //!    components, outliers dropped and counted.
-//! 3. [`voronoi`]: Delaunay triangulation (`spade`) of the thinned points;
-//!    its empty circles (Voronoi vertices) at scale ε give the rim walks of
-//!    every empty region — the rolling-ball boundary.
-//! 4. [`loops`] + this module: per component, a thin band of wall points
-//!    (*curve-like*) gives one loop along the band, a filled patch
-//!    (*area-like*) gives its outer boundary and its holes; an open band is
-//!    traced end to end by [`regions`] (shortest neighbour paths) and closed
-//!    over its gap when plausible.
+//! 3. [`paper`]: per component, the paper's iteration (Algorithm 1):
+//!    convex hull ([`hull`]), one region per feature-polyline edge by
+//!    shortest neighbour paths ([`regions`]), and for concave regions only
+//!    the Delaunay empty circles of the region's points ([`voronoi`]) whose
+//!    contact points are inserted — until every point lies within the
+//!    band's thickness (+ ε/4) of its edge. A component that converges and
+//!    encloses a hollow is a closed ring of wall points (*curve-like*): it
+//!    gives one loop along the band, each long edge followed along its
+//!    region's outer rim (`hug`). Convex rings cost no triangulation at all.
+//! 4. Every other component — one that does not converge, one thicker than
+//!    `band_width` ε (a filled patch, *area-like*), an open band, a small
+//!    blob — is triangulated whole: [`voronoi`]'s rim walks give its outer
+//!    boundary and its holes (which the outer iteration cannot reach); an
+//!    open band is traced end to end by [`regions`] (shortest neighbour
+//!    paths) and closed over its gap when plausible.
 //! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
 //!    corners are recovered, straight runs simplified.
 //! 6. [`loops`]: open pieces chained over occlusion gaps (flagged, filled by
@@ -31,9 +38,9 @@
 //! before the mid-plane, and centring models inclined walls, so that the
 //! result is the mid-plane section rather than the slab's shadow.
 //!
-//! [`hull`] and [`regions`] also provide the paper's hull-edge regions and
-//! concavity test ([`regions::partition_by_hull_edges`],
-//! [`regions::concave_regions`]).
+//! [`regions`] also keeps the paper's own mean-distance concavity test
+//! ([`regions::concave_regions`]); [`paper`] explains why the iteration tests
+//! the largest distance instead.
 
 pub mod bridge;
 pub mod components;
@@ -41,6 +48,7 @@ pub mod epsilon;
 pub mod grid;
 pub mod hull;
 pub mod loops;
+pub mod paper;
 pub mod refine;
 pub mod regions;
 pub mod slab;
@@ -325,19 +333,78 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     }
     let kpts: Vec<DVec2> = keep.iter().map(|&i| thinned.points[i]).collect();
     let klab: Vec<u32> = keep.iter().map(|&i| labels[i]).collect();
-    let Some(walks) = voronoi::rim_walks(&kpts, eps) else {
-        out.notes.push("points are collinear".to_string());
-        return out;
-    };
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
+    for (i, &l) in klab.iter().enumerate() {
+        members[l as usize].push(i);
+    }
 
     let raw_grid = Grid::new(&pts, eps * params.centre_radius);
     let raw = refine::Sorted::new(&raw_grid, &pts, heights);
     let mut raw_loops: Vec<RawLoop> = Vec::new();
     let mut open_pieces: Vec<RawLoop> = Vec::new();
+
+    // The paper's iteration per piece (see `paper`): a closed ring whose
+    // points all lie along its feature polyline costs no triangulation
+    // beyond its concave regions; any other piece (a filled patch, a band
+    // with slots narrower than ε, an open band, a blob) goes to the
+    // whole-piece triangulation below, which also finds holes.
+    let cell = params.thin_cell * eps;
+    let mut whole: Vec<usize> = Vec::new();
+    for (c, list) in members.iter().enumerate() {
+        if list.is_empty() || outlier[c] {
+            continue;
+        }
+        let mpts: Vec<DVec2> = list.iter().map(|&i| kpts[i]).collect();
+        // the piece's mean thickness: occupied thinning cells over the hull
+        // perimeter (for a band along a convex outline, its width; larger
+        // for a filled patch, which goes to the triangulation directly)
+        let material = mpts.len() as f64 * cell * cell;
+        let h = hull::convex_hull(&mpts);
+        let perimeter: f64 = (0..h.len())
+            .map(|i| mpts[h[i]].distance(mpts[h[(i + 1) % h.len()]]))
+            .sum();
+        let thickness = material / perimeter.max(1e-300);
+        if h.len() < 3 || thickness >= params.band_width * eps {
+            whole.extend_from_slice(list);
+            continue;
+        }
+        // every point within the band's thickness (and a quarter ε of
+        // slack) of the polyline; shallower dips are followed by `hug`
+        let tol = thickness + 0.25 * eps;
+        let g = regions::eps_graph(&mpts, eps);
+        let fp = paper::feature_polyline(&mpts, &g, eps, tol, paper::MAX_ROUNDS);
+        let Some(fp) = fp.filter(|f| f.converged) else {
+            whole.extend_from_slice(list);
+            continue;
+        };
+        let support = weight[c];
+        let poly = start_mid_edge(hug(&mpts, &fp, 0.5 * eps));
+        let area = hull::signed_area(&poly);
+        if area - material >= params.hollow_fraction * area {
+            if let Some(l) = boundary_loop(&poly, true, &raw, eps, params) {
+                raw_loops.push(RawLoop { support, ..l });
+            }
+        } else {
+            // no hollow: an open band, or a small filled blob — the rim
+            // walks below tell which
+            whole.extend_from_slice(list);
+        }
+    }
+
+    let wpts: Vec<DVec2> = whole.iter().map(|&i| kpts[i]).collect();
+    let wlab: Vec<u32> = whole.iter().map(|&i| klab[i]).collect();
+    let walks = if wpts.is_empty() {
+        Vec::new()
+    } else if let Some(w) = voronoi::rim_walks(&wpts, eps) {
+        w
+    } else {
+        out.notes.push("points are collinear".to_string());
+        Vec::new()
+    };
     let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); count];
     for (wi, w) in walks.iter().enumerate() {
         if let Some(&v) = w.vertices.first() {
-            by_comp[klab[v as usize] as usize].push(wi);
+            by_comp[wlab[v as usize] as usize].push(wi);
         }
     }
     for (c, ws) in by_comp.iter().enumerate() {
@@ -366,7 +433,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                 .vertices
                 .iter()
                 .rev()
-                .map(|&v| kpts[v as usize])
+                .map(|&v| wpts[v as usize])
                 .collect()
         };
         let support = weight[c];
@@ -377,14 +444,9 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                     raw_loops.push(RawLoop { support, ..l });
                 }
             } else {
-                // an open band: trace it end to end along neighbour paths
-                let members: Vec<usize> =
-                    (0..kpts.len()).filter(|&i| klab[i] as usize == c).collect();
-                let mpts: Vec<DVec2> = members.iter().map(|&i| kpts[i]).collect();
+                let mpts: Vec<DVec2> = members[c].iter().map(|&i| kpts[i]).collect();
                 let g = regions::eps_graph(&mpts, eps);
-                let path = regions::farthest_pair_path(&g, 0);
-                let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
-                if let Some(l) = boundary_loop(&line, false, &raw, eps, params) {
+                if let Some(l) = open_band(&mpts, &g, &raw, eps, params) {
                     open_pieces.push(RawLoop { support, ..l });
                 }
             }
@@ -416,6 +478,86 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     ));
     out.loops = loops::assemble(raw_loops);
     out
+}
+
+/// The converged feature polyline of `fp` over the piece's points `mpts`,
+/// with every edge longer than `bin` followed along the outside of its
+/// region: per `bin`-wide stretch of the edge, the region's point nearest to
+/// the edge, in order. The hull edges of a convex region run through a few
+/// extreme noise points; the refinement's centring starts better from the
+/// band's outer rim (which is what a rim walk gives), and this costs one pass
+/// over the points instead of a triangulation.
+fn hug(mpts: &[DVec2], fp: &paper::FeaturePolyline, bin: f64) -> Vec<DVec2> {
+    let v = &fp.vertices;
+    let m = v.len();
+    // per edge: (bin, distance, point index) candidates
+    let mut best: Vec<Vec<(usize, f64, usize)>> = vec![Vec::new(); m];
+    for (i, &l) in fp.labels.iter().enumerate() {
+        let l = l as usize;
+        if l >= m {
+            continue;
+        }
+        let (a, b) = (mpts[v[l]], mpts[v[(l + 1) % m]]);
+        let len = a.distance(b);
+        if len <= 2.0 * bin {
+            continue;
+        }
+        let dir = (b - a) / len;
+        let t = (mpts[i] - a).dot(dir);
+        if t <= 0.0 || t >= len {
+            continue;
+        }
+        let k = (t / bin) as usize;
+        let d = dir.perp_dot(mpts[i] - a).abs();
+        best[l].push((k, d, i));
+    }
+    let mut out = Vec::with_capacity(m);
+    for (e, cands) in best.iter_mut().enumerate() {
+        out.push(mpts[v[e]]);
+        cands.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)).then(x.2.cmp(&y.2)));
+        let mut last = usize::MAX;
+        for &(k, _, i) in cands.iter() {
+            if k != last {
+                out.push(mpts[i]);
+                last = k;
+            }
+        }
+    }
+    out
+}
+
+/// The closed polygon `poly` started at the middle of its longest edge: the
+/// feature polyline's vertices are its corners (hull vertices first of
+/// all), and the refinement recovers a corner worse when the loop starts
+/// exactly on it (measured: a square's side then keeps a 0.03 ε wiggle).
+fn start_mid_edge(mut poly: Vec<DVec2>) -> Vec<DVec2> {
+    let n = poly.len();
+    let longest = (0..n).max_by(|&a, &b| {
+        let la = poly[a].distance_squared(poly[(a + 1) % n]);
+        let lb = poly[b].distance_squared(poly[(b + 1) % n]);
+        la.total_cmp(&lb).then(b.cmp(&a))
+    });
+    if let Some(i) = longest {
+        let mid = (poly[i] + poly[(i + 1) % n]) * 0.5;
+        poly.rotate_left(i + 1);
+        poly.push(mid);
+        poly.rotate_right(1);
+    }
+    poly
+}
+
+/// An open band of wall points (`mpts`, with its ε-graph `g`): traced end
+/// to end along neighbour paths, then refined.
+fn open_band(
+    mpts: &[DVec2],
+    g: &regions::EpsGraph,
+    raw: &refine::Sorted,
+    eps: f64,
+    params: &ExtractParams,
+) -> Option<RawLoop> {
+    let path = regions::farthest_pair_path(g, 0);
+    let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
+    boundary_loop(&line, false, raw, eps, params)
 }
 
 /// Refines one boundary polyline (material on its left when closed) into

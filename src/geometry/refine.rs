@@ -855,10 +855,33 @@ fn select(pts: &[DVec2], flags: &[bool], keep: impl Fn(usize) -> bool) -> (Vec<D
         .unzip()
 }
 
+/// True when every point of the run `a..=b` (indices mod `pts.len()`),
+/// its two ends included, lies within `tol` of the run's least-squares line.
+fn within_fitted_line(pts: &[DVec2], a: usize, b: usize, tol: f64) -> bool {
+    let n = pts.len();
+    let run = || (a..=b).map(|j| pts[j % n]);
+    let m = (b - a + 1) as f64;
+    let c = run().fold(DVec2::ZERO, |s, p| s + p) / m;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in run() {
+        let d = p - c;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    // principal direction of the 2x2 covariance
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let dir = DVec2::from_angle(angle);
+    run().all(|p| dir.perp_dot(p - c).abs() <= tol)
+}
+
 /// Collapses every run between two consecutive corners that is straight
-/// within `tol` (largest distance from the fitted line) to its two corner
-/// points, so a straight edge comes back exactly straight. Returns the new
-/// polyline and flags.
+/// within `tol` to its two corner points, so a straight edge comes back
+/// exactly straight. Straight: every point within `tol` of the chord between
+/// the corners, or every point and both corners within `tol` of the run's
+/// least-squares line (a corner placed a noise width off the wall would
+/// otherwise tilt the chord out of tolerance). Returns the new polyline and
+/// flags.
 pub fn collapse_straight_runs(
     pts: &[DVec2],
     flags: &[bool],
@@ -876,8 +899,8 @@ pub fn collapse_straight_runs(
             continue;
         }
         let (pa, pb) = (pts[a % n], pts[b % n]);
-        let straight = (a + 1..b).all(|j| seg_dist(pts[j % n], pa, pb) <= tol);
-        if straight {
+        let chord = (a + 1..b).all(|j| seg_dist(pts[j % n], pa, pb) <= tol);
+        if chord || within_fitted_line(pts, a, b, tol) {
             for j in a + 1..b {
                 drop[j % n] = true;
             }

@@ -67,7 +67,7 @@ pub struct Paths {
     pub pred: Vec<u32>,
 }
 
-#[derive(PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Key(f64);
 impl Eq for Key {}
 impl PartialOrd for Key {
@@ -132,9 +132,81 @@ pub fn path_to(paths: &Paths, to: usize) -> Vec<usize> {
 
 /// Shortest neighbour path from `a` to `b`, or `None` if not connected.
 pub fn shortest_path(g: &EpsGraph, a: usize, b: usize) -> Option<Vec<usize>> {
-    let p = dijkstra(g, &[(a, 0)]);
-    p.dist.get(b).filter(|d| d.is_finite())?;
-    Some(path_to(&p, b))
+    PathSearch::new(g.len()).path(g, a, b)
+}
+
+/// Reusable single-pair Dijkstra that stops when it reaches its target and
+/// resets only the vertices it touched, so that many short searches on one
+/// large graph (one per polyline edge) cost what they explore, not `n` each.
+#[derive(Debug, Clone)]
+pub struct PathSearch {
+    dist: Vec<f64>,
+    pred: Vec<u32>,
+    touched: Vec<u32>,
+    heap: BinaryHeap<Reverse<(Key, usize)>>,
+}
+
+impl PathSearch {
+    /// A search over graphs of `n` vertices.
+    pub fn new(n: usize) -> Self {
+        PathSearch {
+            dist: vec![f64::INFINITY; n],
+            pred: vec![u32::MAX; n],
+            touched: Vec::new(),
+            heap: BinaryHeap::new(),
+        }
+    }
+
+    /// Shortest neighbour path from `a` to `b` (both ends included), or
+    /// `None` if they are not connected (or out of range).
+    pub fn path(&mut self, g: &EpsGraph, a: usize, b: usize) -> Option<Vec<usize>> {
+        let n = g.len().min(self.dist.len());
+        if a >= n || b >= n {
+            return None;
+        }
+        for &v in &self.touched {
+            self.dist[v as usize] = f64::INFINITY;
+            self.pred[v as usize] = u32::MAX;
+        }
+        self.touched.clear();
+        self.heap.clear();
+        self.dist[a] = 0.0;
+        self.touched.push(a as u32);
+        self.heap.push(Reverse((Key(0.0), a)));
+        let mut found = false;
+        while let Some(Reverse((Key(d), u))) = self.heap.pop() {
+            if d > self.dist[u] {
+                continue;
+            }
+            if u == b {
+                found = true;
+                break;
+            }
+            for &(v, w) in g.neighbours(u) {
+                let v = v as usize;
+                let nd = d + w as f64;
+                if nd < self.dist[v] {
+                    if self.dist[v].is_infinite() {
+                        self.touched.push(v as u32);
+                    }
+                    self.dist[v] = nd;
+                    self.pred[v] = u as u32;
+                    self.heap.push(Reverse((Key(nd), v)));
+                }
+            }
+        }
+        if !found {
+            return None;
+        }
+        let mut out = vec![b];
+        let mut v = b;
+        while v != a && self.pred[v] != u32::MAX && out.len() <= n {
+            v = self.pred[v] as usize;
+            out.push(v);
+        }
+        out.reverse();
+        Some(out)
+    }
 }
 
 /// The two ends of an open piece and the shortest path between them:
@@ -153,15 +225,17 @@ pub fn farthest_pair_path(g: &EpsGraph, start: usize) -> Vec<usize> {
     path_to(&p1, b)
 }
 
-/// The paper's regions: for hull vertices `hull` (indices, in order), the
-/// region of every point is the hull edge `i` (from `hull[i]` to
-/// `hull[i+1]`) whose initial seed it reaches first along neighbour paths.
+/// The paper's regions: for hull vertices `hull` (indices, in order; any
+/// closed feature polyline works), the region of every point is the edge
+/// `i` (from `hull[i]` to `hull[i+1]`) whose initial seed it reaches first
+/// along neighbour paths.
 /// Points not connected to any seed get `u32::MAX`.
 pub fn partition_by_hull_edges(g: &EpsGraph, hull: &[usize]) -> Vec<u32> {
     let m = hull.len();
     let mut sources = Vec::new();
+    let mut search = PathSearch::new(g.len());
     for i in 0..m {
-        if let Some(seed) = shortest_path(g, hull[i], hull[(i + 1) % m]) {
+        if let Some(seed) = search.path(g, hull[i], hull[(i + 1) % m]) {
             // the end vertex belongs to the next edge's seed as its start
             for &v in &seed[..seed.len().saturating_sub(1).max(1)] {
                 sources.push((v, i as u32));
@@ -174,22 +248,48 @@ pub fn partition_by_hull_edges(g: &EpsGraph, hull: &[usize]) -> Vec<u32> {
 /// Mean distance of each region's points to its hull edge; a region is
 /// concave when that exceeds `tol` (paper §4, step 3).
 pub fn concave_regions(points: &[DVec2], hull: &[usize], labels: &[u32], tol: f64) -> Vec<bool> {
-    let m = hull.len();
-    let mut sum = vec![0.0; m];
-    let mut cnt = vec![0usize; m];
+    region_distances(points, hull, labels)
+        .iter()
+        .map(|d| d.count > 0 && d.mean > tol)
+        .collect()
+}
+
+/// How far one region's points lie from its edge of the feature polyline.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RegionDistance {
+    /// Points in the region.
+    pub count: usize,
+    /// Mean distance to the edge (the paper's concavity measure).
+    pub mean: f64,
+    /// Largest distance to the edge.
+    pub max: f64,
+}
+
+/// Mean and largest distance of each region's points (`labels`, as from
+/// [`partition_by_hull_edges`]) to its edge `poly[i] → poly[i+1]`.
+pub fn region_distances(points: &[DVec2], poly: &[usize], labels: &[u32]) -> Vec<RegionDistance> {
+    let m = poly.len();
+    let mut out = vec![RegionDistance::default(); m];
     for (i, &l) in labels.iter().enumerate() {
-        if (l as usize) < m {
-            let a = points[hull[l as usize]];
-            let b = points[hull[(l as usize + 1) % m]];
+        let l = l as usize;
+        if l < m {
+            let a = points[poly[l]];
+            let b = points[poly[(l + 1) % m]];
             let ab = b - a;
             let t = ((points[i] - a).dot(ab) / ab.length_squared().max(1e-300)).clamp(0.0, 1.0);
-            sum[l as usize] += points[i].distance(a + ab * t);
-            cnt[l as usize] += 1;
+            let d = points[i].distance(a + ab * t);
+            let r = &mut out[l];
+            r.count += 1;
+            r.mean += d;
+            r.max = r.max.max(d);
         }
     }
-    (0..m)
-        .map(|i| cnt[i] > 0 && sum[i] / cnt[i] as f64 > tol)
-        .collect()
+    for r in &mut out {
+        if r.count > 0 {
+            r.mean /= r.count as f64;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
