@@ -142,54 +142,8 @@ pub(crate) fn f32_xyz(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 fn f32_packed_avx(block: &[u8], out: &mut [DVec3]) -> Probe {
-    use core::arch::x86_64::{
-        __m128, _mm256_cvtps_pd, _mm256_storeu_pd, _mm_add_ps, _mm_loadu_ps, _mm_max_ps,
-        _mm_min_ps, _mm_set1_ps, _mm_setzero_ps, _mm_storeu_ps,
-    };
-    let mut lo = [_mm_set1_ps(f32::INFINITY); 3];
-    let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
-    let mut sum = [_mm_setzero_ps(); 3];
-    let groups = block.chunks_exact(48);
-    let rest = groups.remainder();
-    let mut outs = out.chunks_exact_mut(4);
-    for (g, o) in groups.zip(outs.by_ref()) {
-        prefetch(g.as_ptr().wrapping_add(PREFETCH_AHEAD));
-        let Ok(g) = <&[u8; 48]>::try_from(g) else {
-            continue;
-        };
-        let Ok(o) = <&mut [DVec3; 4]>::try_from(o) else {
-            continue;
-        };
-        // Same layout argument as in `f32_packed_sse2`.
-        let src = g.as_ptr().cast::<f32>();
-        let dst = o.as_mut_ptr().cast::<f64>();
-        for i in 0..3 {
-            // SAFETY: `src + 4i .. + 4` lies in the 48 bytes of `g`,
-            // `dst + 4i .. + 4` in the 96 bytes of `o`; unaligned loads and
-            // stores have no alignment requirement.
-            unsafe {
-                let v = _mm_loadu_ps(src.add(4 * i));
-                lo[i] = _mm_min_ps(v, lo[i]);
-                hi[i] = _mm_max_ps(v, hi[i]);
-                sum[i] = _mm_add_ps(sum[i], v);
-                _mm256_storeu_pd(dst.add(4 * i), _mm256_cvtps_pd(v));
-            }
-        }
-    }
-    let flat = |a: [__m128; 3]| {
-        let mut r = [0f64; 12];
-        for (i, v) in a.into_iter().enumerate() {
-            let mut f = [0f32; 4];
-            // SAFETY: `f` is 16 writable bytes; no alignment requirement.
-            unsafe { _mm_storeu_ps(f.as_mut_ptr(), v) };
-            for (k, x) in f.into_iter().enumerate() {
-                r[4 * i + k] = f64::from(x);
-            }
-        }
-        r
-    };
-    let tail = f32_strided(rest, 12, 0, outs.into_remainder());
-    Probe::from_lanes(&flat(lo), &flat(hi), &flat(sum)).merge(&tail)
+    // SAFETY: AVX (and so SSE2) is enabled here, which `AVX = true` needs.
+    unsafe { f32_packed_body::<true>(block, out) }
 }
 
 /// [`f32_xyz`] one record at a time.
@@ -225,19 +179,32 @@ fn f32_strided(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]) -> Pr
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "sse2")]
 fn f32_packed_sse2(block: &[u8], out: &mut [DVec3]) -> Probe {
+    // SAFETY: SSE2 is enabled here, which `AVX = false` needs.
+    unsafe { f32_packed_body::<false>(block, out) }
+}
+
+/// The loop of [`f32_packed_sse2`] (`AVX = false`: two 128-bit conversions
+/// and stores per register) and [`f32_packed_avx`] (`AVX = true`: one
+/// 256-bit conversion and store), inlined into each so that it is compiled
+/// with that function's target features.
+///
+/// # Safety
+/// The CPU must support SSE2, and AVX when `AVX` is true.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn f32_packed_body<const AVX: bool>(block: &[u8], out: &mut [DVec3]) -> Probe {
     use core::arch::x86_64::{
-        __m128, _mm_add_ps, _mm_cvtps_pd, _mm_loadu_ps, _mm_max_ps, _mm_min_ps, _mm_movehl_ps,
-        _mm_set1_ps, _mm_setzero_ps, _mm_storeu_pd, _mm_storeu_ps,
+        __m128, _mm256_cvtps_pd, _mm256_storeu_pd, _mm_add_ps, _mm_cvtps_pd, _mm_loadu_ps,
+        _mm_max_ps, _mm_min_ps, _mm_movehl_ps, _mm_set1_ps, _mm_setzero_ps, _mm_storeu_pd,
+        _mm_storeu_ps,
     };
-    #[inline]
-    #[target_feature(enable = "sse2")]
-    fn lanes(v: __m128) -> [f64; 4] {
+    let lanes = |v: __m128| -> [f64; 4] {
         let mut f = [0f32; 4];
         // SAFETY: `f` is 16 writable bytes; `_mm_storeu_ps` has no alignment
-        // requirement.
+        // requirement; SSE2 is there (the caller's contract).
         unsafe { _mm_storeu_ps(f.as_mut_ptr(), v) };
         f.map(f64::from)
-    }
+    };
     let mut lo = [_mm_set1_ps(f32::INFINITY); 3];
     let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
     let mut sum = [_mm_setzero_ps(); 3];
@@ -263,15 +230,20 @@ fn f32_packed_sse2(block: &[u8], out: &mut [DVec3]) -> Probe {
             // bounds (16 bytes at offset 16i); `o` holds 96 writable bytes
             // (four `repr(C)` DVec3 of three f64), so `dst + 4i .. + 4` is in
             // bounds; unaligned loads and stores have no alignment
-            // requirement.
+            // requirement; SSE2, and AVX on the AVX path, are there (the
+            // caller's contract).
             unsafe {
                 let v = _mm_loadu_ps(src.add(4 * i));
                 // `min(v, lo)` returns `lo` when `v` is NaN; the sum catches it.
                 lo[i] = _mm_min_ps(v, lo[i]);
                 hi[i] = _mm_max_ps(v, hi[i]);
                 sum[i] = _mm_add_ps(sum[i], v);
-                _mm_storeu_pd(dst.add(4 * i), _mm_cvtps_pd(v));
-                _mm_storeu_pd(dst.add(4 * i + 2), _mm_cvtps_pd(_mm_movehl_ps(v, v)));
+                if AVX {
+                    _mm256_storeu_pd(dst.add(4 * i), _mm256_cvtps_pd(v));
+                } else {
+                    _mm_storeu_pd(dst.add(4 * i), _mm_cvtps_pd(v));
+                    _mm_storeu_pd(dst.add(4 * i + 2), _mm_cvtps_pd(_mm_movehl_ps(v, v)));
+                }
             }
         }
     }
