@@ -74,12 +74,17 @@ pub fn estimate_capped(points: &[DVec2], k: usize, factor: f64, cap: usize) -> O
     if cell.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let grid = Grid::new(points, cell);
     let step = (n / SAMPLE).max(1);
-    let mut d: Vec<f64> = (0..n)
-        .step_by(step)
-        .filter_map(|i| grid.kth_nearest(points, points[i], i, k))
-        .collect();
+    let queries: Vec<usize> = (0..n).step_by(step).collect();
+    let mut d: Vec<f64> = if n >= LOCAL_MIN_POINTS {
+        kth_nearest_local(points, &queries, cell, k)
+    } else {
+        let grid = Grid::new(points, cell);
+        queries
+            .iter()
+            .filter_map(|&i| grid.kth_nearest(points, points[i], i, k))
+            .collect()
+    };
     if d.is_empty() {
         return None;
     }
@@ -92,6 +97,76 @@ pub fn estimate_capped(points: &[DVec2], k: usize, factor: f64, cap: usize) -> O
         p90_knn,
         epsilon,
     })
+}
+
+/// From this many points on, [`estimate_capped`] finds the sampled points'
+/// k-th neighbours among the points near them only (see
+/// [`kth_nearest_local`]) instead of indexing the whole slice.
+const LOCAL_MIN_POINTS: usize = 1 << 18;
+
+/// Cells of margin around a query's cell in [`kth_nearest_local`].
+const LOCAL_REACH: usize = 2;
+
+/// The k-th-neighbour distance of each of `queries` (indices into
+/// `points`; `None`s left out), exactly as a [`Grid`] over all points
+/// gives it, from the points in the cells (of size `cell`, capped as
+/// [`Grid::new`] caps them) within [`LOCAL_REACH`] cells of a query's cell:
+/// every point within `LOCAL_REACH · cell` of the query is among them, so
+/// a distance found below `(LOCAL_REACH − ½) · cell` is the true one. A
+/// query whose neighbours lie farther away is answered from a grid over all
+/// points (built only then). One pass over the points instead of sorting
+/// them all into a grid: the slab test of a large face slab runs at the
+/// raw sampling scale of millions of points.
+fn kth_nearest_local(points: &[DVec2], queries: &[usize], cell: f64, k: usize) -> Vec<f64> {
+    let (lo, hi) = super::grid::bounds(points);
+    let ext = (hi - lo).max(DVec2::ZERO);
+    let cell = super::grid::capped_cell(ext, cell, points.len());
+    let nx = ((ext.x / cell).floor() as usize + 1).max(1);
+    let ny = ((ext.y / cell).floor() as usize + 1).max(1);
+    let cell_xy = |p: DVec2| {
+        let q = (p - lo) / cell;
+        (
+            (q.x.max(0.0) as usize).min(nx - 1),
+            (q.y.max(0.0) as usize).min(ny - 1),
+        )
+    };
+    let mut mark = vec![false; nx * ny];
+    for &i in queries {
+        let (cx, cy) = cell_xy(points[i]);
+        for y in cy.saturating_sub(LOCAL_REACH)..=(cy + LOCAL_REACH).min(ny - 1) {
+            let row = y * nx;
+            mark[row + cx.saturating_sub(LOCAL_REACH)..=row + (cx + LOCAL_REACH).min(nx - 1)]
+                .fill(true);
+        }
+    }
+    // the points of the marked cells, in input order; where each query is
+    let mut near: Vec<DVec2> = Vec::new();
+    let mut at: Vec<usize> = Vec::with_capacity(queries.len());
+    let mut next = queries.iter().peekable();
+    for (i, &p) in points.iter().enumerate() {
+        let (cx, cy) = cell_xy(p);
+        if mark[cy * nx + cx] {
+            if next.peek() == Some(&&i) {
+                at.push(near.len());
+                next.next();
+            }
+            near.push(p);
+        }
+    }
+    drop(mark);
+    let grid = Grid::new(&near, cell);
+    let safe = (LOCAL_REACH as f64 - 0.5) * cell;
+    let mut full: Option<Grid> = None;
+    queries
+        .iter()
+        .zip(&at)
+        .filter_map(|(&i, &j)| match grid.kth_nearest(&near, near[j], j, k) {
+            Some(d) if d <= safe => Some(d),
+            _ => full
+                .get_or_insert_with(|| Grid::new(points, cell))
+                .kth_nearest(points, points[i], i, k),
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -134,6 +209,36 @@ mod tests {
         let scaled: Vec<DVec2> = pts.iter().map(|&p| p * 3.0).collect();
         let b = estimate(&scaled, 6, 4.0).unwrap();
         assert!((b.epsilon - 3.0 * a.epsilon).abs() < 1e-9 * b.epsilon);
+    }
+
+    #[test]
+    fn local_neighbours_match_the_full_grid() {
+        // a dense band, a sparse scatter far from it (whose neighbours lie
+        // beyond the local cells: the full-grid fallback) and duplicates
+        let mut pts = Vec::new();
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20_000 {
+            pts.push(DVec2::new(rnd() * 100.0, 0.1 * rnd()));
+        }
+        for _ in 0..300 {
+            pts.push(DVec2::new(rnd() * 100.0, 20.0 + 80.0 * rnd()));
+        }
+        pts.extend_from_slice(&[DVec2::new(50.0, 0.05); 4]);
+        let queries: Vec<usize> = (0..pts.len()).step_by(7).collect();
+        let (lo, hi) = super::super::grid::bounds(&pts);
+        let cell = (2.0 * (hi.x - lo.x) * (hi.y - lo.y) / pts.len() as f64).sqrt();
+        let grid = Grid::new(&pts, cell);
+        let want: Vec<f64> = queries
+            .iter()
+            .filter_map(|&i| grid.kth_nearest(&pts, pts[i], i, 6))
+            .collect();
+        assert_eq!(kth_nearest_local(&pts, &queries, cell, 6), want);
     }
 
     #[test]

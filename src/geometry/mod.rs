@@ -47,6 +47,8 @@ pub mod slab;
 pub mod spline;
 pub mod voronoi;
 
+use std::borrow::Cow;
+
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -194,14 +196,21 @@ pub fn extract_outline_slab(
     heights: &[f64],
     params: &ExtractParams,
 ) -> SliceOutline {
-    let pairs: Vec<(DVec2, f64)> = points
-        .iter()
-        .zip(heights)
-        .filter(|(p, h)| p.is_finite() && h.is_finite())
-        .map(|(p, h)| (*p, *h))
-        .collect();
-    let pts: Vec<DVec2> = pairs.iter().map(|x| x.0).collect();
-    let hs: Vec<f64> = pairs.iter().map(|x| x.1).collect();
+    let n = points.len().min(heights.len());
+    let (points_n, heights_n) = (&points[..n], &heights[..n]);
+    let finite = |(p, h): (&DVec2, &f64)| p.is_finite() && h.is_finite();
+    // the input itself unless some point must go (no copy of a large slab)
+    let (pts, hs): (Cow<[DVec2]>, Cow<[f64]>) = if points_n.iter().zip(heights_n).all(finite) {
+        (Cow::Borrowed(points_n), Cow::Borrowed(heights_n))
+    } else {
+        let (p, h): (Vec<DVec2>, Vec<f64>) = points_n
+            .iter()
+            .zip(heights_n)
+            .filter(|&x| finite(x))
+            .map(|(p, h)| (*p, *h))
+            .unzip();
+        (Cow::Owned(p), Cow::Owned(h))
+    };
     // the slab tests work at the raw sampling scale of the whole slab
     let Some(sp) = epsilon::estimate_capped(&pts, params.knn, params.eps_factor, usize::MAX) else {
         return extract_outline(points, params);
@@ -252,18 +261,28 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
 /// centring step.
 fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) -> SliceOutline {
     let mut out = SliceOutline::default();
-    let (pts, heights): (Vec<DVec2>, Option<Vec<f64>>) = match heights {
+    // the input itself unless some point must go
+    let (pts, heights): (Cow<[DVec2]>, Option<Cow<[f64]>>) = match heights {
         Some(h) if h.len() == points.len() => {
-            let (p, h): (Vec<DVec2>, Vec<f64>) = points
+            if points
                 .iter()
                 .zip(h)
-                .filter(|(p, h)| p.is_finite() && h.is_finite())
-                .map(|(p, h)| (*p, *h))
-                .unzip();
-            (p, Some(h))
+                .all(|(p, h)| p.is_finite() && h.is_finite())
+            {
+                (Cow::Borrowed(points), Some(Cow::Borrowed(h)))
+            } else {
+                let (p, h): (Vec<DVec2>, Vec<f64>) = points
+                    .iter()
+                    .zip(h)
+                    .filter(|(p, h)| p.is_finite() && h.is_finite())
+                    .map(|(p, h)| (*p, *h))
+                    .unzip();
+                (Cow::Owned(p), Some(Cow::Owned(h)))
+            }
         }
+        _ if points.iter().all(|p| p.is_finite()) => (Cow::Borrowed(points), None),
         _ => (
-            points.iter().copied().filter(|p| p.is_finite()).collect(),
+            Cow::Owned(points.iter().copied().filter(|p| p.is_finite()).collect()),
             None,
         ),
     };

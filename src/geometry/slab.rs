@@ -166,9 +166,10 @@ pub fn filter(
     (keep, stats)
 }
 
-/// The points sorted by square cell (row by row; within a cell by index),
-/// coordinates and heights copied in that order so that a row's run of
-/// cells is one contiguous stretch, and the non-empty cells' keys.
+/// The points sorted by square cell (row by row; within a cell by index;
+/// one counting sort), coordinates and heights copied in that order so
+/// that a row's run of cells is one contiguous stretch, and the non-empty
+/// cells' keys.
 struct Cells {
     origin: DVec2,
     cell: f64,
@@ -193,31 +194,76 @@ impl Cells {
             cell,
             key: Vec::new(),
             start: Vec::new(),
-            index: Vec::with_capacity(points.len()),
-            x: Vec::with_capacity(points.len()),
-            y: Vec::with_capacity(points.len()),
-            h: Vec::with_capacity(points.len()),
+            index: Vec::new(),
+            x: Vec::new(),
+            y: Vec::new(),
+            h: Vec::new(),
         };
-        let mut keys: Vec<(u64, u32)> = points
+        // a counting sort over the grid's cells (row by row, by index
+        // within a cell: the order of sorting `(row << 32 | column, index)`)
+        let ext = (hi - origin).max(DVec2::ZERO);
+        let nx = ((ext.x / cell).floor() as usize + 1).max(1);
+        let ny = ((ext.y / cell).floor() as usize + 1).max(1);
+        let of: Vec<u32> = points
             .iter()
-            .enumerate()
-            .map(|(i, &p)| {
+            .map(|&p| {
                 let (x, y) = c.cell_xy(p);
-                (y << 32 | x, i as u32)
+                ((y as usize).min(ny - 1) * nx + (x as usize).min(nx - 1)) as u32
             })
             .collect();
-        keys.sort_unstable();
-        for (j, &(k, i)) in keys.iter().enumerate() {
-            if c.key.last() != Some(&k) {
-                c.key.push(k);
-                c.start.push(j as u32);
-            }
-            c.index.push(i);
-            c.x.push(points[i as usize].x);
-            c.y.push(points[i as usize].y);
-            c.h.push(heights[i as usize]);
+        let mut fill = vec![0u32; nx * ny];
+        for &g in &of {
+            fill[g as usize] += 1;
         }
-        c.start.push(keys.len() as u32);
+        let mut at = 0u32;
+        for (g, f) in fill.iter_mut().enumerate() {
+            if *f > 0 {
+                c.key.push(((g / nx) as u64) << 32 | (g % nx) as u64);
+                c.start.push(at);
+            }
+            (*f, at) = (at, at + *f);
+        }
+        c.start.push(at);
+        // `fill[g]`: where cell g's points go. Written straight from the
+        // input order, the copies would land at random in arrays far
+        // larger than the cache; instead the points are first grouped into
+        // stretches of about 2^SHIFT positions (`(cell, index)` pairs, in
+        // input order within a stretch: a cell belongs to the stretch of
+        // its first position), then each stretch, whose copies fit in the
+        // cache, is written out.
+        const SHIFT: u32 = 13;
+        let n = points.len();
+        let mut cursor: Vec<u32> = Vec::new();
+        for &f in &fill {
+            let b = (f >> SHIFT) as usize;
+            if b >= cursor.len() {
+                cursor.resize(b + 1, f);
+            }
+        }
+        let ends: Vec<u32> = cursor.iter().skip(1).copied().chain([n as u32]).collect();
+        let mut pairs = vec![(0u32, 0u32); n];
+        for (i, &g) in of.iter().enumerate() {
+            let b = (fill[g as usize] >> SHIFT) as usize;
+            let slot = &mut cursor[b];
+            pairs[*slot as usize] = (g, i as u32);
+            *slot += 1;
+        }
+        drop(of);
+        (c.index, c.x, c.y, c.h) = (vec![0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut from = 0usize;
+        for &end in &ends {
+            for &(g, i) in &pairs[from..end as usize] {
+                let slot = &mut fill[g as usize];
+                let j = *slot as usize;
+                *slot += 1;
+                let (p, h) = (points[i as usize], heights[i as usize]);
+                c.index[j] = i;
+                c.x[j] = p.x;
+                c.y[j] = p.y;
+                c.h[j] = h;
+            }
+            from = end as usize;
+        }
         c
     }
 
