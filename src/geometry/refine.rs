@@ -15,7 +15,10 @@
 //!    slabs some sample always moves more, so all passes run). The first
 //!    pass climbs from the outer edge of each window; later passes start at
 //!    the peak the last one found (where the sample now is), so they cost
-//!    about two kernel evaluations per window point;
+//!    about two kernel evaluations per window point. With heights, the
+//!    inclined-wall fit runs on every window of the first pass, later only
+//!    where the band leans across the slab or the inclined model came close
+//!    to being taken ([`LEAN_FLAT`], [`GAIN_FLAT`]);
 //! 3. [`find_corners`]: a sample is a corner when the turn over `±ε` is at
 //!    least `corner_angle` and the turn over `±2ε` is less than 1.5 times
 //!    that (a corner's turn is concentrated, an arc's keeps growing), at a
@@ -154,6 +157,9 @@ pub fn centre_sorted(
     // per sample, after the first pass: the slope of its wall fit (NaN
     // where there was none)
     let mut slope = vec![f64::NAN; n];
+    // per sample: the support of the inclined-wall fit over the flat one's
+    // the last time both were fitted
+    let mut gain = vec![f64::INFINITY; n];
     for pass in 0..CENTRE_PASSES {
         passes += 1;
         prev.copy_from_slice(samples);
@@ -223,16 +229,33 @@ pub fn centre_sorted(
             // is where the sample now is
             let warm = pass > 0;
             let peak = if heights.is_some() {
-                let start = warm.then_some((0.0, slope[i]));
-                let sloped = wall_fit(&offs, &hs, bandwidth, start, &mut scratch);
-                slope[i] = sloped.map_or(f64::NAN, |s| s.2);
                 let flat = peak(&mut offs, bandwidth, warm.then_some(0.0), &mut scratch.w);
-                // a sloped fit reaching outside the window is an
-                // extrapolation from points at one height: not a wall
-                let sloped = sloped.filter(|s| s.0.abs() <= radius).map(|s| (s.0, s.1));
-                match (sloped, flat) {
-                    (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
-                    (s, f) => f.or(s).map(|x| x.0),
+                // after the first pass, the inclined-wall model only where
+                // it came close to being taken last time or where the
+                // band, as the flat peak weighs it, leans across the slab:
+                // elsewhere it cannot explain the 1.2 times more points it
+                // needs
+                let lean = flat.map_or(f64::INFINITY, |f| {
+                    band_lean(&offs, &hs, &scratch.w, f.0) / bandwidth
+                });
+                if warm && gain[i] < GAIN_FLAT && lean < LEAN_FLAT {
+                    slope[i] = f64::NAN;
+                    flat.map(|f| f.0)
+                } else {
+                    let start = warm.then_some((0.0, slope[i]));
+                    let sloped = wall_fit(&offs, &hs, bandwidth, start, &mut scratch);
+                    slope[i] = sloped.map_or(f64::NAN, |s| s.2);
+                    // a sloped fit reaching outside the window is an
+                    // extrapolation from points at one height: not a wall
+                    let sloped = sloped.filter(|s| s.0.abs() <= radius).map(|s| (s.0, s.1));
+                    gain[i] = match (sloped, flat) {
+                        (Some(s), Some(f)) => s.1 / f.1,
+                        _ => f64::INFINITY,
+                    };
+                    match (sloped, flat) {
+                        (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
+                        (s, f) => f.or(s).map(|x| x.0),
+                    }
                 }
             } else {
                 peak(&mut offs, bandwidth, warm.then_some(0.0), &mut scratch.w).map(|x| x.0)
@@ -248,6 +271,40 @@ pub fn centre_sorted(
         }
     }
     passes
+}
+
+/// Below this lean (× the bandwidth, see [`band_lean`]) a centring window
+/// after the first pass is taken as a wall standing straight across the
+/// slab, unless the inclined model came close to being taken there the
+/// last time both were fitted (see [`GAIN_FLAT`]): the flat peak alone, no
+/// inclined-wall fit. Measured on the harness scenes: below a lean of 0.5
+/// the inclined fit is taken in fewer than 1 window in 1000; with both
+/// rules, 2/3 of all windows of the 5M-point flange skip the fit.
+pub const LEAN_FLAT: f64 = 0.25;
+
+/// The inclined-wall fit is skipped (see [`LEAN_FLAT`]) only where, the
+/// last time both models were fitted, it explained less than this many
+/// times the flat peak's support (it needs 1.2 to be taken).
+pub const GAIN_FLAT: f64 = 1.05;
+
+/// How far the band of a centring window shifts across the slab, as the
+/// flat peak at `m` weighs its points (`w`): the weighted least-squares
+/// slope of the offsets over the heights times twice the weighted spread
+/// of the heights. 0 when the heights do not spread.
+fn band_lean(offsets: &[f64], hs: &[f64], w: &[f64], m: f64) -> f64 {
+    let n = offsets.len().min(hs.len()).min(w.len());
+    let [s0, s1, s2, so, szo] = lane_sums::<5, 2>(n, |j| {
+        let (o, z, wj) = (offsets[j] - m, hs[j], w[j]);
+        let wz = wj * z;
+        [wj, wz, wz * z, wj * o, wz * o]
+    });
+    let den = s0 * s2 - s1 * s1;
+    if den > 1e-9 * s0 * s0 {
+        let b = (s0 * szo - s1 * so) / den;
+        b.abs() * 2.0 * den.sqrt() / s0
+    } else {
+        0.0
+    }
 }
 
 /// Iterations of the mean shift / IRLS of [`density_peak`] and
@@ -352,15 +409,19 @@ fn peak(offsets: &mut [f64], h: f64, start: Option<f64>, w: &mut Vec<f64>) -> Op
         return None;
     }
     let inv = 1.0 / (2.0 * h * h);
+    let n = offsets.len();
+    w.clear();
     let mut m = match start {
         Some(m) => m,
         None => {
-            let q = offsets.len() / 20;
-            *offsets.select_nth_unstable_by(q, f64::total_cmp).1
+            // the 5 % quantile, selected in the weight buffer so that the
+            // offsets keep their order (and their pairing with heights)
+            w.extend_from_slice(offsets);
+            let q = n / 20;
+            *w.select_nth_unstable_by(q, f64::total_cmp).1
         }
     };
     let offsets = &*offsets;
-    let n = offsets.len();
     w.clear();
     w.resize(n, 0.0);
     let mut support = 0.0;
