@@ -15,7 +15,10 @@
 //!    slabs some sample always moves more, so all passes run). The first
 //!    pass climbs from the outer edge of each window; later passes start at
 //!    the peak the last one found (where the sample now is), so they cost
-//!    about two kernel evaluations per window point. With heights, the
+//!    about two kernel evaluations per window point. The first pass centres
+//!    every other sample only (windows of radius `ε/2` every `ε/4` overlap
+//!    four-fold); the ones between move by the mean of their neighbours'
+//!    moves, and the later passes centre all. With heights, the
 //!    inclined-wall fit runs on every window of the first pass, later only
 //!    where the band leans across the slab or the inclined model came close
 //!    to being taken ([`LEAN_FLAT`], [`GAIN_FLAT`]);
@@ -164,7 +167,11 @@ pub fn centre_sorted(
         passes += 1;
         prev.copy_from_slice(samples);
         let mut max_move: f64 = 0.0;
-        for i in 0..n {
+        // the first pass centres every other sample (the others follow
+        // their neighbours, below): the windows overlap four-fold, and the
+        // later passes centre every sample from there
+        let stride = if pass == 0 { 2 } else { 1 };
+        for i in (0..n).step_by(stride) {
             if fixed.get(i).copied().unwrap_or(false) {
                 continue;
             }
@@ -265,6 +272,27 @@ pub fn centre_sorted(
             };
             samples[i] = b + nrm * shift;
             max_move = max_move.max(shift.abs());
+        }
+        if stride == 2 {
+            // each skipped sample moves by the mean of its neighbours'
+            // moves and starts the next pass with their fits' state
+            for i in (1..n).step_by(2) {
+                if fixed.get(i).copied().unwrap_or(false) {
+                    continue;
+                }
+                let j = if i + 1 < n {
+                    i + 1
+                } else if closed {
+                    0
+                } else {
+                    i - 1
+                };
+                let d = 0.5 * ((samples[i - 1] - prev[i - 1]) + (samples[j] - prev[j]));
+                samples[i] = prev[i] + d;
+                max_move = max_move.max(d.length());
+                slope[i] = 0.5 * (slope[i - 1] + slope[j]);
+                gain[i] = gain[i - 1].max(gain[j]);
+            }
         }
         if max_move < tol {
             break;
