@@ -148,27 +148,7 @@ fn f32_packed_avx(block: &[u8], out: &mut [DVec3]) -> Probe {
 
 /// [`f32_xyz`] one record at a time.
 fn f32_strided(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]) -> Probe {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    let mut sum = [0f32; 3];
-    for (r, o) in block.chunks_exact(stride.max(1)).zip(out.iter_mut()) {
-        prefetch(r.as_ptr().wrapping_add(PREFETCH_AHEAD));
-        let a = r
-            .get(off..)
-            .and_then(|s| s.first_chunk::<12>())
-            .copied()
-            .unwrap_or([0; 12]);
-        let mut f = [0f64; 3];
-        for k in 0..3 {
-            let v = f32::from_le_bytes(bytes_at(&a, 4 * k));
-            sum[k] += v;
-            lo[k] = lower(v, lo[k]);
-            hi[k] = higher(v, hi[k]);
-            f[k] = f64::from(v);
-        }
-        *o = DVec3::from_array(f);
-    }
-    Probe::from_lanes(&lo.map(f64::from), &hi.map(f64::from), &sum.map(f64::from))
+    strided::<f32>(block, stride, off, out)
 }
 
 /// [`f32_xyz`] for 12-byte records (x, y, z and nothing else): the block is
@@ -263,31 +243,7 @@ unsafe fn f32_packed_body<const AVX: bool>(block: &[u8], out: &mut [DVec3]) -> P
 /// The portable [`f32_packed_sse2`] (tested against it on x86_64).
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
 fn f32_packed(block: &[u8], out: &mut [DVec3]) -> Probe {
-    let mut lo = [f32::INFINITY; 12];
-    let mut hi = [f32::NEG_INFINITY; 12];
-    let mut sum = [0f32; 12];
-    let groups = block.chunks_exact(48);
-    let rest = groups.remainder();
-    let mut outs = out.chunks_exact_mut(4);
-    for (g, o) in groups.zip(outs.by_ref()) {
-        prefetch(g.as_ptr().wrapping_add(PREFETCH_AHEAD));
-        let mut f = [0f64; 12];
-        for k in 0..12 {
-            let v = f32::from_le_bytes(bytes_at(g, 4 * k));
-            sum[k] += v;
-            lo[k] = lower(v, lo[k]);
-            hi[k] = higher(v, hi[k]);
-            f[k] = f64::from(v);
-        }
-        o.copy_from_slice(&[
-            DVec3::new(f[0], f[1], f[2]),
-            DVec3::new(f[3], f[4], f[5]),
-            DVec3::new(f[6], f[7], f[8]),
-            DVec3::new(f[9], f[10], f[11]),
-        ]);
-    }
-    let tail = f32_strided(rest, 12, 0, outs.into_remainder());
-    Probe::from_lanes(&lo.map(f64::from), &hi.map(f64::from), &sum.map(f64::from)).merge(&tail)
+    packed::<f32, 12>(block, out)
 }
 
 /// Converts the `stride`-byte records of `block` whose x, y, z are adjacent
@@ -305,27 +261,7 @@ pub(crate) fn f64_xyz(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]
 
 /// [`f64_xyz`] one record at a time.
 fn f64_strided(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]) -> Probe {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    let mut sum = [0f64; 3];
-    for (r, o) in block.chunks_exact(stride.max(1)).zip(out.iter_mut()) {
-        prefetch(r.as_ptr().wrapping_add(PREFETCH_AHEAD));
-        let a = r
-            .get(off..)
-            .and_then(|s| s.first_chunk::<24>())
-            .copied()
-            .unwrap_or([0; 24]);
-        let mut f = [0f64; 3];
-        for k in 0..3 {
-            let v = f64::from_le_bytes(bytes_at(&a, 8 * k));
-            sum[k] += v;
-            lo[k] = lower(v, lo[k]);
-            hi[k] = higher(v, hi[k]);
-            f[k] = v;
-        }
-        *o = DVec3::from_array(f);
-    }
-    Probe::from_lanes(&lo, &hi, &sum)
+    strided::<f64>(block, stride, off, out)
 }
 
 /// [`f64_xyz`] for 24-byte records: two points (48 bytes, three SSE
@@ -385,26 +321,101 @@ fn f64_packed_sse2(block: &[u8], out: &mut [DVec3]) -> Probe {
 /// The portable [`f64_packed_sse2`] (tested against it on x86_64).
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
 fn f64_packed(block: &[u8], out: &mut [DVec3]) -> Probe {
-    let mut lo = [f64::INFINITY; 6];
-    let mut hi = [f64::NEG_INFINITY; 6];
-    let mut sum = [0f64; 6];
-    let groups = block.chunks_exact(48);
-    let rest = groups.remainder();
-    let mut outs = out.chunks_exact_mut(2);
-    for (g, o) in groups.zip(outs.by_ref()) {
-        prefetch(g.as_ptr().wrapping_add(PREFETCH_AHEAD));
-        let mut f = [0f64; 6];
-        for k in 0..6 {
-            let v = f64::from_le_bytes(bytes_at(g, 8 * k));
+    packed::<f64, 6>(block, out)
+}
+
+/// A little-endian float type of the binary formats: the scalar of the
+/// portable kernels ([`strided`], [`packed`]).
+trait Lane: Copy + PartialOrd + core::ops::AddAssign {
+    /// Bytes per value.
+    const BYTES: usize;
+    /// +∞, −∞ and 0 (the start of the min, max and sum accumulators).
+    const INF: Self;
+    const NEG_INF: Self;
+    const ZERO: Self;
+    /// The value at byte `at` of `b` (0 when out of range, see [`bytes_at`]).
+    fn read(b: &[u8], at: usize) -> Self;
+    /// The value as f64 (exact).
+    fn widen(self) -> f64;
+}
+
+impl Lane for f32 {
+    const BYTES: usize = 4;
+    const INF: Self = f32::INFINITY;
+    const NEG_INF: Self = f32::NEG_INFINITY;
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn read(b: &[u8], at: usize) -> Self {
+        f32::from_le_bytes(bytes_at(b, at))
+    }
+    #[inline(always)]
+    fn widen(self) -> f64 {
+        f64::from(self)
+    }
+}
+
+impl Lane for f64 {
+    const BYTES: usize = 8;
+    const INF: Self = f64::INFINITY;
+    const NEG_INF: Self = f64::NEG_INFINITY;
+    const ZERO: Self = 0.0;
+    #[inline(always)]
+    fn read(b: &[u8], at: usize) -> Self {
+        f64::from_le_bytes(bytes_at(b, at))
+    }
+    #[inline(always)]
+    fn widen(self) -> f64 {
+        self
+    }
+}
+
+/// The records of `block` (`stride` bytes, x, y, z adjacent at byte `off`)
+/// one at a time, with per-axis bounds and sums.
+fn strided<T: Lane>(block: &[u8], stride: usize, off: usize, out: &mut [DVec3]) -> Probe {
+    let mut lo = [T::INF; 3];
+    let mut hi = [T::NEG_INF; 3];
+    let mut sum = [T::ZERO; 3];
+    for (r, o) in block.chunks_exact(stride.max(1)).zip(out.iter_mut()) {
+        prefetch(r.as_ptr().wrapping_add(PREFETCH_AHEAD));
+        let mut f = [0f64; 3];
+        for k in 0..3 {
+            let v = T::read(r, off + k * T::BYTES);
             sum[k] += v;
             lo[k] = lower(v, lo[k]);
             hi[k] = higher(v, hi[k]);
-            f[k] = v;
+            f[k] = v.widen();
         }
-        o.copy_from_slice(&[DVec3::new(f[0], f[1], f[2]), DVec3::new(f[3], f[4], f[5])]);
+        *o = DVec3::from_array(f);
     }
-    let tail = f64_strided(rest, 24, 0, outs.into_remainder());
-    Probe::from_lanes(&lo, &hi, &sum).merge(&tail)
+    Probe::from_lanes(&lo.map(T::widen), &hi.map(T::widen), &sum.map(T::widen))
+}
+
+/// Packed x, y, z records (nothing else), 48 bytes — `L` values, `L / 3`
+/// points — at a time, with per-lane bounds and sums: the portable
+/// counterpart of the SSE2/AVX kernels (tested against them on x86_64).
+fn packed<T: Lane, const L: usize>(block: &[u8], out: &mut [DVec3]) -> Probe {
+    let mut lo = [T::INF; L];
+    let mut hi = [T::NEG_INF; L];
+    let mut sum = [T::ZERO; L];
+    let groups = block.chunks_exact(48);
+    let rest = groups.remainder();
+    let mut outs = out.chunks_exact_mut(L / 3);
+    for (g, o) in groups.zip(outs.by_ref()) {
+        prefetch(g.as_ptr().wrapping_add(PREFETCH_AHEAD));
+        let mut f = [0f64; L];
+        for k in 0..L {
+            let v = T::read(g, T::BYTES * k);
+            sum[k] += v;
+            lo[k] = lower(v, lo[k]);
+            hi[k] = higher(v, hi[k]);
+            f[k] = v.widen();
+        }
+        for (p, q) in o.iter_mut().enumerate() {
+            *q = DVec3::new(f[3 * p], f[3 * p + 1], f[3 * p + 2]);
+        }
+    }
+    let tail = strided::<T>(rest, 3 * T::BYTES, 0, outs.into_remainder());
+    Probe::from_lanes(&lo.map(T::widen), &hi.map(T::widen), &sum.map(T::widen)).merge(&tail)
 }
 
 /// Converts the `stride`-byte LAS point records of `block` into world
