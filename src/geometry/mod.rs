@@ -369,6 +369,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     // whole-piece triangulation below, which also finds holes.
     let cell = params.thin_cell * eps;
     let mut whole: Vec<usize> = Vec::new();
+    let mut graphs: Vec<Option<regions::EpsGraph>> = vec![None; count];
     for (c, list) in members.iter().enumerate() {
         if list.is_empty() || outlier[c] {
             continue;
@@ -391,9 +392,10 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         // slack) of the polyline; shallower dips are followed by `hug`
         let tol = thickness + 0.25 * eps;
         let g = regions::eps_graph(&mpts, eps);
-        let fp = paper::feature_polyline(&mpts, &g, eps, tol, paper::MAX_ROUNDS);
+        let fp = paper::feature_polyline_from(&mpts, &g, h, eps, tol, paper::MAX_ROUNDS);
         let Some(fp) = fp.filter(|f| f.converged) else {
             whole.extend_from_slice(list);
+            graphs[c] = Some(g);
             continue;
         };
         let support = weight[c];
@@ -407,6 +409,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
             // no hollow: an open band, or a small filled blob — the rim
             // walks below tell which
             whole.extend_from_slice(list);
+            graphs[c] = Some(g);
         }
     }
 
@@ -464,7 +467,10 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                 }
             } else {
                 let mpts: Vec<DVec2> = members[c].iter().map(|&i| kpts[i]).collect();
-                let g = regions::eps_graph(&mpts, eps);
+                // the graph the paper's iteration built, if it ran here
+                let g = graphs[c]
+                    .take()
+                    .unwrap_or_else(|| regions::eps_graph(&mpts, eps));
                 if let Some(l) = open_band(&mpts, &g, &raw, eps, params) {
                     open_pieces.push(RawLoop { support, ..l });
                 }

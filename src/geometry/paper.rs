@@ -81,7 +81,20 @@ pub fn feature_polyline(
     tol: f64,
     max_rounds: usize,
 ) -> Option<FeaturePolyline> {
-    let mut poly = convex_hull(points);
+    feature_polyline_from(points, graph, convex_hull(points), eps, tol, max_rounds)
+}
+
+/// [`feature_polyline`] from an already computed convex hull `hull` of
+/// `points` (counter-clockwise indices, as [`convex_hull`] gives them).
+pub fn feature_polyline_from(
+    points: &[DVec2],
+    graph: &EpsGraph,
+    hull: Vec<usize>,
+    eps: f64,
+    tol: f64,
+    max_rounds: usize,
+) -> Option<FeaturePolyline> {
+    let mut poly = hull;
     if poly.len() < 3 || graph.len() != points.len() {
         return None;
     }
