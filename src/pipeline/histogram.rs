@@ -49,6 +49,16 @@ impl Histogram {
         }
     }
 
+    /// Adds the counts of `other` (a histogram over the same tiling).
+    pub fn merge(&mut self, other: &Histogram) {
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            *a += b;
+        }
+        self.outside += other.outside;
+        self.extent[0] = self.extent[0].min(other.extent[0]);
+        self.extent[1] = self.extent[1].max(other.extent[1]);
+    }
+
     /// Points counted into slices.
     pub fn total(&self) -> u64 {
         self.counts.iter().sum()

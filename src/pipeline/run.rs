@@ -789,9 +789,34 @@ impl Job {
                 Some(r) => r,
                 None => source,
             };
-            self.read_pass(src, "pass 1 count", tee.as_mut(), progress, &mut |c| {
-                h.add(&tiling, normal, c)
-            })?
+            match tee.as_mut() {
+                // the decoded points are written in order: one thread
+                Some(w) => self.read_pass(src, "pass 1 count", Some(w), progress, &mut |c| {
+                    h.add(&tiling, normal, c)
+                })?,
+                // each chunk counted on its own, merged under a lock
+                None => {
+                    let info = src.info();
+                    let bpp = match info.point_count {
+                        Some(n) if n > 0 => info.file_size as f64 / n as f64,
+                        _ => 0.0,
+                    };
+                    progress.begin_pass("pass 1 count", info.point_count, bpp);
+                    let shared = std::sync::Mutex::new(&mut h);
+                    let st = src.read_parallel(CHUNK_POINTS, self.threads, &|c: &[DVec3]| {
+                        let mut local = Histogram::new(&tiling, clamp);
+                        local.add(&tiling, normal, c);
+                        shared
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .merge(&local);
+                        progress.advance(c.len() as u64);
+                        Ok(())
+                    })?;
+                    progress.end_pass();
+                    st
+                }
+            }
         };
         if !need_stats {
             skipped = st.skipped_nonfinite;

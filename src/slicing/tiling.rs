@@ -210,7 +210,9 @@ impl Tiling {
         }
         let mut i = match self.uniform {
             Some((anchor, th, shift)) => {
-                let g = ((t - anchor) / th).floor() as i64 - shift;
+                // truncation, not `floor` (a library call without SSE4.1):
+                // the fix-up below corrects the one-off of negative values
+                let g = ((t - anchor) / th) as i64 - shift;
                 g.clamp(0, n as i64 - 1) as usize
             }
             None => e.partition_point(|&x| x <= t).saturating_sub(1).min(n - 1),
