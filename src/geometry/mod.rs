@@ -117,6 +117,15 @@ pub struct ExtractParams {
     /// Crossing test of [`slab`]: minimum local fraction on each side of the
     /// mid-plane.
     pub cross_fraction: f64,
+    /// A slab with more points is first thinned to about this many (an
+    /// even subset chosen by a hash of the coordinates, so independent of
+    /// the point order); 0 keeps every point. The default is twice
+    /// [`epsilon::MAX_POINTS`], the density ε is measured at: denser
+    /// sampling does not make ε smaller, and each centring window already
+    /// uses at most [`refine::WINDOW_CAP`] points, so the extra points only
+    /// cost time (measured on the 5M-point flange, BENCHMARKS.md).
+    #[serde(default)]
+    pub max_points: usize,
 }
 
 impl Default for ExtractParams {
@@ -143,6 +152,7 @@ impl Default for ExtractParams {
             closure_roundness: 0.2,
             face_std: 0.35,
             cross_fraction: 0.05,
+            max_points: 2 * epsilon::MAX_POINTS,
         }
     }
 }
@@ -219,6 +229,20 @@ pub fn extract_outline_slab(
             .unzip();
         (Cow::Owned(p), Cow::Owned(h))
     };
+    // a very dense slab is thinned to 4 × `max_points` for the slab tests
+    // (a face parallel to the plane can hold most of a slab's points), and
+    // what they keep to `max_points` (see there)
+    let total = pts.len();
+    let pre_cap = params.max_points.saturating_mul(PRE_FILTER_CAP);
+    let (pts, hs) = if params.max_points > 0 && total > pre_cap {
+        let keep = subsample_mask(&pts, &hs, pre_cap);
+        (
+            Cow::Owned(select(&pts, &keep)),
+            Cow::Owned(select(&hs, &keep)),
+        )
+    } else {
+        (pts, hs)
+    };
     // the slab tests work at the raw sampling scale of the whole slab
     let Some(sp) = epsilon::estimate_capped(&pts, params.knn, params.eps_factor, usize::MAX) else {
         return extract_outline(points, params);
@@ -232,19 +256,22 @@ pub fn extract_outline_slab(
         params.face_std,
         params.cross_fraction,
     );
-    let kept: Vec<DVec2> = pts
-        .iter()
-        .zip(&keep)
-        .filter(|(_, k)| **k)
-        .map(|(p, _)| *p)
-        .collect();
-    let kept_h: Vec<f64> = hs
-        .iter()
-        .zip(&keep)
-        .filter(|(_, k)| **k)
-        .map(|(h, _)| *h)
-        .collect();
+    let mut kept = select(&pts, &keep);
+    let mut kept_h = select(&hs, &keep);
+    if params.max_points > 0 && kept.len() > params.max_points {
+        let thin = subsample_mask(&kept, &kept_h, params.max_points);
+        kept = select(&kept, &thin);
+        kept_h = select(&kept_h, &thin);
+    }
+    let dropped = stats.face_points + stats.non_crossing_points;
     let mut out = extract(&kept, Some(&kept_h), params);
+    if pts.len() < total || kept.len() + dropped < pts.len() {
+        out.notes.push(format!(
+            "thinned: {} of its {total} points used (max_points {})",
+            kept.len(),
+            params.max_points
+        ));
+    }
     if stats.face_points > 0 {
         out.notes.push(format!(
             "{} points of faces parallel to the plane left out",
@@ -258,6 +285,35 @@ pub fn extract_outline_slab(
         ));
     }
     out
+}
+
+/// [`extract_outline_slab`] thins a slab to this many times
+/// [`ExtractParams::max_points`] before its slab tests.
+const PRE_FILTER_CAP: usize = 4;
+
+/// The items of `v` whose `keep` flag is set.
+fn select<T: Copy>(v: &[T], keep: &[bool]) -> Vec<T> {
+    v.iter().zip(keep).filter(|x| *x.1).map(|x| *x.0).collect()
+}
+
+/// A mask keeping about `cap` of the points, each chosen by a hash of its
+/// coordinates and height: the same points whatever their order, spread
+/// evenly whatever the scan pattern.
+fn subsample_mask(points: &[DVec2], heights: &[f64], cap: usize) -> Vec<bool> {
+    let frac = cap as f64 / points.len().max(1) as f64;
+    let limit = (frac * u64::MAX as f64) as u64;
+    points
+        .iter()
+        .zip(heights)
+        .map(|(p, h)| {
+            let mut z = p.x.to_bits() ^ p.y.to_bits().rotate_left(21) ^ h.to_bits().rotate_left(42);
+            // splitmix64 finaliser
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+            z ^= z >> 31;
+            z < limit
+        })
+        .collect()
 }
 
 /// Finds every boundary loop of one slice's projected points.

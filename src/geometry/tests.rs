@@ -185,3 +185,64 @@ fn plate_with_holes_area_like() {
     let d = max_dist_to_polygon(&o.loops[0].feature_points, &outer);
     assert!(d < 0.4 && d < 0.25 * o.epsilon, "{d} (ε {})", o.epsilon);
 }
+
+#[test]
+fn subsample_mask_is_order_independent_and_near_the_cap() {
+    let mut rng = Rng::new(11);
+    let pts: Vec<DVec2> = (0..20_000)
+        .map(|_| DVec2::new(rng.uniform(), rng.uniform()))
+        .collect();
+    let hs: Vec<f64> = (0..pts.len()).map(|_| rng.uniform() - 0.5).collect();
+    let keep = super::subsample_mask(&pts, &hs, 5_000);
+    let n = keep.iter().filter(|&&k| k).count();
+    assert!((4_700..5_300).contains(&n), "{n}");
+    // reversed order: the same points kept
+    let rp: Vec<DVec2> = pts.iter().rev().copied().collect();
+    let rh: Vec<f64> = hs.iter().rev().copied().collect();
+    let rkeep = super::subsample_mask(&rp, &rh, 5_000);
+    let rev: Vec<bool> = rkeep.into_iter().rev().collect();
+    assert_eq!(keep, rev);
+}
+
+#[test]
+fn a_slab_denser_than_max_points_is_thinned_and_keeps_its_loops() {
+    // a plate section with four holes, 8× denser than in
+    // `plate_with_holes_curve_like`, heights spread across the slab
+    let mut rng = Rng::new(12);
+    let outer = vec![
+        DVec2::new(0.0, 0.0),
+        DVec2::new(100.0, 0.0),
+        DVec2::new(100.0, 80.0),
+        DVec2::new(0.0, 80.0),
+    ];
+    let mut pts = sample_polygon(&outer, 100.0, 0.05, &mut rng);
+    for c in [DVec2::new(20.0, 20.0), DVec2::new(80.0, 60.0)] {
+        pts.extend(sample_polygon(&circle(c, 6.0, 200), 100.0, 0.05, &mut rng));
+    }
+    let hs: Vec<f64> = (0..pts.len()).map(|_| rng.uniform() - 0.5).collect();
+    let params = ExtractParams {
+        max_points: 10_000,
+        ..ExtractParams::default()
+    };
+    let o = extract_outline_slab(&pts, &hs, &params);
+    assert!(
+        o.notes.iter().any(|n| n.starts_with("thinned")),
+        "{:?}",
+        o.notes
+    );
+    assert_eq!(o.loops.len(), 3, "{:?}", o.notes);
+    assert_eq!(o.loops.iter().filter(|l| l.hole).count(), 2);
+    let all = extract_outline_slab(
+        &pts,
+        &hs,
+        &ExtractParams {
+            max_points: 0,
+            ..ExtractParams::default()
+        },
+    );
+    assert!(!all.notes.iter().any(|n| n.starts_with("thinned")));
+    assert_eq!(all.loops.len(), 3);
+    // the thinned outline stays on the walls
+    let d = max_dist_to_polygon(&o.loops[0].feature_points, &outer);
+    assert!(d < 0.3, "{d}");
+}

@@ -97,6 +97,9 @@ pub struct RunArgs {
     /// DXF: also write each loop's feature points as a 3D polyline (layer FEATURES).
     #[arg(long)]
     pub feature_polylines: bool,
+    /// Thin each slice to about this many points before extracting (an even, order-independent subset); 0 keeps all.
+    #[arg(long, default_value_t = 2 * crate::geometry::epsilon::MAX_POINTS)]
+    pub max_slice_points: usize,
     /// Progress display.
     #[arg(long, value_enum, default_value = "auto")]
     pub progress: ProgressMode,
@@ -110,7 +113,10 @@ pub fn main(args: &RunArgs) -> Result<Outcome> {
     super::memory::configure_allocator();
     let progress = Progress::new(args.progress, args.quiet);
     let job = Job::from_args(args);
-    let report = job.run(&GeometryProcessor::default(), &progress)?;
+    let processor = GeometryProcessor {
+        params: job.extract.clone(),
+    };
+    let report = job.run(&processor, &progress)?;
     Ok(report.outcome())
 }
 
@@ -259,7 +265,10 @@ impl Job {
                 units: a.units.clone(),
                 feature_polylines: a.feature_polylines,
             },
-            extract: ExtractParams::default(),
+            extract: ExtractParams {
+                max_points: a.max_slice_points,
+                ..ExtractParams::default()
+            },
             checkpoint_every,
             worker_bytes_per_point: WORKER_BYTES_PER_POINT,
         }
