@@ -97,7 +97,7 @@ fn append_bridge(l: &mut RawLoop, br: Bridge, span: f64) {
 /// bridged first — cost = distance × (1 + 2 × how far the bridge turns
 /// off each wall, summed over both ends as `1 − cos`), so a wall is continued rather than joined to its
 /// neighbour across the material — each end at most once (a piece's own two ends
-/// may close it), until no pair is left. A chain that comes back to its
+/// may close it, when the closed piece passes [`close_open`]'s test), until no pair is left. A chain that comes back to its
 /// start is a closed loop with every bridge flagged in `gaps`; a chain that
 /// does not is closed by [`close_open`] when plausible, else stays open.
 pub fn chain_open(
@@ -144,7 +144,11 @@ pub fn chain_open(
             // a bridge is never longer than three times the shorter piece
             // it joins: stray fragments cannot string themselves across a
             // slice
-            if d <= max_gap && d <= 3.0 * length[a / 2].min(length[b / 2]) {
+            // a piece's own two ends close it only where `close_open`
+            // would: a short, nearly straight fragment is not a sliver loop
+            let implausible_self = a / 2 == b / 2
+                && !(d <= length[a / 2] && roundness(&pieces[a / 2].points) >= closure_roundness);
+            if !implausible_self && d <= max_gap && d <= 3.0 * length[a / 2].min(length[b / 2]) {
                 // a bridge that carries both walls on costs its length; one
                 // that turns off them (across a wall to its neighbour)
                 // costs up to 9 times as much
@@ -557,5 +561,22 @@ mod tests {
         assert_eq!(out.len(), 1, "{out:?}");
         assert!(out[0].closed);
         assert_eq!(out[0].gaps.len(), 2);
+    }
+
+    #[test]
+    fn a_short_straightish_fragment_never_closes_on_itself() {
+        // scanner torus slice: a ring r = 13 seen from −120° to 74°, and a
+        // 19° fragment at 148°..167°, each sub-gap over three times its
+        // length, so it is not chained in; closing it on itself would make
+        // a sliver loop of its own
+        let pieces = vec![
+            arc_piece(13.0, -120.0, 74.0, 60),
+            arc_piece(13.0, 148.0, 167.0, 8),
+        ];
+        let out = chain_open(pieces, 25.7, 0.2, 1.3);
+        let closed: Vec<&RawLoop> = out.iter().filter(|l| l.closed).collect();
+        assert_eq!(closed.len(), 1, "{out:?}");
+        assert!(closed[0].points.len() > 60);
+        assert!(out.iter().any(|l| !l.closed && l.points.len() <= 9));
     }
 }
