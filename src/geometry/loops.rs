@@ -91,6 +91,45 @@ fn append_bridge(l: &mut RawLoop, br: Bridge, span: f64) {
     l.corners.extend(br.corners);
 }
 
+/// Length of a piece's polyline.
+fn piece_length(p: &RawLoop) -> f64 {
+    p.points.windows(2).map(|w| w[0].distance(w[1])).sum()
+}
+
+/// Drops the open pieces shorter than `min_len` (remnants of a cap face, a
+/// few stray scan-line hits: no wall), except a fragment at least `eps`
+/// long with an end within three times its length (and `max_gap`) of an
+/// end of a piece at least `min_len` long — the last stretch of a wall up
+/// to a tip, cut off by a sparse patch, which [`chain_open`] can bridge
+/// back. A rescued fragment keeps no support (`support = 0`), so that a
+/// chain made of rescued fragments alone shows as such.
+pub fn drop_fragments(pieces: Vec<RawLoop>, min_len: f64, max_gap: f64, eps: f64) -> Vec<RawLoop> {
+    let ends = |p: &RawLoop| match (p.points.first(), p.points.last()) {
+        (Some(&a), Some(&b)) => vec![a, b],
+        _ => Vec::new(),
+    };
+    let long_ends: Vec<DVec2> = pieces
+        .iter()
+        .filter(|p| piece_length(p) >= min_len)
+        .flat_map(ends)
+        .collect();
+    pieces
+        .into_iter()
+        .filter_map(|p| {
+            let len = piece_length(&p);
+            if len >= min_len {
+                return Some(p);
+            }
+            let reach = (3.0 * len).min(max_gap);
+            let continues = len >= eps
+                && ends(&p)
+                    .iter()
+                    .any(|e| long_ends.iter().any(|q| q.distance(*e) <= reach));
+            continues.then_some(RawLoop { support: 0, ..p })
+        })
+        .collect()
+}
+
 /// Joins open pieces (walls broken by occlusion gaps or sparse scan lines)
 /// into loops: of the pairs of free piece ends not farther apart than
 /// `max_gap` nor than three times the shorter of the two pieces, the cheapest is
@@ -578,5 +617,35 @@ mod tests {
         assert_eq!(closed.len(), 1, "{out:?}");
         assert!(closed[0].points.len() > 60);
         assert!(out.iter().any(|l| !l.closed && l.points.len() <= 9));
+    }
+
+    #[test]
+    fn a_fragment_continuing_a_wall_is_kept_a_stray_one_dropped() {
+        // a wall along y = 0 from x = 0 to 40, a 4-long fragment beyond a
+        // 6-wide gap (x = 46..50), and a stray 4-long fragment far away
+        let line = |x0: f64, x1: f64, y: f64, n: usize| RawLoop {
+            points: (0..=n)
+                .map(|k| DVec2::new(x0 + (x1 - x0) * k as f64 / n as f64, y))
+                .collect(),
+            corners: vec![false; n + 1],
+            closed: false,
+            gaps: vec![],
+            support: 50,
+        };
+        let pieces = vec![
+            line(0.0, 40.0, 0.0, 40),
+            line(46.0, 50.0, 0.0, 4),
+            line(0.0, 4.0, 30.0, 4),
+        ];
+        let kept = drop_fragments(pieces, 10.0, 50.0, 1.0);
+        assert_eq!(kept.len(), 2, "{kept:?}");
+        assert_eq!(kept[0].support, 50);
+        assert_eq!(kept[1].support, 0);
+        assert!(kept[1].points[0].x >= 46.0);
+        // the rescued fragment joins the wall: one piece, support of the wall
+        let chained = chain_open(kept, 50.0, 0.2, 1.0);
+        assert_eq!(chained.len(), 1, "{chained:?}");
+        assert_eq!(chained[0].support, 50);
+        assert_eq!(chained[0].gaps.len(), 1);
     }
 }

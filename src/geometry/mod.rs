@@ -545,18 +545,25 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
             }
         }
     }
-    // fragments shorter than `min_piece` ε (remnants of a cap face, a few
-    // stray scan-line hits) carry no wall
-    open_pieces.retain(|p| {
-        let len: f64 = p.points.windows(2).map(|w| w[0].distance(w[1])).sum();
-        len >= params.min_piece * eps
-    });
-    raw_loops.extend(loops::chain_open(
+    // fragments (remnants of a cap face, stray scan-line hits) carry no
+    // wall, unless they continue a longer piece across a gap
+    let open_pieces = loops::drop_fragments(
         open_pieces,
+        params.min_piece * eps,
         params.max_gap * eps,
-        params.closure_roundness,
         eps,
-    ));
+    );
+    raw_loops.extend(
+        loops::chain_open(
+            open_pieces,
+            params.max_gap * eps,
+            params.closure_roundness,
+            eps,
+        )
+        .into_iter()
+        // a chain of rescued fragments alone continues no wall
+        .filter(|l| l.support > 0),
+    );
     out.loops = loops::assemble(raw_loops);
     out
 }
