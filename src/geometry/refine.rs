@@ -366,16 +366,26 @@ fn exp_neg(x: f64) -> f64 {
     let n = t.to_bits() & 0x7ff; // 0 ..= 1010
     let nf = t - MAGIC;
     let r = (nf * LN2_HI - x) + nf * LN2_LO;
-    let p = 1.0
-        + r * (1.0
-            + r * (1.0 / 2.0
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0
-                            + r * (1.0 / 720.0
-                                + r * (1.0 / 5040.0
-                                    + r * (1.0 / 40320.0
-                                        + r * (1.0 / 362_880.0 + r * (1.0 / 3_628_800.0))))))))));
+    // Taylor polynomial of e^r to degree 10, by Horner's rule from the
+    // highest coefficient (1/10!) down (a loop, not nested parentheses,
+    // which rustfmt takes minutes over)
+    const C: [f64; 11] = [
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40320.0,
+        1.0 / 5040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        1.0 / 2.0,
+        1.0,
+        1.0,
+    ];
+    let mut p = C[0];
+    for &c in &C[1..] {
+        p = c + r * p;
+    }
     p * f64::from_bits((1023 - n) << 52)
 }
 
