@@ -164,7 +164,8 @@ pub fn fill_gap(before: &[DVec2], after: &[DVec2], shared: bool, eps: f64) -> Br
     straight
 }
 
-fn length(p: &[DVec2]) -> f64 {
+/// Length of the polyline `p`.
+pub(crate) fn length(p: &[DVec2]) -> f64 {
     p.windows(2).map(|w| w[0].distance(w[1])).sum()
 }
 

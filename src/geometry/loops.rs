@@ -26,7 +26,7 @@ use glam::DVec2;
 
 #[cfg(test)]
 use super::bridge::GapFill;
-use super::bridge::{fill_gap, Bridge};
+use super::bridge::{fill_gap, length, Bridge};
 use super::hull::{contains, signed_area};
 use super::spline::{interpolate_closed, BSpline2, Parametrization};
 use super::{GapSpan, Loop2};
@@ -64,13 +64,20 @@ pub fn close_open(mut l: RawLoop, closure_roundness: f64, eps: f64) -> RawLoop {
         return l;
     }
     let span = l.points[n - 1].distance(l.points[0]);
-    let arc: f64 = l.points.windows(2).map(|w| w[0].distance(w[1])).sum();
-    if span <= arc && roundness(&l.points) >= closure_roundness {
+    if closes_plausibly(&l.points, span, closure_roundness) {
         let br = fill_gap(&l.points, &l.points, true, eps);
         l.closed = true;
         append_bridge(&mut l, br, span);
     }
     l
+}
+
+/// The closure test of [`close_open`]: the open polyline `points`, closed
+/// by a span of length `span`, is plausible as a loop when the span is no
+/// longer than the polyline and the closed shape's roundness is at least
+/// `closure_roundness`.
+fn closes_plausibly(points: &[DVec2], span: f64, closure_roundness: f64) -> bool {
+    span <= length(points) && roundness(points) >= closure_roundness
 }
 
 /// Appends `br`'s points after `l`'s last point and records the gap from
@@ -91,18 +98,13 @@ fn append_bridge(l: &mut RawLoop, br: Bridge, span: f64) {
     l.corners.extend(br.corners);
 }
 
-/// Length of a piece's polyline.
-fn piece_length(p: &RawLoop) -> f64 {
-    p.points.windows(2).map(|w| w[0].distance(w[1])).sum()
-}
-
 /// Drops the open pieces shorter than `min_len` (remnants of a cap face, a
 /// few stray scan-line hits: no wall), except a fragment at least `eps`
 /// long with an end within three times its length (and `max_gap`) of an
 /// end of a piece at least `min_len` long — the last stretch of a wall up
 /// to a tip, cut off by a sparse patch, which [`chain_open`] can bridge
-/// back. A rescued fragment keeps no support (`support = 0`), so that a
-/// chain made of rescued fragments alone shows as such.
+/// back. A rescued fragment keeps no support (`support = 0`), so that
+/// [`chain_open`] drops a chain made of rescued fragments alone.
 pub fn drop_fragments(pieces: Vec<RawLoop>, min_len: f64, max_gap: f64, eps: f64) -> Vec<RawLoop> {
     let ends = |p: &RawLoop| match (p.points.first(), p.points.last()) {
         (Some(&a), Some(&b)) => vec![a, b],
@@ -110,13 +112,13 @@ pub fn drop_fragments(pieces: Vec<RawLoop>, min_len: f64, max_gap: f64, eps: f64
     };
     let long_ends: Vec<DVec2> = pieces
         .iter()
-        .filter(|p| piece_length(p) >= min_len)
+        .filter(|p| length(&p.points) >= min_len)
         .flat_map(ends)
         .collect();
     pieces
         .into_iter()
         .filter_map(|p| {
-            let len = piece_length(&p);
+            let len = length(&p.points);
             if len >= min_len {
                 return Some(p);
             }
@@ -138,7 +140,9 @@ pub fn drop_fragments(pieces: Vec<RawLoop>, min_len: f64, max_gap: f64, eps: f64
 /// neighbour across the material — each end at most once (a piece's own two ends
 /// may close it, when the closed piece passes [`close_open`]'s test), until no pair is left. A chain that comes back to its
 /// start is a closed loop with every bridge flagged in `gaps`; a chain that
-/// does not is closed by [`close_open`] when plausible, else stays open.
+/// does not is closed by [`close_open`] when plausible, else stays open. A
+/// chain with no support (rescued fragments alone, see [`drop_fragments`])
+/// is dropped.
 pub fn chain_open(
     pieces: Vec<RawLoop>,
     max_gap: f64,
@@ -158,10 +162,7 @@ pub fn chain_open(
             p[p.len() - 1]
         }
     };
-    let length: Vec<f64> = pieces
-        .iter()
-        .map(|p| p.points.windows(2).map(|w| w[0].distance(w[1])).sum())
-        .collect();
+    let lens: Vec<f64> = pieces.iter().map(|p| length(&p.points)).collect();
     // outward direction at each end, from a point about 2ε inside the piece
     let out_dir = |e: usize| {
         let p = &pieces[e / 2].points;
@@ -185,9 +186,9 @@ pub fn chain_open(
             // slice
             // a piece's own two ends close it only where `close_open`
             // would: a short, nearly straight fragment is not a sliver loop
-            let implausible_self = a / 2 == b / 2
-                && !(d <= length[a / 2] && roundness(&pieces[a / 2].points) >= closure_roundness);
-            if !implausible_self && d <= max_gap && d <= 3.0 * length[a / 2].min(length[b / 2]) {
+            let implausible_self =
+                a / 2 == b / 2 && !closes_plausibly(&pieces[a / 2].points, d, closure_roundness);
+            if !implausible_self && d <= max_gap && d <= 3.0 * lens[a / 2].min(lens[b / 2]) {
                 // a bridge that carries both walls on costs its length; one
                 // that turns off them (across a wall to its neighbour)
                 // costs up to 9 times as much
@@ -269,7 +270,9 @@ pub fn chain_open(
             entry = next;
         }
         acc.closed = closed;
-        if acc.points.len() >= 3 {
+        // a chain of rescued fragments alone (no support, see
+        // `drop_fragments`) continues no wall
+        if acc.points.len() >= 3 && acc.support > 0 {
             out.push(if closed {
                 acc
             } else {

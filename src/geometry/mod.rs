@@ -215,20 +215,7 @@ pub fn extract_outline_slab(
     params: &ExtractParams,
 ) -> SliceOutline {
     let n = points.len().min(heights.len());
-    let (points_n, heights_n) = (&points[..n], &heights[..n]);
-    let finite = |(p, h): (&DVec2, &f64)| p.is_finite() && h.is_finite();
-    // the input itself unless some point must go (no copy of a large slab)
-    let (pts, hs): (Cow<[DVec2]>, Cow<[f64]>) = if points_n.iter().zip(heights_n).all(finite) {
-        (Cow::Borrowed(points_n), Cow::Borrowed(heights_n))
-    } else {
-        let (p, h): (Vec<DVec2>, Vec<f64>) = points_n
-            .iter()
-            .zip(heights_n)
-            .filter(|&x| finite(x))
-            .map(|(p, h)| (*p, *h))
-            .unzip();
-        (Cow::Owned(p), Cow::Owned(h))
-    };
+    let (pts, hs) = finite_pairs(&points[..n], &heights[..n]);
     // a very dense slab is thinned to 4 × `max_points` for the slab tests
     // (a face parallel to the plane can hold most of a slab's points), and
     // what they keep to `max_points` (see there)
@@ -287,6 +274,22 @@ pub fn extract_outline_slab(
     out
 }
 
+/// The points and heights (paired by index) whose point and height are both
+/// finite: the input itself when all are (no copy of a large slab).
+fn finite_pairs<'a>(points: &'a [DVec2], heights: &'a [f64]) -> (Cow<'a, [DVec2]>, Cow<'a, [f64]>) {
+    let finite = |(p, h): (&DVec2, &f64)| p.is_finite() && h.is_finite();
+    if points.iter().zip(heights).all(finite) {
+        return (Cow::Borrowed(points), Cow::Borrowed(heights));
+    }
+    let (p, h): (Vec<DVec2>, Vec<f64>) = points
+        .iter()
+        .zip(heights)
+        .filter(|&x| finite(x))
+        .map(|(p, h)| (*p, *h))
+        .unzip();
+    (Cow::Owned(p), Cow::Owned(h))
+}
+
 /// [`extract_outline_slab`] thins a slab to this many times
 /// [`ExtractParams::max_points`] before its slab tests.
 const PRE_FILTER_CAP: usize = 4;
@@ -328,21 +331,8 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     // the input itself unless some point must go
     let (pts, heights): (Cow<[DVec2]>, Option<Cow<[f64]>>) = match heights {
         Some(h) if h.len() == points.len() => {
-            if points
-                .iter()
-                .zip(h)
-                .all(|(p, h)| p.is_finite() && h.is_finite())
-            {
-                (Cow::Borrowed(points), Some(Cow::Borrowed(h)))
-            } else {
-                let (p, h): (Vec<DVec2>, Vec<f64>) = points
-                    .iter()
-                    .zip(h)
-                    .filter(|(p, h)| p.is_finite() && h.is_finite())
-                    .map(|(p, h)| (*p, *h))
-                    .unzip();
-                (Cow::Owned(p), Some(Cow::Owned(h)))
-            }
+            let (p, h) = finite_pairs(points, h);
+            (p, Some(h))
         }
         _ if points.iter().all(|p| p.is_finite()) => (Cow::Borrowed(points), None),
         _ => (
@@ -553,17 +543,12 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         params.max_gap * eps,
         eps,
     );
-    raw_loops.extend(
-        loops::chain_open(
-            open_pieces,
-            params.max_gap * eps,
-            params.closure_roundness,
-            eps,
-        )
-        .into_iter()
-        // a chain of rescued fragments alone continues no wall
-        .filter(|l| l.support > 0),
-    );
+    raw_loops.extend(loops::chain_open(
+        open_pieces,
+        params.max_gap * eps,
+        params.closure_roundness,
+        eps,
+    ));
     out.loops = loops::assemble(raw_loops);
     out
 }

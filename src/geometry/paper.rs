@@ -109,11 +109,7 @@ pub fn feature_polyline_from(
     for _ in 0..max_rounds.max(1) {
         result.rounds += 1;
         let m = poly.len();
-        let labels = regions::partition_by_hull_edges(graph, &poly);
-        let concave: Vec<bool> = regions::region_distances(points, &poly, &labels)
-            .iter()
-            .map(|d| d.count > 0 && d.max > tol)
-            .collect();
+        let (labels, concave) = partition(points, graph, &poly, tol);
         result.concave_regions = concave.iter().filter(|c| **c).count();
         let carve: Vec<bool> = (0..m)
             .map(|i| concave[i] && points[poly[i]].distance(points[poly[(i + 1) % m]]) > eps)
@@ -147,15 +143,31 @@ pub fn feature_polyline_from(
     }
     if result.labels.len() != points.len() {
         // the rounds ran out right after a carving round
-        result.labels = regions::partition_by_hull_edges(graph, &poly);
-        result.concave_regions = regions::region_distances(points, &poly, &result.labels)
-            .iter()
-            .filter(|d| d.count > 0 && d.max > tol)
-            .count();
+        let (labels, concave) = partition(points, graph, &poly, tol);
+        result.labels = labels;
+        result.concave_regions = concave.iter().filter(|c| **c).count();
     }
     result.converged = result.concave_regions == 0;
     result.vertices = poly;
     Some(result)
+}
+
+/// One partition round: the region of every point (as
+/// [`regions::partition_by_hull_edges`] gives it) for the closed polyline
+/// `poly`, and per edge whether its region is concave (a point farther than
+/// `tol` from the edge).
+fn partition(
+    points: &[DVec2],
+    graph: &EpsGraph,
+    poly: &[usize],
+    tol: f64,
+) -> (Vec<u32>, Vec<bool>) {
+    let labels = regions::partition_by_hull_edges(graph, poly);
+    let concave = regions::region_distances(points, poly, &labels)
+        .iter()
+        .map(|d| d.count > 0 && d.max > tol)
+        .collect();
+    (labels, concave)
 }
 
 /// The contact points, in order from `a` to `b` (both left out), of the

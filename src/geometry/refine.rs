@@ -957,21 +957,9 @@ fn select(pts: &[DVec2], flags: &[bool], keep: impl Fn(usize) -> bool) -> (Vec<D
 /// True when every point of the run `a..=b` (indices mod `pts.len()`),
 /// its two ends included, lies within `tol` of the run's least-squares line.
 fn within_fitted_line(pts: &[DVec2], a: usize, b: usize, tol: f64) -> bool {
-    let n = pts.len();
-    let run = || (a..=b).map(|j| pts[j % n]);
-    let m = (b - a + 1) as f64;
-    let c = run().fold(DVec2::ZERO, |s, p| s + p) / m;
-    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-    for p in run() {
-        let d = p - c;
-        sxx += d.x * d.x;
-        sxy += d.x * d.y;
-        syy += d.y * d.y;
-    }
-    // principal direction of the 2x2 covariance
-    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-    let dir = DVec2::from_angle(angle);
-    run().all(|p| dir.perp_dot(p - c).abs() <= tol)
+    let run: Vec<DVec2> = (a..=b).map(|j| pts[j % pts.len()]).collect();
+    // `None`: the run is one point repeated, which any line through it fits
+    fit_line(&run).is_none_or(|(c, dir)| run.iter().all(|&p| dir.perp_dot(p - c).abs() <= tol))
 }
 
 /// Collapses every run between two consecutive corners that is straight

@@ -108,6 +108,17 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
+/// Starts a pass over `src` on `progress` (bytes per point from the file
+/// size and the header's count, for the bytes shown).
+fn begin_pass(src: &dyn PointSource, name: &str, progress: &Progress) {
+    let info = src.info();
+    let bpp = match info.point_count {
+        Some(n) if n > 0 => info.file_size as f64 / n as f64,
+        _ => 0.0,
+    };
+    progress.begin_pass(name, info.point_count, bpp);
+}
+
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
     super::memory::configure_allocator();
@@ -641,18 +652,31 @@ impl Job {
         progress: &Progress,
         f: &mut dyn FnMut(&[DVec3]),
     ) -> Result<crate::source::ReadStats> {
-        let info = src.info();
-        let bpp = match info.point_count {
-            Some(n) if n > 0 => info.file_size as f64 / n as f64,
-            _ => 0.0,
-        };
-        progress.begin_pass(name, info.point_count, bpp);
+        begin_pass(src, name, progress);
         let mut tee = tee;
         let st = src.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
             if let Some(w) = tee.as_deref_mut() {
                 w.write(c)?;
             }
             f(c);
+            progress.advance(c.len() as u64);
+            Ok(())
+        })?;
+        progress.end_pass();
+        Ok(st)
+    }
+
+    /// [`Job::read_pass`] on all threads, chunks in any order (no tee).
+    fn read_pass_parallel(
+        &self,
+        src: &dyn PointSource,
+        name: &str,
+        progress: &Progress,
+        f: &crate::source::ParChunkSink<'_>,
+    ) -> Result<crate::source::ReadStats> {
+        begin_pass(src, name, progress);
+        let st = src.read_parallel(CHUNK_POINTS, self.threads, &|c: &[DVec3]| {
+            f(c)?;
             progress.advance(c.len() as u64);
             Ok(())
         })?;
@@ -805,25 +829,16 @@ impl Job {
                 })?,
                 // each chunk counted on its own, merged under a lock
                 None => {
-                    let info = src.info();
-                    let bpp = match info.point_count {
-                        Some(n) if n > 0 => info.file_size as f64 / n as f64,
-                        _ => 0.0,
-                    };
-                    progress.begin_pass("pass 1 count", info.point_count, bpp);
                     let shared = std::sync::Mutex::new(&mut h);
-                    let st = src.read_parallel(CHUNK_POINTS, self.threads, &|c: &[DVec3]| {
+                    self.read_pass_parallel(src, "pass 1 count", progress, &|c: &[DVec3]| {
                         let mut local = Histogram::new(&tiling, clamp);
                         local.add(&tiling, normal, c);
                         shared
                             .lock()
                             .unwrap_or_else(|e| e.into_inner())
                             .merge(&local);
-                        progress.advance(c.len() as u64);
                         Ok(())
-                    })?;
-                    progress.end_pass();
-                    st
+                    })?
                 }
             }
         };

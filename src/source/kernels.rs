@@ -339,35 +339,26 @@ trait Lane: Copy + PartialOrd + core::ops::AddAssign {
     fn widen(self) -> f64;
 }
 
-impl Lane for f32 {
-    const BYTES: usize = 4;
-    const INF: Self = f32::INFINITY;
-    const NEG_INF: Self = f32::NEG_INFINITY;
-    const ZERO: Self = 0.0;
-    #[inline(always)]
-    fn read(b: &[u8], at: usize) -> Self {
-        f32::from_le_bytes(bytes_at(b, at))
-    }
-    #[inline(always)]
-    fn widen(self) -> f64 {
-        f64::from(self)
-    }
+/// [`Lane`] for the float types, which differ only in their name.
+macro_rules! impl_lane {
+    ($($t:ty),*) => {$(
+        impl Lane for $t {
+            const BYTES: usize = core::mem::size_of::<$t>();
+            const INF: Self = <$t>::INFINITY;
+            const NEG_INF: Self = <$t>::NEG_INFINITY;
+            const ZERO: Self = 0.0;
+            #[inline(always)]
+            fn read(b: &[u8], at: usize) -> Self {
+                <$t>::from_le_bytes(bytes_at(b, at))
+            }
+            #[inline(always)]
+            fn widen(self) -> f64 {
+                f64::from(self)
+            }
+        }
+    )*};
 }
-
-impl Lane for f64 {
-    const BYTES: usize = 8;
-    const INF: Self = f64::INFINITY;
-    const NEG_INF: Self = f64::NEG_INFINITY;
-    const ZERO: Self = 0.0;
-    #[inline(always)]
-    fn read(b: &[u8], at: usize) -> Self {
-        f64::from_le_bytes(bytes_at(b, at))
-    }
-    #[inline(always)]
-    fn widen(self) -> f64 {
-        self
-    }
-}
+impl_lane!(f32, f64);
 
 /// The records of `block` (`stride` bytes, x, y, z adjacent at byte `off`)
 /// one at a time, with per-axis bounds and sums.
