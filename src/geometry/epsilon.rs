@@ -19,7 +19,7 @@
 
 use glam::DVec2;
 
-use super::grid::Grid;
+use super::grid::SortedGrid;
 
 /// Points sampled for the spacing statistics.
 pub const SAMPLE: usize = 2048;
@@ -79,10 +79,10 @@ pub fn estimate_capped(points: &[DVec2], k: usize, factor: f64, cap: usize) -> O
     let mut d: Vec<f64> = if n >= LOCAL_MIN_POINTS {
         kth_nearest_local(points, &queries, cell, k)
     } else {
-        let grid = Grid::new(points, cell);
+        let grid = SortedGrid::new(points, cell);
         queries
             .iter()
-            .filter_map(|&i| grid.kth_nearest(points, points[i], i, k))
+            .filter_map(|&i| grid.kth_nearest(points[i], i, k))
             .collect()
     };
     if d.is_empty() {
@@ -108,9 +108,9 @@ const LOCAL_MIN_POINTS: usize = 1 << 18;
 const LOCAL_REACH: usize = 2;
 
 /// The k-th-neighbour distance of each of `queries` (indices into
-/// `points`; `None`s left out), exactly as a [`Grid`] over all points
+/// `points`; `None`s left out), exactly as a [`Grid`](super::grid::Grid) over all points
 /// gives it, from the points in the cells (of size `cell`, capped as
-/// [`Grid::new`] caps them) within [`LOCAL_REACH`] cells of a query's cell:
+/// [`Grid::new`](super::grid::Grid::new) caps them) within [`LOCAL_REACH`] cells of a query's cell:
 /// every point within `LOCAL_REACH · cell` of the query is among them, so
 /// a distance found below `(LOCAL_REACH − ½) · cell` is the true one. A
 /// query whose neighbours lie farther away is answered from a grid over all
@@ -154,17 +154,17 @@ fn kth_nearest_local(points: &[DVec2], queries: &[usize], cell: f64, k: usize) -
         }
     }
     drop(mark);
-    let grid = Grid::new(&near, cell);
+    let grid = SortedGrid::new(&near, cell);
     let safe = (LOCAL_REACH as f64 - 0.5) * cell;
-    let mut full: Option<Grid> = None;
+    let mut full: Option<SortedGrid> = None;
     queries
         .iter()
         .zip(&at)
-        .filter_map(|(&i, &j)| match grid.kth_nearest(&near, near[j], j, k) {
+        .filter_map(|(&i, &j)| match grid.kth_nearest(near[j], j, k) {
             Some(d) if d <= safe => Some(d),
             _ => full
-                .get_or_insert_with(|| Grid::new(points, cell))
-                .kth_nearest(points, points[i], i, k),
+                .get_or_insert_with(|| SortedGrid::new(points, cell))
+                .kth_nearest(points[i], i, k),
         })
         .collect()
 }
@@ -233,7 +233,7 @@ mod tests {
         let queries: Vec<usize> = (0..pts.len()).step_by(7).collect();
         let (lo, hi) = super::super::grid::bounds(&pts);
         let cell = (2.0 * (hi.x - lo.x) * (hi.y - lo.y) / pts.len() as f64).sqrt();
-        let grid = Grid::new(&pts, cell);
+        let grid = super::super::grid::Grid::new(&pts, cell);
         let want: Vec<f64> = queries
             .iter()
             .filter_map(|&i| grid.kth_nearest(&pts, pts[i], i, 6))

@@ -178,6 +178,85 @@ impl Grid {
     }
 }
 
+/// A [`Grid`] with its points copied in cell order, for k-nearest queries
+/// that read each row of candidate cells as one contiguous run (the grid
+/// alone reaches the points through its index order: a cache miss per
+/// candidate in a large slice).
+#[derive(Debug, Clone)]
+pub struct SortedGrid {
+    grid: Grid,
+    /// `points[grid.order[j]]` at `j`.
+    sorted: Vec<DVec2>,
+}
+
+impl SortedGrid {
+    /// The grid of [`Grid::new`] over `points`, plus the sorted copy.
+    pub fn new(points: &[DVec2], cell: f64) -> SortedGrid {
+        let grid = Grid::new(points, cell);
+        let sorted = grid.order.iter().map(|&i| points[i as usize]).collect();
+        SortedGrid { grid, sorted }
+    }
+
+    /// [`Grid::kth_nearest`] (the same cells, the same result) for the
+    /// point at index `skip` of the input, at `q`.
+    pub fn kth_nearest(&self, q: DVec2, skip: usize, k: usize) -> Option<f64> {
+        let g = &self.grid;
+        if k == 0 || self.sorted.len() <= k {
+            return None;
+        }
+        let (qx, qy) = g.cell_xy(q);
+        let mut best: Vec<f64> = Vec::with_capacity(k + 1);
+        let scan = |range: std::ops::Range<usize>, best: &mut Vec<f64>| {
+            let pts = &self.sorted[range.clone()];
+            let idx = &g.order[range][..pts.len()];
+            for (p, &i) in pts.iter().zip(idx) {
+                let d2 = p.distance_squared(q);
+                if (best.len() < k || d2 < best[k - 1]) && i as usize != skip {
+                    let pos = best.partition_point(|&b| b <= d2);
+                    best.insert(pos, d2);
+                    best.truncate(k);
+                }
+            }
+        };
+        let cell_range = |cx: usize, cy: usize| {
+            let c = cy * g.nx + cx;
+            g.start[c] as usize..g.start[c + 1] as usize
+        };
+        let (nx, ny) = (g.nx as isize, g.ny as isize);
+        for ring in 0..=g.nx.max(g.ny) as isize {
+            let (rx0, rx1) = (qx as isize - ring, qx as isize + ring);
+            let (ry0, ry1) = (qy as isize - ring, qy as isize + ring);
+            for cy in ry0.max(0)..=ry1.min(ny - 1) {
+                if cy == ry0 || cy == ry1 {
+                    // an edge row of the ring: its cells are one run
+                    let (x0, x1) = (rx0.max(0), rx1.min(nx - 1));
+                    if x0 <= x1 {
+                        let row = cy as usize * g.nx;
+                        let run = g.start[row + x0 as usize] as usize
+                            ..g.start[row + x1 as usize + 1] as usize;
+                        scan(run, &mut best);
+                    }
+                } else {
+                    // an interior row: only the two edge columns
+                    if rx0 >= 0 {
+                        scan(cell_range(rx0 as usize, cy as usize), &mut best);
+                    }
+                    if rx1 < nx && rx1 != rx0 {
+                        scan(cell_range(rx1 as usize, cy as usize), &mut best);
+                    }
+                }
+            }
+            if best.len() == k {
+                let safe = ring as f64 * g.cell;
+                if best[k - 1] <= safe * safe {
+                    break;
+                }
+            }
+        }
+        (best.len() == k).then(|| best[k - 1].sqrt())
+    }
+}
+
 /// The cell size [`Grid::new`] uses for `n` points spanning `ext`: `cell`
 /// (1 when not positive and finite), grown until the grid has at most
 /// `16 n + 1024` cells.
@@ -276,6 +355,8 @@ mod tests {
             d.sort_by(f64::total_cmp);
             let got = g.kth_nearest(&pts, pts[idx], idx, k).unwrap();
             assert!((got - d[k - 1]).abs() < 1e-12, "{got} vs {}", d[k - 1]);
+            let sorted = SortedGrid::new(&pts, 0.3);
+            assert_eq!(sorted.kth_nearest(pts[idx], idx, k), Some(got));
         }
     }
 

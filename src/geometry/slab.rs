@@ -167,7 +167,7 @@ pub fn filter(
 }
 
 /// The points sorted by square cell (row by row; within a cell by index;
-/// one counting sort), coordinates and heights copied in that order so
+/// one radix sort), coordinates and heights copied in that order so
 /// that a row's run of cells is one contiguous stretch, and the non-empty
 /// cells' keys.
 struct Cells {
@@ -199,71 +199,47 @@ impl Cells {
             y: Vec::new(),
             h: Vec::new(),
         };
-        // a counting sort over the grid's cells (row by row, by index
-        // within a cell: the order of sorting `(row << 32 | column, index)`)
+        // the points sorted by (cell, index), cells row by row: an LSD radix
+        // sort of `cell << 32 | index` on the cell bits (stable, from index
+        // order), O(n) whatever the number of cells (a counting array over
+        // the grid's cells would be up to 16 entries per point, mostly empty
+        // where the points lie along walls)
         let ext = (hi - origin).max(DVec2::ZERO);
         let nx = ((ext.x / cell).floor() as usize + 1).max(1);
         let ny = ((ext.y / cell).floor() as usize + 1).max(1);
-        let of: Vec<u32> = points
+        let n = points.len();
+        let mut sorted: Vec<u64> = points
             .iter()
-            .map(|&p| {
+            .enumerate()
+            .map(|(i, &p)| {
                 let (x, y) = c.cell_xy(p);
-                ((y as usize).min(ny - 1) * nx + (x as usize).min(nx - 1)) as u32
+                let g = (y as usize).min(ny - 1) * nx + (x as usize).min(nx - 1);
+                (g as u64) << 32 | i as u64
             })
             .collect();
-        let mut fill = vec![0u32; nx * ny];
-        for &g in &of {
-            fill[g as usize] += 1;
-        }
-        let mut at = 0u32;
-        for (g, f) in fill.iter_mut().enumerate() {
-            if *f > 0 {
+        radix_sort_high(&mut sorted, (nx * ny - 1) as u64);
+        (c.index, c.x, c.y, c.h) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        let mut last = u64::MAX;
+        for &e in &sorted {
+            let (g, i) = (e >> 32, e as u32);
+            if g != last {
+                let g = g as usize;
                 c.key.push(((g / nx) as u64) << 32 | (g % nx) as u64);
-                c.start.push(at);
+                c.start.push(c.index.len() as u32);
+                last = g as u64;
             }
-            (*f, at) = (at, at + *f);
+            let (p, h) = (points[i as usize], heights[i as usize]);
+            c.index.push(i);
+            c.x.push(p.x);
+            c.y.push(p.y);
+            c.h.push(h);
         }
-        c.start.push(at);
-        // `fill[g]`: where cell g's points go. Written straight from the
-        // input order, the copies would land at random in arrays far
-        // larger than the cache; instead the points are first grouped into
-        // stretches of about 2^SHIFT positions (`(cell, index)` pairs, in
-        // input order within a stretch: a cell belongs to the stretch of
-        // its first position), then each stretch, whose copies fit in the
-        // cache, is written out.
-        const SHIFT: u32 = 13;
-        let n = points.len();
-        let mut cursor: Vec<u32> = Vec::new();
-        for &f in &fill {
-            let b = (f >> SHIFT) as usize;
-            if b >= cursor.len() {
-                cursor.resize(b + 1, f);
-            }
-        }
-        let ends: Vec<u32> = cursor.iter().skip(1).copied().chain([n as u32]).collect();
-        let mut pairs = vec![(0u32, 0u32); n];
-        for (i, &g) in of.iter().enumerate() {
-            let b = (fill[g as usize] >> SHIFT) as usize;
-            let slot = &mut cursor[b];
-            pairs[*slot as usize] = (g, i as u32);
-            *slot += 1;
-        }
-        drop(of);
-        (c.index, c.x, c.y, c.h) = (vec![0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        let mut from = 0usize;
-        for &end in &ends {
-            for &(g, i) in &pairs[from..end as usize] {
-                let slot = &mut fill[g as usize];
-                let j = *slot as usize;
-                *slot += 1;
-                let (p, h) = (points[i as usize], heights[i as usize]);
-                c.index[j] = i;
-                c.x[j] = p.x;
-                c.y[j] = p.y;
-                c.h[j] = h;
-            }
-            from = end as usize;
-        }
+        c.start.push(n as u32);
         c
     }
 
@@ -276,10 +252,54 @@ impl Cells {
     }
 }
 
+/// Sorts `v` (stably) by its high 32 bits, which are at most `max`: least
+/// significant digit first, 8–11 bits per pass.
+fn radix_sort_high(v: &mut Vec<u64>, max: u64) {
+    let bits = 64 - max.leading_zeros();
+    if bits == 0 || v.len() < 2 {
+        return;
+    }
+    let passes = bits.div_ceil(11);
+    let digit = bits.div_ceil(passes);
+    let mask = (1u64 << digit) - 1;
+    let mut tmp = vec![0u64; v.len()];
+    for pass in 0..passes {
+        let shift = 32 + pass * digit;
+        let mut count = vec![0u32; 1 << digit];
+        for &e in v.iter() {
+            count[((e >> shift) & mask) as usize] += 1;
+        }
+        let mut at = 0u32;
+        for c in count.iter_mut() {
+            (*c, at) = (at, at + *c);
+        }
+        for &e in v.iter() {
+            let slot = &mut count[((e >> shift) & mask) as usize];
+            tmp[*slot as usize] = e;
+            *slot += 1;
+        }
+        std::mem::swap(v, &mut tmp);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::tests::Rng;
     use super::*;
+
+    #[test]
+    fn radix_sort_orders_by_the_high_bits_stably() {
+        let mut rng = Rng::new(3);
+        for max in [0u64, 1, 7, 2047, 2048, 1 << 21, (1 << 30) + 5] {
+            let mut v: Vec<u64> = (0..5000u64)
+                .map(|i| ((rng.uniform() * (max + 1) as f64) as u64).min(max) << 32 | i)
+                .collect();
+            let mut want = v.clone();
+            want.sort_unstable();
+            radix_sort_high(&mut v, max);
+            assert_eq!(v, want, "max {max}");
+        }
+    }
 
     #[test]
     fn cap_face_and_short_walls_are_dropped() {
