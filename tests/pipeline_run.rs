@@ -352,3 +352,68 @@ fn laz_through_the_decode_once_cache_matches_las() {
         "LAZ (decoded once, cached) and LAS give different curves"
     );
 }
+
+/// Records, per slice, a checksum that depends on the order of its points
+/// and on every bit of their coordinates and heights.
+struct Sequence;
+
+impl SliceProcessor for Sequence {
+    fn process(&self, s: &FinishedSlice) -> Result<SliceRecord> {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for (p, z) in s.points.iter().zip(&s.heights) {
+            for v in [p.x, p.y, *z] {
+                h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+        let outline = SliceOutline {
+            notes: vec![format!("seq {h:016x}")],
+            ..SliceOutline::default()
+        };
+        Ok(SliceRecord::from_outline(
+            s.index,
+            &s.frame,
+            s.range,
+            s.points.len() as u64,
+            &outline,
+        ))
+    }
+}
+
+#[test]
+fn parallel_binning_hands_over_the_same_slices_in_file_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let las = dir.path().join("plate.las");
+    let gen = std::process::Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
+        .args(["cloud", "--shape", "plate_holes", "--points", "400000"])
+        .args(["--order", "shuffled", "--seed", "5", "--quiet", "-o"])
+        .arg(&las)
+        .output()
+        .unwrap();
+    assert!(
+        gen.status.success(),
+        "{}",
+        String::from_utf8_lossy(&gen.stderr)
+    );
+    let p = Progress::hidden();
+    let run = |name: &str, threads: usize, memory: u64| {
+        let mut j = Job::new(&las, &dir.path().join(name), Axis::Z, Some(1.0));
+        j.memory = memory;
+        j.threads = threads;
+        j.worker_bytes_per_point = 16;
+        let r = j.run(&Sequence, &p).unwrap();
+        let out = std::fs::read(dir.path().join(name).join("curves.jsonl")).unwrap();
+        (r.bin, out)
+    };
+    // one thread: the sequential binner; two: one binning thread per half
+    // of the file; a small budget: blocks and spills
+    let (one, a) = run("one", 1, 1 << 30);
+    let (two, b) = run("two", 2, 1 << 30);
+    let (small, c) = run("small", 2, 12 << 20);
+    assert_eq!(one.parallel_parts, 0);
+    assert_eq!(two.parallel_parts, 2, "{two:?}");
+    assert_eq!(small.parallel_parts, 0);
+    assert!(small.spilled_bytes > 0, "{small:?}");
+    assert_eq!(a, b, "parallel binning changed the slices");
+    assert_eq!(a, c, "spilling changed the slices");
+    assert!(String::from_utf8_lossy(&a).contains("seq "));
+}

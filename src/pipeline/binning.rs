@@ -10,6 +10,13 @@
 //! next to the slices in flight, it waits for workers to finish (the reader
 //! waits behind it: back-pressure all the way to the file). Finished slices
 //! are dispatched in index order, so the writer's reorder buffer stays short.
+//!
+//! **Direct mode**: when every point still to bin fits in half the budget
+//! (`points × POINT_BYTES ≤ budget / 2`: the common case of a cloud that
+//! fits in memory), each slice gets its final point and height vectors at
+//! its exact count when its first point arrives and points go straight into
+//! them: no blocks, no copy at dispatch, never a spill. Otherwise the blocks
+//! above.
 
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,6 +29,7 @@ use super::memory::Ledger;
 use super::spill::Spill;
 use super::FinishedSlice;
 use crate::slicing::{SliceFrame, Tiling};
+use crate::source::PointSource;
 use crate::{Error, Result};
 
 /// Bytes of one buffered point (u, v and the height t as f64).
@@ -81,6 +89,9 @@ pub struct BinStats {
     pub peak_resident: u64,
     /// Slices handed to the workers.
     pub dispatched: u64,
+    /// Parts of the file binned on their own threads ([`Binner::bin_parts`];
+    /// 0: one binning thread).
+    pub parallel_parts: u64,
 }
 
 /// The binning stage; feed it chunks with [`Binner::push`], then call [`Binner::finish`].
@@ -91,6 +102,11 @@ pub struct Binner<'a> {
     received: Vec<u64>,
     /// Per slice: its resident points, in fixed-size blocks (file order).
     buffers: Vec<Vec<Vec<DVec3>>>,
+    /// Direct mode (see the module doc): per slice, its final points and
+    /// heights (empty in block mode).
+    direct: Vec<(Vec<DVec2>, Vec<f64>)>,
+    /// Per slice: the mid-plane height (direct mode).
+    mids: Vec<f64>,
     /// Bytes of every block held (in buffers and in the pool).
     resident: u64,
     /// Empty full-size blocks kept for reuse (counted in `resident`).
@@ -124,11 +140,23 @@ impl<'a> Binner<'a> {
         let ready = (plan.skip_below as usize..n)
             .filter(|&i| plan.counts[i] == 0)
             .collect();
+        let pending: u64 = plan.counts.iter().skip(plan.skip_below as usize).sum();
+        let direct = fits_direct(pending, plan.budget);
         Binner {
             u: frame.u,
             v: frame.v,
             received: vec![0; n],
             buffers: (0..n).map(|_| Vec::new()).collect(),
+            direct: if direct {
+                (0..n).map(|_| (Vec::new(), Vec::new())).collect()
+            } else {
+                Vec::new()
+            },
+            mids: if direct {
+                (0..n).map(|i| plan.tiling.mid(i)).collect()
+            } else {
+                Vec::new()
+            },
             resident: 0,
             pool: Vec::new(),
             pool_max: (plan.budget / 8 / (block_points(&plan) as u64 * POINT_BYTES)).max(1)
@@ -146,6 +174,9 @@ impl<'a> Binner<'a> {
 
     /// Routes one chunk of points; dispatches slices that completed.
     pub fn push(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
+        if !self.direct.is_empty() {
+            return self.push_direct(chunk);
+        }
         let skip = self.plan.skip_below as usize;
         for p in chunk {
             let t = p.dot(self.plan.normal);
@@ -188,8 +219,203 @@ impl<'a> Binner<'a> {
         Ok(Ok(()))
     }
 
-    /// Bytes of the blocks slice `i` holds.
+    /// [`Binner::push`] in direct mode.
+    fn push_direct(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
+        let skip = self.plan.skip_below as usize;
+        for p in chunk {
+            let t = p.dot(self.plan.normal);
+            let i = if self.plan.clamp {
+                self.plan.tiling.slab_of_clamped(t)
+            } else {
+                match self.plan.tiling.slab_of(t) {
+                    Some(i) => i,
+                    None => continue,
+                }
+            };
+            if i < skip {
+                continue;
+            }
+            let want = self.plan.counts[i];
+            let got = self.received[i];
+            if got >= want {
+                return Err(input_changed(i, want, got + 1));
+            }
+            if got == 0 {
+                if let Err(s) = self.open_direct(i)? {
+                    return Ok(Err(s));
+                }
+            }
+            let (points, heights) = &mut self.direct[i];
+            points.push(DVec2::new(p.dot(self.u), p.dot(self.v)));
+            heights.push(t - self.mids[i]);
+            self.received[i] = got + 1;
+            self.stats.points += 1;
+            if got + 1 == want {
+                self.ready.insert(i);
+            }
+        }
+        self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
+        self.dispatch_ready()
+    }
+
+    /// Whether this binner runs in direct mode (see the module doc).
+    pub fn is_direct(&self) -> bool {
+        !self.direct.is_empty()
+    }
+
+    /// Direct mode on all of `source`'s parts at once, one thread per part
+    /// (instead of [`Binner::push`]): `part_counts[p][i]` is how many points
+    /// part `p` of `part_counts.len()` ([`PointSource::read_part`]) gives
+    /// slice `i`, from the histogram pass. Every slice's vectors are
+    /// allocated at their final size and split into one disjoint stretch
+    /// per part, so each thread writes its points where a sequential pass
+    /// would have put them (file order within a slice: the output is the
+    /// same). Slices are dispatched when every part is done; `on_chunk`
+    /// sees each chunk's point count (progress). Returns the CPU seconds
+    /// the part threads used.
+    pub fn bin_parts(
+        &mut self,
+        source: &dyn PointSource,
+        part_counts: &[Vec<u64>],
+        chunk_points: usize,
+        on_chunk: &(dyn Fn(usize) + Sync),
+    ) -> Result<Result<f64, Stopped>> {
+        let n = self.plan.counts.len();
+        let skip = self.plan.skip_below as usize;
+        let parts = part_counts.len();
+        let consistent = self.is_direct()
+            && parts > 0
+            && part_counts.iter().all(|c| c.len() == n)
+            && (skip..n)
+                .all(|i| part_counts.iter().map(|c| c[i]).sum::<u64>() == self.plan.counts[i]);
+        if !consistent {
+            return Err(Error::usage(
+                "internal: the per-part counts do not match the slice counts",
+                "please report this bug; rerun with --threads 1 meanwhile",
+            ));
+        }
+        for i in skip..n {
+            let c = self.plan.counts[i] as usize;
+            self.direct[i] = (vec![DVec2::ZERO; c], vec![0.0; c]);
+            self.resident += c as u64 * POINT_BYTES;
+        }
+        self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
+        // one disjoint stretch of every slice per part
+        type Stretch<'s> = (&'s mut [DVec2], &'s mut [f64]);
+        let mut views: Vec<Vec<Stretch<'_>>> = (0..parts).map(|_| Vec::with_capacity(n)).collect();
+        for (i, (pts, hs)) in self.direct.iter_mut().enumerate() {
+            let (mut pts, mut hs) = (&mut pts[..], &mut hs[..]);
+            for (p, view) in views.iter_mut().enumerate() {
+                let c = if i < skip {
+                    0
+                } else {
+                    part_counts[p][i] as usize
+                };
+                let (a, rest) = std::mem::take(&mut pts).split_at_mut(c);
+                let (b, rest_h) = std::mem::take(&mut hs).split_at_mut(c);
+                (pts, hs) = (rest, rest_h);
+                view.push((a, b));
+            }
+        }
+        let (normal, u, v) = (self.plan.normal, self.u, self.v);
+        let (tiling, clamp, mids, cancel) =
+            (&self.plan.tiling, self.plan.clamp, &self.mids, self.cancel);
+        let results: Vec<Result<f64>> = std::thread::scope(|s| {
+            let handles: Vec<_> = views
+                .into_iter()
+                .enumerate()
+                .map(|(p, mut view)| {
+                    s.spawn(move || -> Result<f64> {
+                        let cpu0 = super::memory::thread_cpu_seconds();
+                        let mut at = vec![0usize; n];
+                        source.read_part(p, parts, chunk_points, &mut |c: &[DVec3]| {
+                            if cancel.load(Ordering::Relaxed) {
+                                return Err(Error::usage("stopped", "another stage failed"));
+                            }
+                            for q in c {
+                                let t = q.dot(normal);
+                                let i = if clamp {
+                                    tiling.slab_of_clamped(t)
+                                } else {
+                                    match tiling.slab_of(t) {
+                                        Some(i) => i,
+                                        None => continue,
+                                    }
+                                };
+                                if i < skip {
+                                    continue;
+                                }
+                                let k = at[i];
+                                let (pts, hs) = &mut view[i];
+                                if k >= pts.len() {
+                                    return Err(input_changed(i, pts.len() as u64, k as u64 + 1));
+                                }
+                                pts[k] = DVec2::new(q.dot(u), q.dot(v));
+                                hs[k] = t - mids[i];
+                                at[i] = k + 1;
+                            }
+                            on_chunk(c.len());
+                            Ok(())
+                        })?;
+                        if let Some(i) = (0..n).find(|&i| at[i] != view[i].0.len()) {
+                            return Err(input_changed(i, view[i].0.len() as u64, at[i] as u64));
+                        }
+                        Ok(super::memory::thread_cpu_seconds() - cpu0)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(Error::usage(
+                            "internal: a binning thread panicked",
+                            "please report this bug",
+                        ))
+                    })
+                })
+                .collect()
+        });
+        if self.cancel.load(Ordering::Relaxed) {
+            return Ok(Err(Stopped));
+        }
+        let mut cpu = 0.0;
+        for r in results {
+            cpu += r?;
+        }
+        self.stats.parallel_parts = parts as u64;
+        for i in skip..n {
+            self.received[i] = self.plan.counts[i];
+            self.stats.points += self.plan.counts[i];
+            self.ready.insert(i);
+        }
+        Ok(self.dispatch_ready()?.map(|()| cpu))
+    }
+
+    /// Allocates slice `i`'s final vectors (direct mode), first waiting for
+    /// the workers while they would not fit next to the slices in flight.
+    fn open_direct(&mut self, i: usize) -> Result<Result<(), Stopped>> {
+        let n = self.plan.counts[i] as usize;
+        let need = n as u64 * POINT_BYTES;
+        while self.resident + need + self.ledger.inflight() > self.plan.budget
+            && self.ledger.active() > 0
+        {
+            if self.cancel.load(Ordering::Relaxed) {
+                return Ok(Err(Stopped));
+            }
+            let limit = self.plan.budget.saturating_sub(self.resident + need).max(1);
+            self.ledger.wait_below(limit, Duration::from_millis(50));
+        }
+        self.direct[i] = (Vec::with_capacity(n), Vec::with_capacity(n));
+        self.resident += need;
+        Ok(Ok(()))
+    }
+
+    /// Bytes of the blocks (direct mode: the vectors) slice `i` holds.
     fn held(&self, i: usize) -> u64 {
+        if let Some((p, _)) = self.direct.get(i) {
+            return p.capacity() as u64 * POINT_BYTES;
+        }
         self.buffers[i]
             .iter()
             .map(|b| b.capacity() as u64)
@@ -293,19 +519,25 @@ impl<'a> Binner<'a> {
                 self.ledger.wait_below(limit, Duration::from_millis(50));
             }
             self.ready.remove(&i);
-            let blocks = std::mem::take(&mut self.buffers[i]);
-            let n = self.plan.counts[i] as usize;
-            let mut spilled = Vec::new();
-            self.spill.reload_into(i, &mut spilled)?;
             let mid = self.plan.tiling.mid(i);
-            let mut points = Vec::with_capacity(n);
-            let mut heights = Vec::with_capacity(n);
-            for q in spilled.iter().chain(blocks.iter().flatten()) {
-                points.push(DVec2::new(q.x, q.y));
-                heights.push(q.z - mid);
-            }
-            drop(spilled);
-            self.recycle(blocks);
+            let (points, heights) = if self.direct.is_empty() {
+                let blocks = std::mem::take(&mut self.buffers[i]);
+                let n = self.plan.counts[i] as usize;
+                let mut spilled = Vec::new();
+                self.spill.reload_into(i, &mut spilled)?;
+                let mut points = Vec::with_capacity(n);
+                let mut heights = Vec::with_capacity(n);
+                for q in spilled.iter().chain(blocks.iter().flatten()) {
+                    points.push(DVec2::new(q.x, q.y));
+                    heights.push(q.z - mid);
+                }
+                drop(spilled);
+                self.recycle(blocks);
+                (points, heights)
+            } else {
+                self.resident -= own;
+                std::mem::take(&mut self.direct[i])
+            };
             let frame = SliceFrame::new(self.plan.normal, mid);
             let slice = FinishedSlice {
                 index: i as u64,
@@ -338,6 +570,12 @@ impl<'a> Binner<'a> {
         self.stats.spill_writes = self.spill.writes;
         Ok((self.stats, self.spill))
     }
+}
+
+/// Whether `points` still to bin fit the direct mode (see the module doc)
+/// under `budget`.
+pub fn fits_direct(points: u64, budget: u64) -> bool {
+    points.saturating_mul(POINT_BYTES) <= budget / 2
 }
 
 /// Points per block: about an eighth of the budget spread over the slices,

@@ -13,27 +13,44 @@ pub const MIN_DEFAULT_BUDGET: u64 = 64 << 20;
 /// Used when `/proc/meminfo` cannot be read.
 pub const FALLBACK_BUDGET: u64 = 1 << 30;
 
-/// Makes glibc's allocator return freed slice buffers to the system.
+/// Sets glibc's allocator policy for a run; `cloud_fits`: the input's
+/// points (24 bytes each) fit in half the budget, so the binner keeps every
+/// slice in memory ([`super::binning`]'s direct mode) and nothing spills.
 ///
-/// Slice buffers (megabytes each) are allocated in the binner thread and
-/// freed in the workers. By default glibc raises its mmap threshold after the
-/// first such free and then serves them from per-thread heaps that fragment,
-/// so resident memory drifts above `--memory` (measured: 321 MiB anonymous
-/// peak on a 100M-point shuffled cloud with a 256 MiB budget). A fixed
-/// 128 KiB mmap/trim threshold and two arenas keep it under budget + the
-/// documented overhead (281.7 MiB). Called once at the start of a run; a
-/// no-op on other C libraries.
-pub fn configure_allocator() {
+/// Out of core (`cloud_fits == false`): slice buffers (megabytes each) are
+/// allocated in the binner thread and freed in the workers. By default glibc
+/// raises its mmap threshold after the first such free and then serves them
+/// from per-thread heaps that fragment, so resident memory drifts above
+/// `--memory` (measured: 321 MiB anonymous peak on a 100M-point shuffled
+/// cloud with a 256 MiB budget). A fixed 128 KiB mmap/trim threshold and two
+/// arenas keep it under budget + the documented overhead (281.7 MiB).
+///
+/// In memory (`cloud_fits == true`): the same 128 KiB threshold would map
+/// and unmap every buffer above 128 KiB afresh, and the kernel would clear
+/// every page of it again on first touch: a quarter of the run's CPU time on
+/// the 5M-point flange (`BENCHMARKS.md`). There a 32 MiB mmap threshold and a
+/// 64 MiB trim threshold let the workers reuse their heaps from slice to
+/// slice (measured: anonymous peak 138 → 142 MiB, wall 1.03 → 0.88 s).
+///
+/// Called once, before any thread starts; a no-op on other C libraries.
+pub fn configure_allocator(cloud_fits: bool) {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
+        let (mmap, trim) = if cloud_fits {
+            (32 << 20, 64 << 20)
+        } else {
+            (128 << 10, 128 << 10)
+        };
         // SAFETY: mallopt only adjusts allocator parameters; it is called
         // before the pipeline's threads start.
         unsafe {
-            libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
-            libc::mallopt(libc::M_TRIM_THRESHOLD, 128 * 1024);
+            libc::mallopt(libc::M_MMAP_THRESHOLD, mmap);
+            libc::mallopt(libc::M_TRIM_THRESHOLD, trim);
             libc::mallopt(libc::M_ARENA_MAX, 2);
         }
     }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    let _ = cloud_fits;
 }
 
 /// Parses a size: a number with an optional unit. `K`, `M`, `G`, `T` with or

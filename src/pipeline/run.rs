@@ -121,9 +121,9 @@ fn begin_pass(src: &dyn PointSource, name: &str, progress: &Progress) {
 
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
-    super::memory::configure_allocator();
-    let progress = Progress::new(args.progress, args.quiet);
     let job = Job::from_args(args);
+    super::memory::configure_allocator(job.cloud_fits_hint());
+    let progress = Progress::new(args.progress, args.quiet);
     let processor = GeometryProcessor {
         params: job.extract.clone(),
     };
@@ -247,6 +247,19 @@ fn stopped() -> Error {
 }
 
 impl Job {
+    /// Whether the input's header promises a cloud whose points fit in half
+    /// the budget (the binner's direct mode; see
+    /// [`super::memory::configure_allocator`]). False when the count is
+    /// unknown or the input cannot be opened (the run reports that).
+    pub fn cloud_fits_hint(&self) -> bool {
+        let Ok(src) = open_input(&self.input) else {
+            return false;
+        };
+        src.info()
+            .point_count
+            .is_some_and(|n| super::binning::fits_direct(n, self.memory))
+    }
+
     /// A job from the command line, with the documented defaults.
     pub fn from_args(a: &RunArgs) -> Self {
         let checkpoint_every = std::env::var("XSECT_CHECKPOINT_MS")
@@ -494,10 +507,17 @@ impl Job {
         let mut stages: Vec<(String, f64)> = Vec::new();
         // the source later passes read: the original, or the decoded cache
         let mut reread: Option<RawPointFile> = None;
+        let mut part_counts: Option<Vec<Vec<u64>>> = None;
         let plan = match journal.plan.clone() {
             Some(p) => p,
             None => {
-                let p = self.make_plan(source.as_ref(), &mut reread, progress, &mut stages)?;
+                let p = self.make_plan(
+                    source.as_ref(),
+                    &mut reread,
+                    progress,
+                    &mut stages,
+                    &mut part_counts,
+                )?;
                 journal.plan = Some(p.clone());
                 journal.save(&jpath)?;
                 p
@@ -573,8 +593,16 @@ impl Job {
             None => source.as_ref(),
         };
         let t_pass = Instant::now();
+        // parallel binning: per-part counts of this very source, nothing
+        // written yet, and the direct mode
+        let part_counts = part_counts.filter(|_| {
+            journal.written == 0
+                && reread.is_none()
+                && super::binning::fits_direct(plan.counts.iter().sum(), self.memory)
+        });
         let (journal, bin) = self.bin_and_extract(
             pass_source,
+            part_counts,
             bin_plan,
             spill,
             processor,
@@ -684,13 +712,65 @@ impl Job {
         Ok(st)
     }
 
+    /// Pass 1 on one thread per part of `src` ([`PointSource::read_part`]):
+    /// one histogram per part.
+    fn count_parts(
+        &self,
+        src: &dyn PointSource,
+        tiling: &Tiling,
+        normal: DVec3,
+        clamp: bool,
+        progress: &Progress,
+    ) -> Result<(crate::source::ReadStats, Vec<Histogram>)> {
+        begin_pass(src, "pass 1 count", progress);
+        let parts = self.threads;
+        let results: Vec<Result<(crate::source::ReadStats, Histogram)>> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..parts)
+                .map(|p| {
+                    s.spawn(move || {
+                        let mut h = Histogram::new(tiling, clamp);
+                        let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
+                            h.add(tiling, normal, c);
+                            progress.advance(c.len() as u64);
+                            Ok(())
+                        })?;
+                        Ok((st, h))
+                    })
+                })
+                .collect();
+            hs.into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(Error::usage(
+                            "internal: a counting thread panicked",
+                            "please report this bug",
+                        ))
+                    })
+                })
+                .collect()
+        });
+        progress.end_pass();
+        let mut stats = Vec::with_capacity(parts);
+        let mut hists = Vec::with_capacity(parts);
+        for r in results {
+            let (st, h) = r?;
+            stats.push(st);
+            hists.push(h);
+        }
+        Ok((crate::source::merge_stats(&stats), hists))
+    }
+
     /// Passes 0 and 1: direction, tiling and per-slice counts.
+    /// `part_counts` receives, when pass 1 counted per part
+    /// ([`PointSource::read_part`], one part per thread), each part's
+    /// per-slice counts for the parallel binning of pass 2.
     fn make_plan(
         &self,
         source: &dyn PointSource,
         reread: &mut Option<RawPointFile>,
         progress: &Progress,
         stages: &mut Vec<(String, f64)>,
+        part_counts: &mut Option<Vec<Vec<u64>>>,
     ) -> Result<Plan> {
         let info = source.info().clone();
         let decode_once = matches!(info.format, Format::Laz | Format::Xyz)
@@ -827,6 +907,15 @@ impl Job {
                 Some(w) => self.read_pass(src, "pass 1 count", Some(w), progress, &mut |c| {
                     h.add(&tiling, normal, c)
                 })?,
+                // one histogram per part, kept for the parallel binning
+                None if self.threads > 1 && src.can_read_parts() => {
+                    let (st, parts) = self.count_parts(src, &tiling, normal, clamp, progress)?;
+                    for part in &parts {
+                        h.merge(part);
+                    }
+                    *part_counts = Some(parts.into_iter().map(|p| p.counts).collect());
+                    st
+                }
                 // each chunk counted on its own, merged under a lock
                 None => {
                     let shared = std::sync::Mutex::new(&mut h);
@@ -866,11 +955,33 @@ impl Job {
             ));
         }
         let outside = h.outside;
+        // the per-part counts follow the trim of the end slabs
+        let first = h.counts.iter().position(|&c| c > 0).unwrap_or(0);
+        let last = h.counts.iter().rposition(|&c| c > 0).unwrap_or(0);
         let (tiling, counts) = if clamp {
             h.finish_clamped(tiling).map_err(usage)?
         } else {
             (tiling, h.counts)
         };
+        if let Some(parts) = part_counts.as_mut() {
+            if counts.len() != parts.first().map_or(0, |p| p.len()) {
+                for p in parts.iter_mut() {
+                    *p = p[first..=last].to_vec();
+                }
+            }
+        }
+        let consistent = part_counts.as_ref().is_some_and(|parts| {
+            (0..counts.len()).all(|i| {
+                parts
+                    .iter()
+                    .map(|p| p.get(i).copied().unwrap_or(0))
+                    .sum::<u64>()
+                    == counts[i]
+            })
+        });
+        if !consistent || self.adaptive {
+            *part_counts = None;
+        }
         let src: &dyn PointSource = match reread.as_ref() {
             Some(r) => r,
             None => source,
@@ -906,6 +1017,7 @@ impl Job {
     fn bin_and_extract(
         &self,
         source: &dyn PointSource,
+        part_counts: Option<Vec<Vec<u64>>>,
         plan: BinPlan,
         spill: Spill,
         processor: &dyn SliceProcessor,
@@ -953,10 +1065,14 @@ impl Job {
             bytes_per_point: self.worker_bytes_per_point,
             want_preview,
         };
+        let parallel = part_counts.is_some();
         std::thread::scope(|s| {
-            // reader
+            // reader (not with parallel binning: the binner's threads read)
             let reader = s.spawn(|| {
                 let chunk_tx = chunk_tx;
+                if parallel {
+                    return;
+                }
                 let cpu0 = thread_cpu_seconds();
                 let mut t = Instant::now();
                 let r = source.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
@@ -982,6 +1098,20 @@ impl Job {
                 let cpu0 = thread_cpu_seconds();
                 let _cpu = CpuOnDrop(&bin_clock, cpu0);
                 let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
+                if let Some(parts) = part_counts.as_deref().filter(|_| b.is_direct()) {
+                    let t = Instant::now();
+                    let advance = |n: usize| progress.advance(n as u64);
+                    let r = b.bin_parts(source, parts, CHUNK_POINTS, &advance);
+                    bin_clock.add(t.elapsed());
+                    match r {
+                        Ok(Ok(cpu)) => bin_clock.add_cpu(cpu),
+                        Ok(Err(_stopped)) => return None,
+                        Err(e) => {
+                            failure.set(e);
+                            return None;
+                        }
+                    }
+                }
                 for chunk in chunk_rx.iter() {
                     let t = Instant::now();
                     let r = b.push(&chunk);

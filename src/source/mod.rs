@@ -191,6 +191,33 @@ pub trait PointSource: Send + Sync {
         self.read(chunk_points, &mut f)
     }
 
+    /// Whether [`PointSource::read_part`] really splits the records (random
+    /// access: uncompressed LAS, fixed-stride binary PLY).
+    fn can_read_parts(&self) -> bool {
+        false
+    }
+
+    /// Streams the finite points of part `part` of `parts` contiguous parts
+    /// of the records, in file order: parts `0..parts` in turn read exactly
+    /// what [`PointSource::read`] reads, and the same `parts` always splits
+    /// the same way (two passes can rely on it). Without
+    /// [`PointSource::can_read_parts`], part 0 is the whole file and every
+    /// other part is empty.
+    fn read_part(
+        &self,
+        part: usize,
+        parts: usize,
+        chunk_points: usize,
+        sink: &mut ChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        let _ = parts;
+        if part == 0 {
+            self.read(chunk_points, sink)
+        } else {
+            Ok(ReadStats::default())
+        }
+    }
+
     /// Draws a uniform random sample of at most `max_points` finite points
     /// (seeded, reproducible). The default streams the whole file once
     /// (reservoir sampling); random-access formats read only the sampled records.
@@ -243,4 +270,4 @@ pub mod spacing;
 pub mod xyz;
 
 pub use bytes::FileBytes;
-pub(crate) use emit::{Emitter, Reservoir};
+pub(crate) use emit::{merge_stats, Emitter, Reservoir};

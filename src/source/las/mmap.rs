@@ -113,6 +113,23 @@ impl PointSource for LasSource {
         self.read_range(0, self.layout.point_count, chunk_points, sink)
     }
 
+    fn can_read_parts(&self) -> bool {
+        true
+    }
+
+    fn read_part(
+        &self,
+        part: usize,
+        parts: usize,
+        chunk_points: usize,
+        sink: &mut ChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        match split_ranges(self.layout.point_count, parts, 1 << 16).get(part) {
+            Some(&(first, count)) => self.read_range(first, count, chunk_points, sink),
+            None => Ok(ReadStats::default()),
+        }
+    }
+
     fn read_parallel(
         &self,
         chunk_points: usize,

@@ -178,13 +178,48 @@ impl PointSource for PlySource {
         }
     }
 
+    fn can_read_parts(&self) -> bool {
+        self.header.encoding != Encoding::Ascii && self.vertex.stride.is_some()
+    }
+
+    fn read_part(
+        &self,
+        part: usize,
+        parts: usize,
+        chunk_points: usize,
+        sink: &mut ChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        if !self.can_read_parts() {
+            return if part == 0 {
+                self.read(chunk_points, sink)
+            } else {
+                Ok(ReadStats::default())
+            };
+        }
+        let ranges = crate::source::las::mmap::split_ranges(self.vertex.count, parts, 1 << 16);
+        match ranges.get(part) {
+            Some(&(first, count)) => binary::read_vertices(
+                self.path(),
+                &self.bytes,
+                &self.header,
+                &self.vertex,
+                self.big_endian(),
+                first,
+                count,
+                chunk_points,
+                sink,
+            ),
+            None => Ok(ReadStats::default()),
+        }
+    }
+
     fn read_parallel(
         &self,
         chunk_points: usize,
         threads: usize,
         sink: &ParChunkSink<'_>,
     ) -> Result<ReadStats> {
-        if self.header.encoding == Encoding::Ascii || self.vertex.stride.is_none() {
+        if !self.can_read_parts() {
             return self.read(chunk_points, &mut |c: &[DVec3]| sink(c));
         }
         binary::read_parallel(
