@@ -19,6 +19,7 @@
 //! above.
 
 use std::collections::BTreeSet;
+use std::mem::MaybeUninit;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -178,12 +179,16 @@ impl<'a> Binner<'a> {
             return self.push_direct(chunk);
         }
         let skip = self.plan.skip_below as usize;
+        // a copy of the edges (one per chunk), so that the loop may call
+        // `&mut self` methods
+        let edges = self.plan.tiling.clone();
+        let tiling = edges.locator();
         for p in chunk {
             let t = p.dot(self.plan.normal);
             let i = if self.plan.clamp {
-                self.plan.tiling.slab_of_clamped(t)
+                tiling.slab_of_clamped(t)
             } else {
-                match self.plan.tiling.slab_of(t) {
+                match tiling.slab_of(t) {
                     Some(i) => i,
                     None => continue,
                 }
@@ -222,12 +227,16 @@ impl<'a> Binner<'a> {
     /// [`Binner::push`] in direct mode.
     fn push_direct(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
         let skip = self.plan.skip_below as usize;
+        // a copy of the edges (one per chunk), so that the loop may call
+        // `&mut self` methods
+        let edges = self.plan.tiling.clone();
+        let tiling = edges.locator();
         for p in chunk {
             let t = p.dot(self.plan.normal);
             let i = if self.plan.clamp {
-                self.plan.tiling.slab_of_clamped(t)
+                tiling.slab_of_clamped(t)
             } else {
-                match self.plan.tiling.slab_of(t) {
+                match tiling.slab_of(t) {
                     Some(i) => i,
                     None => continue,
                 }
@@ -296,15 +305,25 @@ impl<'a> Binner<'a> {
         }
         for i in skip..n {
             let c = self.plan.counts[i] as usize;
-            self.direct[i] = (vec![DVec2::ZERO; c], vec![0.0; c]);
+            self.direct[i] = (Vec::with_capacity(c), Vec::with_capacity(c));
             self.resident += c as u64 * POINT_BYTES;
         }
         self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
-        // one disjoint stretch of every slice per part
-        type Stretch<'s> = (&'s mut [DVec2], &'s mut [f64]);
+        // one disjoint stretch of every slice's (uninitialised) capacity per
+        // part; the vectors get their length only once every part has
+        // written every slot of its stretch
+        type Stretch<'s> = (&'s mut [MaybeUninit<DVec2>], &'s mut [MaybeUninit<f64>]);
         let mut views: Vec<Vec<Stretch<'_>>> = (0..parts).map(|_| Vec::with_capacity(n)).collect();
         for (i, (pts, hs)) in self.direct.iter_mut().enumerate() {
-            let (mut pts, mut hs) = (&mut pts[..], &mut hs[..]);
+            let c = if i < skip {
+                0
+            } else {
+                self.plan.counts[i] as usize
+            };
+            let (mut pts, mut hs) = (
+                &mut pts.spare_capacity_mut()[..c],
+                &mut hs.spare_capacity_mut()[..c],
+            );
             for (p, view) in views.iter_mut().enumerate() {
                 let c = if i < skip {
                     0
@@ -318,8 +337,12 @@ impl<'a> Binner<'a> {
             }
         }
         let (normal, u, v) = (self.plan.normal, self.u, self.v);
-        let (tiling, clamp, mids, cancel) =
-            (&self.plan.tiling, self.plan.clamp, &self.mids, self.cancel);
+        let (tiling, clamp, mids, cancel) = (
+            self.plan.tiling.locator(),
+            self.plan.clamp,
+            &self.mids,
+            self.cancel,
+        );
         let results: Vec<Result<f64>> = std::thread::scope(|s| {
             let handles: Vec<_> = views
                 .into_iter()
@@ -350,8 +373,8 @@ impl<'a> Binner<'a> {
                                 if k >= pts.len() {
                                     return Err(input_changed(i, pts.len() as u64, k as u64 + 1));
                                 }
-                                pts[k] = DVec2::new(q.dot(u), q.dot(v));
-                                hs[k] = t - mids[i];
+                                pts[k].write(DVec2::new(q.dot(u), q.dot(v)));
+                                hs[k].write(t - mids[i]);
                                 at[i] = k + 1;
                             }
                             on_chunk(c.len());
@@ -384,6 +407,18 @@ impl<'a> Binner<'a> {
             cpu += r?;
         }
         self.stats.parallel_parts = parts as u64;
+        for i in skip..n {
+            let c = self.plan.counts[i] as usize;
+            let (pts, hs) = &mut self.direct[i];
+            // SAFETY: the parts' stretches tile `0..c` of both capacities
+            // (checked above: the per-part counts sum to `c`), and every
+            // part returned `Ok` only after writing each slot of its
+            // stretch, in order (`at[i]` reached the stretch's length)
+            unsafe {
+                pts.set_len(c);
+                hs.set_len(c);
+            }
+        }
         for i in skip..n {
             self.received[i] = self.plan.counts[i];
             self.stats.points += self.plan.counts[i];

@@ -33,6 +33,7 @@ impl Histogram {
 
     /// Counts a chunk of points.
     pub fn add(&mut self, tiling: &Tiling, normal: DVec3, points: &[DVec3]) {
+        let tiling = tiling.locator();
         for p in points {
             let t = p.dot(normal);
             self.extent[0] = self.extent[0].min(t);

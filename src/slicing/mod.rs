@@ -5,7 +5,7 @@ pub mod direction;
 pub mod tiling;
 
 pub use direction::{Axis, Moments};
-pub use tiling::{AxisRange, Tiling};
+pub use tiling::{AxisRange, Locator, Tiling};
 
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};

@@ -200,7 +200,43 @@ impl Tiling {
     /// The slab holding height `t`, or `None` outside `[e_0, e_n]` (or NaN).
     #[inline]
     pub fn slab_of(&self, t: f64) -> Option<usize> {
-        let e = &self.edges;
+        self.locator().slab_of(t)
+    }
+
+    /// The lookup of [`Tiling::slab_of`] prepared once for many heights
+    /// (the binning loops): the reciprocal thickness instead of a division
+    /// per point.
+    #[inline]
+    pub fn locator(&self) -> Locator<'_> {
+        Locator {
+            edges: &self.edges,
+            guess: self
+                .uniform
+                .map(|(anchor, th, shift)| (anchor, 1.0 / th, shift)),
+        }
+    }
+
+    /// Like [`Tiling::slab_of`], but heights outside the tiling go to the
+    /// first / last slab (for a tiling that must cover the whole cloud).
+    #[inline]
+    pub fn slab_of_clamped(&self, t: f64) -> usize {
+        self.locator().slab_of_clamped(t)
+    }
+}
+
+/// A prepared [`Tiling::slab_of`] (see [`Tiling::locator`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Locator<'a> {
+    edges: &'a [f64],
+    /// `(anchor, 1 / thickness, shift)` of a uniform tiling.
+    guess: Option<(f64, f64, i64)>,
+}
+
+impl Locator<'_> {
+    /// [`Tiling::slab_of`].
+    #[inline(always)]
+    pub fn slab_of(&self, t: f64) -> Option<usize> {
+        let e = self.edges;
         let n = e.len() - 1;
         if !(t >= e[0] && t <= e[n]) {
             return None;
@@ -208,11 +244,12 @@ impl Tiling {
         if t == e[n] {
             return Some(n - 1);
         }
-        let mut i = match self.uniform {
-            Some((anchor, th, shift)) => {
+        let mut i = match self.guess {
+            Some((anchor, inv, shift)) => {
                 // truncation, not `floor` (a library call without SSE4.1):
                 // the fix-up below corrects the one-off of negative values
-                let g = ((t - anchor) / th) as i64 - shift;
+                // and of the rounded reciprocal
+                let g = ((t - anchor) * inv) as i64 - shift;
                 g.clamp(0, n as i64 - 1) as usize
             }
             None => e.partition_point(|&x| x <= t).saturating_sub(1).min(n - 1),
@@ -227,14 +264,13 @@ impl Tiling {
         Some(i)
     }
 
-    /// Like [`Tiling::slab_of`], but heights outside the tiling go to the
-    /// first / last slab (for a tiling that must cover the whole cloud).
-    #[inline]
+    /// [`Tiling::slab_of_clamped`].
+    #[inline(always)]
     pub fn slab_of_clamped(&self, t: f64) -> usize {
         match self.slab_of(t) {
             Some(i) => i,
             None if t < self.edges[0] => 0,
-            None => self.len() - 1,
+            None => self.edges.len() - 2,
         }
     }
 }
