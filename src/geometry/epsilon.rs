@@ -65,9 +65,12 @@ pub fn estimate_capped(points: &[DVec2], k: usize, factor: f64, cap: usize) -> O
     let (lo, hi) = super::grid::bounds(points);
     let area = ((hi.x - lo.x) * (hi.y - lo.y)).max(0.0);
     let ext = (hi - lo).max_element();
-    // a cell holding ~2 points of a uniform fill; the grid caps the count
+    // a cell holding ~1/2 point of a uniform fill (the grid caps the
+    // count): where the points lie along walls, as in most slices, a cell
+    // then holds a few dozen instead of a hundred and a query reads fewer
+    // candidates; the k-th distance itself does not depend on the cell
     let cell = if area > 0.0 {
-        (2.0 * area / n as f64).sqrt()
+        (0.5 * area / n as f64).sqrt()
     } else {
         ext / n as f64
     };

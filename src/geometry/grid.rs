@@ -278,6 +278,36 @@ pub fn capped_cell(ext: DVec2, cell: f64, n: usize) -> f64 {
     cell
 }
 
+/// Sorts `v` (stably) by its high 32 bits, which are at most `max`: least
+/// significant digit first, 8–11 bits per pass.
+pub(crate) fn radix_sort_high(v: &mut Vec<u64>, max: u64) {
+    let bits = 64 - max.leading_zeros();
+    if bits == 0 || v.len() < 2 {
+        return;
+    }
+    let passes = bits.div_ceil(11);
+    let digit = bits.div_ceil(passes);
+    let mask = (1u64 << digit) - 1;
+    let mut tmp = vec![0u64; v.len()];
+    for pass in 0..passes {
+        let shift = 32 + pass * digit;
+        let mut count = vec![0u32; 1 << digit];
+        for &e in v.iter() {
+            count[((e >> shift) & mask) as usize] += 1;
+        }
+        let mut at = 0u32;
+        for c in count.iter_mut() {
+            (*c, at) = (at, at + *c);
+        }
+        for &e in v.iter() {
+            let slot = &mut count[((e >> shift) & mask) as usize];
+            tmp[*slot as usize] = e;
+            *slot += 1;
+        }
+        std::mem::swap(v, &mut tmp);
+    }
+}
+
 /// Axis-aligned bounds of a point set (`(0,0),(0,0)` when empty).
 pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
     if points.is_empty() {
@@ -357,6 +387,20 @@ mod tests {
             assert!((got - d[k - 1]).abs() < 1e-12, "{got} vs {}", d[k - 1]);
             let sorted = SortedGrid::new(&pts, 0.3);
             assert_eq!(sorted.kth_nearest(pts[idx], idx, k), Some(got));
+        }
+    }
+
+    #[test]
+    fn radix_sort_orders_by_the_high_bits_stably() {
+        let mut rng = super::super::tests::Rng::new(3);
+        for max in [0u64, 1, 7, 2047, 2048, 1 << 21, (1 << 30) + 5] {
+            let mut v: Vec<u64> = (0..5000u64)
+                .map(|i| ((rng.uniform() * (max + 1) as f64) as u64).min(max) << 32 | i)
+                .collect();
+            let mut want = v.clone();
+            want.sort_unstable();
+            radix_sort_high(&mut v, max);
+            assert_eq!(v, want, "max {max}");
         }
     }
 

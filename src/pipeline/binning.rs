@@ -350,6 +350,10 @@ impl<'a> Binner<'a> {
                 .map(|(p, mut view)| {
                     s.spawn(move || -> Result<f64> {
                         let cpu0 = super::memory::thread_cpu_seconds();
+                        for (pts, hs) in view.iter_mut() {
+                            populate(pts);
+                            populate(hs);
+                        }
                         let mut at = vec![0usize; n];
                         source.read_part(p, parts, chunk_points, &mut |c: &[DVec3]| {
                             if cancel.load(Ordering::Relaxed) {
@@ -605,6 +609,32 @@ impl<'a> Binner<'a> {
         self.stats.spill_writes = self.spill.writes;
         Ok((self.stats, self.spill))
     }
+}
+
+/// Asks the kernel to back the whole pages of `v` with memory now, in one
+/// call (`MADV_POPULATE_WRITE`), instead of one page fault per 4 KiB page as
+/// the binner's writes first touch them. A hint: ignored where unsupported.
+fn populate<T>(v: &mut [MaybeUninit<T>]) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let start = v.as_mut_ptr() as usize;
+        let end = start + std::mem::size_of_val(v);
+        let from = start.next_multiple_of(PAGE);
+        if end >= from + PAGE {
+            // SAFETY: the range lies inside `v`; populating changes no
+            // contents (the pages are the vector's own, still unwritten)
+            unsafe {
+                libc::madvise(
+                    from as *mut libc::c_void,
+                    (end - from) / PAGE * PAGE,
+                    libc::MADV_POPULATE_WRITE,
+                );
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }
 
 /// Whether `points` still to bin fit the direct mode (see the module doc)
