@@ -159,34 +159,38 @@ pub fn current_anon_rss() -> Option<u64> {
 /// 10 GB LAS it approaches the file size however small the budget. The
 /// anonymous peak is what the budget governs; the summary reports both.
 pub struct AnonPeakSampler {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// Dropped to stop the sampler (it wakes at once, not after its sleep).
+    stop: Option<crossbeam_channel::Sender<()>>,
     handle: Option<std::thread::JoinHandle<u64>>,
 }
 
 impl AnonPeakSampler {
     /// Starts sampling every `every`.
     pub fn start(every: Duration) -> Self {
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let s2 = stop.clone();
+        let (stop, stopped) = crossbeam_channel::bounded::<()>(0);
         let handle = std::thread::Builder::new()
             .name("xsect-rss".into())
             .spawn(move || {
                 let mut peak = 0;
                 loop {
                     peak = peak.max(current_anon_rss().unwrap_or(0));
-                    if s2.load(std::sync::atomic::Ordering::Relaxed) {
-                        return peak;
+                    if stopped.recv_timeout(every)
+                        != Err(crossbeam_channel::RecvTimeoutError::Timeout)
+                    {
+                        return peak.max(current_anon_rss().unwrap_or(0));
                     }
-                    std::thread::sleep(every);
                 }
             })
             .ok();
-        AnonPeakSampler { stop, handle }
+        AnonPeakSampler {
+            stop: Some(stop),
+            handle,
+        }
     }
 
     /// Stops and returns the peak seen (0 when unknown).
     pub fn stop(mut self) -> u64 {
-        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        drop(self.stop.take());
         self.handle.take().and_then(|h| h.join().ok()).unwrap_or(0)
     }
 }
