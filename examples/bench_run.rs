@@ -135,6 +135,8 @@ fn main() -> xsect::Result<()> {
         j.force = true;
         j
     };
+    // the allocator policy `xsect run` sets (before any thread starts)
+    xsect::pipeline::memory::configure_allocator(mk("policy").cloud_fits_hint());
     let quiet = Progress::hidden();
     // (2) pipeline without geometry
     let t = Instant::now();

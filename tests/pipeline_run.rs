@@ -416,4 +416,22 @@ fn parallel_binning_hands_over_the_same_slices_in_file_order() {
     assert_eq!(a, b, "parallel binning changed the slices");
     assert_eq!(a, c, "spilling changed the slices");
     assert!(String::from_utf8_lossy(&a).contains("seq "));
+
+    // the same shape in slice order streams through the sequential binner
+    let sorted = dir.path().join("sorted.las");
+    let gen = std::process::Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
+        .args(["cloud", "--shape", "plate_holes", "--points", "400000"])
+        .args(["--order", "sorted-z", "--seed", "5", "--quiet", "-o"])
+        .arg(&sorted)
+        .output()
+        .unwrap();
+    assert!(
+        gen.status.success(),
+        "{}",
+        String::from_utf8_lossy(&gen.stderr)
+    );
+    let mut j = Job::new(&sorted, &dir.path().join("sorted"), Axis::Z, Some(1.0));
+    j.threads = 2;
+    j.memory = 1 << 30;
+    assert_eq!(j.run(&Sequence, &p).unwrap().bin.parallel_parts, 0);
 }

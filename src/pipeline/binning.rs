@@ -637,6 +637,28 @@ fn populate<T>(v: &mut [MaybeUninit<T>]) {
     let _ = v;
 }
 
+/// Whether binning the parts in parallel costs the workers little: at least
+/// half of the points lie in slices that have points in more than one part
+/// (`part_counts[p][i]`). Such a slice completes only in the last of its
+/// parts even when the file is read in order, so handing it over once all
+/// parts are done delays it little (shuffled or tile-ordered files: nearly
+/// every slice). A file in slice order (scan lines along the axis, sorted)
+/// has each slice within one part: it streams through the sequential binner,
+/// which hands each slice over the moment its last point arrives.
+pub fn spread_over_parts(part_counts: &[Vec<u64>]) -> bool {
+    let n = part_counts.iter().map(Vec::len).max().unwrap_or(0);
+    let (mut spread, mut total) = (0u64, 0u64);
+    for i in 0..n {
+        let counts = part_counts.iter().map(|c| c.get(i).copied().unwrap_or(0));
+        let points: u64 = counts.clone().sum();
+        total += points;
+        if counts.filter(|&c| c > 0).count() > 1 {
+            spread += points;
+        }
+    }
+    total > 0 && 2 * spread >= total
+}
+
 /// Whether `points` still to bin fit the direct mode (see the module doc)
 /// under `budget`.
 pub fn fits_direct(points: u64, budget: u64) -> bool {
@@ -761,6 +783,20 @@ mod tests {
             vec![15, 16, 17, 18, 19]
         );
         assert_eq!(st.points, 2500);
+    }
+
+    #[test]
+    fn parallel_binning_only_for_slices_spread_over_parts() {
+        // shuffled: every slice in both halves
+        assert!(spread_over_parts(&[vec![5, 5, 5], vec![5, 5, 5]]));
+        // in slice order: each slice in one half (the boundary slice in both)
+        assert!(!spread_over_parts(&[
+            vec![9, 9, 2, 0, 0],
+            vec![0, 0, 7, 9, 9]
+        ]));
+        // one part, or nothing
+        assert!(!spread_over_parts(&[vec![5, 5]]));
+        assert!(!spread_over_parts(&[]));
     }
 
     #[test]

@@ -594,11 +594,12 @@ impl Job {
         };
         let t_pass = Instant::now();
         // parallel binning: per-part counts of this very source, nothing
-        // written yet, and the direct mode
-        let part_counts = part_counts.filter(|_| {
+        // written yet, the direct mode, and slices that complete late anyway
+        let part_counts = part_counts.filter(|parts| {
             journal.written == 0
                 && reread.is_none()
                 && super::binning::fits_direct(plan.counts.iter().sum(), self.memory)
+                && super::binning::spread_over_parts(parts)
         });
         let (journal, bin) = self.bin_and_extract(
             pass_source,
