@@ -408,7 +408,7 @@ fn parallel_binning_hands_over_the_same_slices_in_file_order() {
     // of the file; a small budget: blocks and spills
     let (one, a) = run("one", 1, 1 << 30);
     let (two, b) = run("two", 2, 1 << 30);
-    let (small, c) = run("small", 2, 12 << 20);
+    let (small, c) = run("small", 2, 9 << 20);
     assert_eq!(one.parallel_parts, 0);
     assert_eq!(two.parallel_parts, 2, "{two:?}");
     assert_eq!(small.parallel_parts, 0);

@@ -102,11 +102,20 @@ impl UnionFind {
 /// (`0..count`, in order of first appearance) and the number of components.
 pub fn components(points: &[DVec2], eps: f64) -> (Vec<u32>, usize) {
     let grid = Grid::new(points, eps);
+    // the points in grid order, so that each row of candidate cells is read
+    // as one contiguous run (the partition does not depend on the order in
+    // which pairs are joined)
+    let order = grid.order();
+    let sorted: Vec<DVec2> = order.iter().map(|&i| points[i as usize]).collect();
+    let r2 = eps * eps;
     let mut uf = UnionFind::new(points.len());
     for (i, &p) in points.iter().enumerate() {
-        grid.for_each_within(points, p, eps, |j, _| {
-            if j > i {
-                uf.union(i, j);
+        grid.for_each_span(p, eps, |span| {
+            let idx = &order[span.clone()];
+            for (q, &j) in sorted[span].iter().zip(idx) {
+                if j as usize > i && q.distance_squared(p) <= r2 {
+                    uf.union(i, j as usize);
+                }
             }
         });
     }

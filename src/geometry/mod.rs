@@ -243,12 +243,16 @@ pub fn extract_outline_slab(
         params.face_std,
         params.cross_fraction,
     );
-    let mut kept = select(&pts, &keep);
-    let mut kept_h = select(&hs, &keep);
-    if params.max_points > 0 && kept.len() > params.max_points {
-        let thin = subsample_mask(&kept, &kept_h, params.max_points);
-        kept = select(&kept, &thin);
-        kept_h = select(&kept_h, &thin);
+    // what the tests keep, thinned to `max_points` in the same pass
+    let n_kept = keep.iter().filter(|&&k| k).count();
+    let limit = (params.max_points > 0 && n_kept > params.max_points)
+        .then(|| subsample_limit(params.max_points, n_kept));
+    let (mut kept, mut kept_h) = (Vec::new(), Vec::new());
+    for ((&p, &h), _) in pts.iter().zip(hs.iter()).zip(&keep).filter(|x| *x.1) {
+        if limit.is_none_or(|l| subsample_hash(p, h) < l) {
+            kept.push(p);
+            kept_h.push(h);
+        }
     }
     let dropped = stats.face_points + stats.non_crossing_points;
     let mut out = extract(&kept, Some(&kept_h), params);
@@ -303,20 +307,27 @@ fn select<T: Copy>(v: &[T], keep: &[bool]) -> Vec<T> {
 /// coordinates and height: the same points whatever their order, spread
 /// evenly whatever the scan pattern.
 fn subsample_mask(points: &[DVec2], heights: &[f64], cap: usize) -> Vec<bool> {
-    let frac = cap as f64 / points.len().max(1) as f64;
-    let limit = (frac * u64::MAX as f64) as u64;
+    let limit = subsample_limit(cap, points.len());
     points
         .iter()
         .zip(heights)
-        .map(|(p, h)| {
-            let mut z = p.x.to_bits() ^ p.y.to_bits().rotate_left(21) ^ h.to_bits().rotate_left(42);
-            // splitmix64 finaliser
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-            z ^= z >> 31;
-            z < limit
-        })
+        .map(|(&p, &h)| subsample_hash(p, h) < limit)
         .collect()
+}
+
+/// The hash threshold of [`subsample_mask`] keeping about `cap` of `n` points.
+fn subsample_limit(cap: usize, n: usize) -> u64 {
+    let frac = cap as f64 / n.max(1) as f64;
+    (frac * u64::MAX as f64) as u64
+}
+
+/// The hash of [`subsample_mask`]: a point's coordinates and height.
+fn subsample_hash(p: DVec2, h: f64) -> u64 {
+    let mut z = p.x.to_bits() ^ p.y.to_bits().rotate_left(21) ^ h.to_bits().rotate_left(42);
+    // splitmix64 finaliser
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
 }
 
 /// Finds every boundary loop of one slice's projected points.

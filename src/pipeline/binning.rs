@@ -6,7 +6,8 @@
 //! plus the [`Ledger`]'s bytes in flight (slices queued for or inside the
 //! workers, each charged `points × (16 + worker_bytes_per_point)`) under the
 //! budget. When it would go over, it spills the largest buffers to disk
-//! ([`Spill`]) down to half the budget; when a finished slice does not fit
+//! ([`Spill`]) until they hold at most half of the room the slices in
+//! flight leave; when a finished slice does not fit
 //! next to the slices in flight, it waits for workers to finish (the reader
 //! waits behind it: back-pressure all the way to the file). Finished slices
 //! are dispatched in index order, so the writer's reorder buffer stays short.
@@ -220,7 +221,7 @@ impl<'a> Binner<'a> {
         if let Err(s) = self.dispatch_ready()? {
             return Ok(Err(s));
         }
-        self.enforce_budget(None, self.plan.budget / 2, 0)?;
+        self.enforce_budget(None, 0)?;
         Ok(Ok(()))
     }
 
@@ -475,7 +476,7 @@ impl<'a> Binner<'a> {
         }
         let need = size as u64 * POINT_BYTES;
         if self.resident + need + self.ledger.inflight() > self.plan.budget {
-            self.enforce_budget(Some(i), self.plan.budget / 2, need)?;
+            self.enforce_budget(Some(i), need)?;
             if size == self.block {
                 if let Some(b) = self.pool.pop() {
                     self.buffers[i].push(b);
@@ -501,23 +502,25 @@ impl<'a> Binner<'a> {
         }
     }
 
-    /// While resident + in flight + `extra` exceeds the budget: frees pooled
-    /// blocks, then spills buffers (largest first, never `keep`), until
-    /// resident + in flight + `extra` is at most `target`.
-    fn enforce_budget(&mut self, keep: Option<usize>, target: u64, extra: u64) -> Result<()> {
-        let over = |me: &Self, limit: u64| me.resident + me.ledger.inflight() + extra > limit;
-        if !over(self, self.plan.budget) {
+    /// When resident + in flight + `extra` exceeds the budget: frees pooled
+    /// blocks, then spills buffers (largest first, never `keep`), until the
+    /// buffers hold at most half of what the slices in flight and `extra`
+    /// leave of the budget. (Half of the room, not half of the budget: with
+    /// large slices in flight, and the workers' retained memory, a target
+    /// below what is in flight would spill every buffer each time, and a
+    /// file in slice order would spill nearly all its points.)
+    fn enforce_budget(&mut self, keep: Option<usize>, extra: u64) -> Result<()> {
+        let inflight = self.ledger.inflight();
+        if self.resident + inflight + extra <= self.plan.budget {
             return Ok(());
         }
+        let goal = self.plan.budget.saturating_sub(inflight + extra) / 2;
         let mut order: Vec<usize> = (0..self.buffers.len())
             .filter(|&i| Some(i) != keep && !self.buffers[i].is_empty())
             .collect();
         order.sort_by_key(|&i| std::cmp::Reverse(self.held(i)));
         let mut order = order.into_iter();
-        loop {
-            if !over(self, target) {
-                break;
-            }
+        while self.resident > goal {
             if let Some(b) = self.pool.pop() {
                 self.resident -= b.capacity() as u64 * POINT_BYTES;
                 continue;
@@ -546,10 +549,12 @@ impl<'a> Binner<'a> {
                 if others + inflight + cost <= self.plan.budget || self.ledger.active() == 0 {
                     break;
                 }
-                // make room: first spill other buffers, then wait for workers
-                if others > 0 {
+                // make room: spill other buffers where that can make the
+                // slice fit (the slices in flight leave room for it), else
+                // wait for workers
+                if others > 0 && inflight + cost <= self.plan.budget {
                     let before = self.resident;
-                    self.enforce_budget(Some(i), self.plan.budget.saturating_sub(cost) / 2, cost)?;
+                    self.enforce_budget(Some(i), cost)?;
                     if self.resident < before {
                         continue;
                     }

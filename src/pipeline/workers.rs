@@ -76,13 +76,22 @@ pub fn run_worker(
     // The allocator keeps a worker thread's freed working memory in that
     // thread's arena, so the resident set does not fall back after a slice:
     // the worker keeps its largest geometry charge so far in the ledger for
-    // good and releases only the rest.
+    // good and releases only the rest. The next slice's working memory is
+    // that same arena memory: while it runs, the overlap is charged once,
+    // in the slice's cost (charging both made the binner see ~2 × the
+    // workers' memory and spill a file in slice order almost entirely).
     let mut retained = 0u64;
     for slice in rx.iter() {
         let t = std::time::Instant::now();
         let n = slice.points.len() as u64;
         let cost = n * super::binning::inflight_bytes_per_point(ctx.bytes_per_point);
         let working = n * ctx.bytes_per_point;
+        // the slice's working memory reuses what the arena retained: that
+        // part is charged once (in the slice's cost), not twice
+        let overlap = retained.min(working);
+        ctx.ledger.unretain(overlap);
+        let before = retained;
+        retained -= overlap;
         let record = process_one(ctx.processor, &slice);
         let preview = if ctx.want_preview {
             preview(&slice.points)
@@ -90,7 +99,8 @@ pub fn run_worker(
             Vec::new()
         };
         drop(slice);
-        let keep = working.saturating_sub(retained);
+        // the arena now holds the largest working memory so far
+        let keep = before.max(working) - retained;
         retained += keep;
         ctx.ledger.retain(keep);
         ctx.ledger.release(cost - keep);
@@ -146,6 +156,65 @@ mod tests {
                 || r2.error.as_deref().unwrap().contains("boom 2")
         );
         assert_eq!(r2.points, 3);
+    }
+
+    /// Records the ledger's bytes in flight while each slice is processed.
+    struct Watch<'a>(&'a Ledger, std::sync::Mutex<Vec<u64>>);
+    impl SliceProcessor for Watch<'_> {
+        fn process(&self, s: &FinishedSlice) -> Result<SliceRecord> {
+            self.1.lock().unwrap().push(self.0.inflight());
+            Ok(SliceRecord::failed(
+                s.index,
+                &s.frame,
+                s.range,
+                s.points.len() as u64,
+                "ok".into(),
+            ))
+        }
+    }
+
+    #[test]
+    fn retained_working_memory_is_charged_once() {
+        let ledger = Ledger::default();
+        let watch = Watch(&ledger, Default::default());
+        let ctx = WorkerCtx {
+            processor: &watch,
+            ledger: &ledger,
+            bytes_per_point: 10,
+            want_preview: false,
+        };
+        let cost = |n: u64| n * super::super::binning::inflight_bytes_per_point(10);
+        let (tx, rx) = crossbeam_channel::unbounded();
+        let (rtx, rrx) = crossbeam_channel::unbounded();
+        let mk = |i: u64, n: usize| FinishedSlice {
+            index: i,
+            frame: SliceFrame::new(DVec3::Z, 0.5),
+            range: [0.0, 1.0],
+            points: vec![DVec2::ZERO; n],
+            heights: vec![0.0; n],
+        };
+        // slices of 100, 50 and 200 points, one at a time in flight, each
+        // charged as the binner charges it before it is sent
+        let mut seen = Vec::new();
+        std::thread::scope(|sc| {
+            let h = sc.spawn(|| run_worker(&ctx, rx, rtx));
+            for (i, n) in [100usize, 50, 200].into_iter().enumerate() {
+                ledger.add(cost(n as u64));
+                tx.send(mk(i as u64, n)).unwrap();
+                rrx.recv().unwrap();
+                seen.push(ledger.inflight());
+            }
+            drop(tx);
+            h.join().unwrap();
+        });
+        let during = watch.1.lock().unwrap().clone();
+        // first slice: its own cost; the second reuses the 1000 retained
+        // bytes for its 500 of working memory (charged once: 50·58 + 500
+        // left retained); the third needs 2000 and reuses all 1000
+        assert_eq!(during, vec![cost(100), cost(50) + 500, cost(200)]);
+        // after each slice: the largest working memory so far stays retained
+        assert_eq!(seen, vec![1000, 1000, 2000]);
+        assert_eq!(ledger.inflight(), 0, "all given back at the end");
     }
 
     #[test]
