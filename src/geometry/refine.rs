@@ -240,8 +240,8 @@ pub fn centre_sorted(
                 // after the first pass, the inclined-wall model only where
                 // it came close to being taken last time or where the
                 // band, as the flat peak weighs it, leans across the slab:
-                // elsewhere it cannot explain the 1.2 times more points it
-                // needs
+                // elsewhere it cannot explain the `INCLINED_GAIN` times more
+                // points it needs
                 let lean = flat.map_or(f64::INFINITY, |f| {
                     band_lean(&offs, &hs, &scratch.w, f.0) / bandwidth
                 });
@@ -260,7 +260,9 @@ pub fn centre_sorted(
                         _ => f64::INFINITY,
                     };
                     match (sloped, flat) {
-                        (Some(s), Some(f)) => Some(if s.1 > 1.2 * f.1 { s.0 } else { f.0 }),
+                        (Some(s), Some(f)) => {
+                            Some(if s.1 > INCLINED_GAIN * f.1 { s.0 } else { f.0 })
+                        }
                         (s, f) => f.or(s).map(|x| x.0),
                     }
                 }
@@ -305,15 +307,27 @@ pub fn centre_sorted(
 /// after the first pass is taken as a wall standing straight across the
 /// slab, unless the inclined model came close to being taken there the
 /// last time both were fitted (see [`GAIN_FLAT`]): the flat peak alone, no
-/// inclined-wall fit. Measured on the harness scenes: below a lean of 0.5
-/// the inclined fit is taken in fewer than 1 window in 1000; with both
-/// rules, 2/3 of all windows of the 5M-point flange skip the fit.
+/// inclined-wall fit. Measured on the harness scenes (with the earlier
+/// [`INCLINED_GAIN`] of 1.2): below a lean of 0.5 the inclined fit is taken
+/// in fewer than 1 window in 1000; with both rules, 2/3 of all windows of
+/// the 5M-point flange skip the fit.
 pub const LEAN_FLAT: f64 = 0.25;
 
 /// The inclined-wall fit is skipped (see [`LEAN_FLAT`]) only where, the
 /// last time both models were fitted, it explained less than this many
-/// times the flat peak's support (it needs 1.2 to be taken).
+/// times the flat peak's support (it needs [`INCLINED_GAIN`] to be taken).
 pub const GAIN_FLAT: f64 = 1.05;
+
+/// A centring window takes the inclined-wall model when its support (sum of
+/// the final weights) exceeds this many times the flat peak's. Measured on
+/// the 26 harness pairs (2026-12-16): 1.1 instead of 1.2 lowers the
+/// Hausdorff p95 of 17 pairs (clean twisted 0.568 → 0.416, torus/z 0.186
+/// → 0.114, stepped_shaft/x 0.264 → 0.250, scanner blob 1.47 → 1.27) and
+/// raises it on 5 (scanner torus/x 1.61 → 1.72, pocket_block 1.55 → 1.59);
+/// 1.15 lies between the two. Near-tangent walls (a cylinder cut close to
+/// its edge) have windows of a few points along a steep slope, whose
+/// inclined fit explains only 1.1–1.2 × the flat peak's support.
+pub const INCLINED_GAIN: f64 = 1.1;
 
 /// How far the band of a centring window shifts across the slab, as the
 /// flat peak at `m` weighs its points (`w`): the weighted least-squares
