@@ -805,6 +805,46 @@ mod tests {
     }
 
     #[test]
+    fn bin_parts_matches_push_and_refuses_wrong_part_counts() {
+        use crate::pipeline::cache::{write_raw_points, RawPointFile};
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("pts.pts");
+        let pts = shuffled();
+        write_raw_points(&file, &pts).unwrap();
+        let src = RawPointFile::open(&file).unwrap();
+        let ledger = Ledger::default();
+        let cancel = AtomicBool::new(false);
+        let bin = |parts: &[Vec<u64>]| {
+            let spill = Spill::new(&dir.path().join("spill"), 20).unwrap();
+            let (tx, rx) = bounded(64);
+            let mut b = Binner::new(plan(vec![500; 20], 1 << 30), spill, &ledger, tx, &cancel);
+            assert!(b.is_direct());
+            let r = b.bin_parts(&src, parts, 333, &|_| {});
+            drop(b);
+            let got: Vec<FinishedSlice> = rx.try_iter().collect();
+            for s in &got {
+                ledger.release(s.points.len() as u64 * 2 * POINT_BYTES);
+            }
+            (r, got)
+        };
+        // this source reads everything as part 0: the counts say so
+        let (r, mut got) = bin(&[vec![500; 20], vec![0; 20]]);
+        assert!(matches!(r, Ok(Ok(_))), "{r:?}");
+        let (mut want, _) = run(&pts, 1 << 30, 0);
+        got.sort_by_key(|s| s.index);
+        want.sort_by_key(|s| s.index);
+        assert_eq!(got, want);
+        // the same totals split differently: part 0 gets more than counted
+        let (r, got) = bin(&[vec![499; 20], vec![1; 20]]);
+        let e = r.err().expect("an error, not a panic");
+        assert!(e.to_string().contains("input changed"), "{e}");
+        assert!(got.is_empty());
+        // totals that do not add up are refused before any read
+        let (r, _) = bin(&[vec![500; 20], vec![1; 20]]);
+        assert!(r.is_err());
+    }
+
+    #[test]
     fn more_points_than_counted_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
         let spill = Spill::new(&dir.path().join("s"), 2).unwrap();
