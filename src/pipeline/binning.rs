@@ -836,7 +836,7 @@ mod tests {
         assert_eq!(got, want);
         // the same totals split differently: part 0 gets more than counted
         let (r, got) = bin(&[vec![499; 20], vec![1; 20]]);
-        let e = r.err().expect("an error, not a panic");
+        let e = r.expect_err("an error, not a panic");
         assert!(e.to_string().contains("input changed"), "{e}");
         assert!(got.is_empty());
         // totals that do not add up are refused before any read
