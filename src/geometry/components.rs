@@ -10,7 +10,7 @@
 
 use glam::DVec2;
 
-use super::grid::Grid;
+use super::grid::SortedGrid;
 
 /// Points reduced to one centroid per grid cell, with the number of input
 /// points each stands for.
@@ -101,21 +101,13 @@ impl UnionFind {
 /// Connected components of the ε-graph over `points`: a label per point
 /// (`0..count`, in order of first appearance) and the number of components.
 pub fn components(points: &[DVec2], eps: f64) -> (Vec<u32>, usize) {
-    let grid = Grid::new(points, eps);
-    // the points in grid order, so that each row of candidate cells is read
-    // as one contiguous run (the partition does not depend on the order in
-    // which pairs are joined)
-    let order = grid.order();
-    let sorted: Vec<DVec2> = order.iter().map(|&i| points[i as usize]).collect();
-    let r2 = eps * eps;
+    // the partition does not depend on the order in which pairs are joined
+    let grid = SortedGrid::new(points, eps);
     let mut uf = UnionFind::new(points.len());
     for (i, &p) in points.iter().enumerate() {
-        grid.for_each_span(p, eps, |span| {
-            let idx = &order[span.clone()];
-            for (q, &j) in sorted[span].iter().zip(idx) {
-                if j as usize > i && q.distance_squared(p) <= r2 {
-                    uf.union(i, j as usize);
-                }
+        grid.for_each_within(p, eps, |j, _| {
+            if j > i {
+                uf.union(i, j);
             }
         });
     }

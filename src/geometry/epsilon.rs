@@ -111,7 +111,7 @@ const LOCAL_MIN_POINTS: usize = 1 << 18;
 const LOCAL_REACH: usize = 2;
 
 /// The k-th-neighbour distance of each of `queries` (indices into
-/// `points`; `None`s left out), exactly as a [`Grid`](super::grid::Grid) over all points
+/// `points`; `None`s left out), exactly as a [`SortedGrid`] over all points
 /// gives it, from the points in the cells (of size `cell`, capped as
 /// [`Grid::new`](super::grid::Grid::new) caps them) within [`LOCAL_REACH`] cells of a query's cell:
 /// every point within `LOCAL_REACH · cell` of the query is among them, so
@@ -236,10 +236,10 @@ mod tests {
         let queries: Vec<usize> = (0..pts.len()).step_by(7).collect();
         let (lo, hi) = super::super::grid::bounds(&pts);
         let cell = (2.0 * (hi.x - lo.x) * (hi.y - lo.y) / pts.len() as f64).sqrt();
-        let grid = super::super::grid::Grid::new(&pts, cell);
+        let grid = SortedGrid::new(&pts, cell);
         let want: Vec<f64> = queries
             .iter()
-            .filter_map(|&i| grid.kth_nearest(&pts, pts[i], i, 6))
+            .filter_map(|&i| grid.kth_nearest(pts[i], i, 6))
             .collect();
         assert_eq!(kth_nearest_local(&pts, &queries, cell, 6), want);
     }

@@ -71,12 +71,6 @@ impl Grid {
         cy * self.nx + cx
     }
 
-    /// Indices of the points in cell `(cx, cy)`.
-    fn bucket(&self, cx: usize, cy: usize) -> &[u32] {
-        let c = cy * self.nx + cx;
-        &self.order[self.start[c] as usize..self.start[c + 1] as usize]
-    }
-
     /// Calls `f(members)` with the point indices of every cell, row by row.
     pub fn for_each_cell(&self, mut f: impl FnMut(&[u32])) {
         for c in 0..self.nx * self.ny {
@@ -92,9 +86,9 @@ impl Grid {
 
     /// Calls `f(range)` for each row of cells overlapping the square of
     /// half-side `r` around `q`, `range` indexing [`Grid::order`]: the
-    /// candidates of a radius query, in the order [`Grid::for_each_within`]
-    /// visits them (a caller holding the points in that order reads them
-    /// contiguously).
+    /// candidates of a radius query, in the order
+    /// [`SortedGrid::for_each_within`] visits them (a caller holding the
+    /// points in that order reads them contiguously).
     pub fn for_each_span(&self, q: DVec2, r: f64, mut f: impl FnMut(std::ops::Range<usize>)) {
         let (x0, y0) = self.cell_xy(q - DVec2::splat(r));
         let (x1, y1) = self.cell_xy(q + DVec2::splat(r));
@@ -104,84 +98,12 @@ impl Grid {
             f(a..b);
         }
     }
-
-    /// Calls `f(index, squared distance)` for every point within `r` of `q`.
-    pub fn for_each_within(
-        &self,
-        points: &[DVec2],
-        q: DVec2,
-        r: f64,
-        mut f: impl FnMut(usize, f64),
-    ) {
-        let r2 = r * r;
-        let (x0, y0) = self.cell_xy(q - DVec2::splat(r));
-        let (x1, y1) = self.cell_xy(q + DVec2::splat(r));
-        for cy in y0..=y1 {
-            for cx in x0..=x1 {
-                for &i in self.bucket(cx, cy) {
-                    let d2 = points[i as usize].distance_squared(q);
-                    if d2 <= r2 {
-                        f(i as usize, d2);
-                    }
-                }
-            }
-        }
-    }
-
-    /// Distance from `q` to its `k`-th nearest other point (the point at
-    /// index `skip` is ignored), searching rings of cells outward. `None`
-    /// when fewer than `k` other points exist.
-    pub fn kth_nearest(&self, points: &[DVec2], q: DVec2, skip: usize, k: usize) -> Option<f64> {
-        if k == 0 || points.len() <= k {
-            return None;
-        }
-        let (qx, qy) = self.cell_xy(q);
-        let mut best: Vec<f64> = Vec::with_capacity(k + 1);
-        let max_ring = self.nx.max(self.ny);
-        for ring in 0..=max_ring {
-            let (rx0, rx1) = (qx as isize - ring as isize, qx as isize + ring as isize);
-            let (ry0, ry1) = (qy as isize - ring as isize, qy as isize + ring as isize);
-            for cy in ry0..=ry1 {
-                if cy < 0 || cy >= self.ny as isize {
-                    continue;
-                }
-                let on_edge_y = cy == ry0 || cy == ry1;
-                let mut cx = rx0;
-                while cx <= rx1 {
-                    if cx >= 0 && (cx as usize) < self.nx {
-                        for &i in self.bucket(cx as usize, cy as usize) {
-                            if i as usize == skip {
-                                continue;
-                            }
-                            let d2 = points[i as usize].distance_squared(q);
-                            if best.len() < k || d2 < best[k - 1] {
-                                let pos = best.partition_point(|&b| b <= d2);
-                                best.insert(pos, d2);
-                                best.truncate(k);
-                            }
-                        }
-                    }
-                    // interior rows of the ring: only the two edge columns
-                    cx = if on_edge_y || cx == rx1 { cx + 1 } else { rx1 };
-                }
-            }
-            // every point outside the rings searched so far is at least
-            // `ring * cell` away
-            if best.len() == k {
-                let safe = ring as f64 * self.cell;
-                if best[k - 1] <= safe * safe {
-                    break;
-                }
-            }
-        }
-        (best.len() == k).then(|| best[k - 1].sqrt())
-    }
 }
 
-/// A [`Grid`] with its points copied in cell order, for k-nearest queries
-/// that read each row of candidate cells as one contiguous run (the grid
-/// alone reaches the points through its index order: a cache miss per
-/// candidate in a large slice).
+/// A [`Grid`] with its points copied in cell order, for radius and
+/// k-nearest queries that read each row of candidate cells as one
+/// contiguous run (the grid alone reaches the points through its index
+/// order: a cache miss per candidate in a large slice).
 #[derive(Debug, Clone)]
 pub struct SortedGrid {
     grid: Grid,
@@ -197,8 +119,25 @@ impl SortedGrid {
         SortedGrid { grid, sorted }
     }
 
-    /// [`Grid::kth_nearest`] (the same cells, the same result) for the
-    /// point at index `skip` of the input, at `q`.
+    /// Calls `f(index, squared distance)` for every point within `r` of `q`
+    /// (`index` into the input), row by row, within a row by cell and by
+    /// index.
+    pub fn for_each_within(&self, q: DVec2, r: f64, mut f: impl FnMut(usize, f64)) {
+        let r2 = r * r;
+        self.grid.for_each_span(q, r, |span| {
+            let idx = &self.grid.order[span.clone()];
+            for (p, &i) in self.sorted[span].iter().zip(idx) {
+                let d2 = p.distance_squared(q);
+                if d2 <= r2 {
+                    f(i as usize, d2);
+                }
+            }
+        });
+    }
+
+    /// Distance from `q` to its `k`-th nearest other point (the point at
+    /// input index `skip` is ignored), searching rings of cells outward.
+    /// `None` when fewer than `k` other points exist.
     pub fn kth_nearest(&self, q: DVec2, skip: usize, k: usize) -> Option<f64> {
         let g = &self.grid;
         if k == 0 || self.sorted.len() <= k {
@@ -246,6 +185,8 @@ impl SortedGrid {
                     }
                 }
             }
+            // every point outside the rings searched so far is at least
+            // `ring * cell` away
             if best.len() == k {
                 let safe = ring as f64 * g.cell;
                 if best[k - 1] <= safe * safe {
@@ -339,14 +280,14 @@ mod tests {
     #[test]
     fn radius_query_matches_brute_force() {
         let pts = lattice();
-        let g = Grid::new(&pts, 0.7);
+        let g = SortedGrid::new(&pts, 0.7);
         for &q in &[
             DVec2::new(3.1, 2.2),
             DVec2::new(-1.0, -1.0),
             DVec2::new(14.5, 9.5),
         ] {
             let mut got = Vec::new();
-            g.for_each_within(&pts, q, 1.3, |i, _| got.push(i));
+            g.for_each_within(q, 1.3, |i, _| got.push(i));
             got.sort();
             let want: Vec<usize> = (0..pts.len())
                 .filter(|&i| pts[i].distance(q) <= 1.3)
@@ -360,8 +301,17 @@ mod tests {
         let pts = lattice();
         let g = Grid::new(&pts, 0.7);
         let q = DVec2::new(3.1, 2.2);
-        let mut want = Vec::new();
-        g.for_each_within(&pts, q, 1.3, |i, _| want.push(i));
+        // row by row, within a row by cell, within a cell by index
+        let mut want: Vec<usize> = (0..pts.len())
+            .filter(|&i| pts[i].distance(q) <= 1.3)
+            .collect();
+        want.sort_by_key(|&i| {
+            let (cx, cy) = g.cell_xy(pts[i]);
+            (cy, cx, i)
+        });
+        let mut within = Vec::new();
+        SortedGrid::new(&pts, 0.7).for_each_within(q, 1.3, |i, _| within.push(i));
+        assert_eq!(within, want);
         let mut got = Vec::new();
         g.for_each_span(q, 1.3, |span| {
             for &i in &g.order()[span] {
@@ -376,17 +326,15 @@ mod tests {
     #[test]
     fn kth_nearest_matches_brute_force() {
         let pts = lattice();
-        let g = Grid::new(&pts, 0.3);
+        let g = SortedGrid::new(&pts, 0.3);
         for (idx, k) in [(0usize, 1usize), (37, 4), (599, 8)] {
             let mut d: Vec<f64> = (0..pts.len())
                 .filter(|&i| i != idx)
                 .map(|i| pts[i].distance(pts[idx]))
                 .collect();
             d.sort_by(f64::total_cmp);
-            let got = g.kth_nearest(&pts, pts[idx], idx, k).unwrap();
+            let got = g.kth_nearest(pts[idx], idx, k).unwrap();
             assert!((got - d[k - 1]).abs() < 1e-12, "{got} vs {}", d[k - 1]);
-            let sorted = SortedGrid::new(&pts, 0.3);
-            assert_eq!(sorted.kth_nearest(pts[idx], idx, k), Some(got));
         }
     }
 
@@ -408,10 +356,10 @@ mod tests {
     fn far_outlier_caps_the_cell_count() {
         let mut pts = lattice();
         pts.push(DVec2::new(1e9, 1e9));
-        let g = Grid::new(&pts, 0.5);
-        assert!(g.nx * g.ny <= 16 * pts.len() + 1024);
+        let g = SortedGrid::new(&pts, 0.5);
+        assert!(g.grid.nx * g.grid.ny <= 16 * pts.len() + 1024);
         let mut n = 0;
-        g.for_each_within(&pts, DVec2::new(1.0, 1.0), 0.6, |_, _| n += 1);
+        g.for_each_within(DVec2::new(1.0, 1.0), 0.6, |_, _| n += 1);
         assert!(n >= 5);
     }
 }

@@ -13,7 +13,7 @@ use std::collections::BinaryHeap;
 
 use glam::DVec2;
 
-use super::grid::Grid;
+use super::grid::SortedGrid;
 
 /// The ε-graph of a point set in compressed-row form.
 #[derive(Debug, Clone)]
@@ -41,23 +41,14 @@ impl EpsGraph {
 
 /// Builds the ε-graph: an edge between every pair at most `eps` apart.
 pub fn eps_graph(points: &[DVec2], eps: f64) -> EpsGraph {
-    let grid = Grid::new(points, eps);
-    // the points in grid order: each row of candidate cells is one
-    // contiguous run, visited in the order of `Grid::for_each_within`
-    let order = grid.order();
-    let sorted: Vec<DVec2> = order.iter().map(|&i| points[i as usize]).collect();
-    let r2 = eps * eps;
+    let grid = SortedGrid::new(points, eps);
     let mut start = Vec::with_capacity(points.len() + 1);
     let mut adj = Vec::new();
     start.push(0u32);
     for (i, &p) in points.iter().enumerate() {
-        grid.for_each_span(p, eps, |span| {
-            let idx = &order[span.clone()];
-            for (q, &j) in sorted[span].iter().zip(idx) {
-                let d2 = q.distance_squared(p);
-                if d2 <= r2 && j as usize != i {
-                    adj.push((j, d2.sqrt() as f32));
-                }
+        grid.for_each_within(p, eps, |j, d2| {
+            if j != i {
+                adj.push((j as u32, d2.sqrt() as f32));
             }
         });
         start.push(adj.len() as u32);
