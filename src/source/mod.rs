@@ -211,11 +211,7 @@ pub trait PointSource: Send + Sync {
         sink: &mut ChunkSink<'_>,
     ) -> Result<ReadStats> {
         let _ = parts;
-        if part == 0 {
-            self.read(chunk_points, sink)
-        } else {
-            Ok(ReadStats::default())
-        }
+        read_part_whole(self, part, chunk_points, sink)
     }
 
     /// Draws a uniform random sample of at most `max_points` finite points
@@ -235,6 +231,21 @@ pub trait PointSource: Send + Sync {
     /// Warnings, structured CRS and layout facts for `xsect info`.
     fn details(&self) -> SourceDetails {
         SourceDetails::default()
+    }
+}
+
+/// [`PointSource::read_part`] of a source that cannot split its records:
+/// part 0 is the whole file, every other part is empty.
+pub(crate) fn read_part_whole<S: PointSource + ?Sized>(
+    src: &S,
+    part: usize,
+    chunk_points: usize,
+    sink: &mut ChunkSink<'_>,
+) -> Result<ReadStats> {
+    if part == 0 {
+        src.read(chunk_points, sink)
+    } else {
+        Ok(ReadStats::default())
     }
 }
 

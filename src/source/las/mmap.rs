@@ -94,6 +94,16 @@ impl LasSource {
         Ok(st.finish(data.len() as u64))
     }
 }
+/// The fewest records a part of a parallel read gets (fewer parts then).
+pub(crate) const MIN_PART_RECORDS: u64 = 1 << 16;
+
+/// Part `part` of `parts` of `0..n` as `(first, count)`: the ranges
+/// [`PointSource::read_part`] and `read_parallel` use (`None`: `n` makes
+/// fewer parts).
+pub(crate) fn part_range(n: u64, part: usize, parts: usize) -> Option<(u64, u64)> {
+    split_ranges(n, parts, MIN_PART_RECORDS).get(part).copied()
+}
+
 /// Splits `0..n` into at most `parts` contiguous ranges of at least `min` items.
 pub(crate) fn split_ranges(n: u64, parts: usize, min: u64) -> Vec<(u64, u64)> {
     let parts = (parts.max(1) as u64).min(n.div_ceil(min.max(1))).max(1);
@@ -124,8 +134,8 @@ impl PointSource for LasSource {
         chunk_points: usize,
         sink: &mut ChunkSink<'_>,
     ) -> Result<ReadStats> {
-        match split_ranges(self.layout.point_count, parts, 1 << 16).get(part) {
-            Some(&(first, count)) => self.read_range(first, count, chunk_points, sink),
+        match part_range(self.layout.point_count, part, parts) {
+            Some((first, count)) => self.read_range(first, count, chunk_points, sink),
             None => Ok(ReadStats::default()),
         }
     }
@@ -136,7 +146,7 @@ impl PointSource for LasSource {
         threads: usize,
         sink: &ParChunkSink<'_>,
     ) -> Result<ReadStats> {
-        let ranges = split_ranges(self.layout.point_count, threads, 1 << 16);
+        let ranges = split_ranges(self.layout.point_count, threads, MIN_PART_RECORDS);
         if ranges.len() <= 1 {
             return self.read(chunk_points, &mut |c: &[DVec3]| sink(c));
         }

@@ -276,7 +276,8 @@ pub fn read_parallel(
     threads: usize,
     sink: &ParChunkSink<'_>,
 ) -> Result<ReadStats> {
-    let ranges = crate::source::las::mmap::split_ranges(v.count, threads, 1 << 16);
+    use crate::source::las::mmap::{split_ranges, MIN_PART_RECORDS};
+    let ranges = split_ranges(v.count, threads, MIN_PART_RECORDS);
     let results: Vec<Result<ReadStats>> = std::thread::scope(|s| {
         let hs: Vec<_> = ranges
             .iter()

@@ -190,15 +190,10 @@ impl PointSource for PlySource {
         sink: &mut ChunkSink<'_>,
     ) -> Result<ReadStats> {
         if !self.can_read_parts() {
-            return if part == 0 {
-                self.read(chunk_points, sink)
-            } else {
-                Ok(ReadStats::default())
-            };
+            return crate::source::read_part_whole(self, part, chunk_points, sink);
         }
-        let ranges = crate::source::las::mmap::split_ranges(self.vertex.count, parts, 1 << 16);
-        match ranges.get(part) {
-            Some(&(first, count)) => binary::read_vertices(
+        match crate::source::las::mmap::part_range(self.vertex.count, part, parts) {
+            Some((first, count)) => binary::read_vertices(
                 self.path(),
                 &self.bytes,
                 &self.header,
