@@ -176,23 +176,16 @@ impl<'a> Binner<'a> {
 
     /// Routes one chunk of points; dispatches slices that completed.
     pub fn push(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
-        if !self.direct.is_empty() {
-            return self.push_direct(chunk);
-        }
         let skip = self.plan.skip_below as usize;
+        let direct = self.is_direct();
         // a copy of the edges (one per chunk), so that the loop may call
         // `&mut self` methods
         let edges = self.plan.tiling.clone();
         let tiling = edges.locator();
         for p in chunk {
             let t = p.dot(self.plan.normal);
-            let i = if self.plan.clamp {
-                tiling.slab_of_clamped(t)
-            } else {
-                match tiling.slab_of(t) {
-                    Some(i) => i,
-                    None => continue,
-                }
+            let Some(i) = tiling.slab(t, self.plan.clamp) else {
+                continue;
             };
             if i < skip {
                 continue;
@@ -202,14 +195,25 @@ impl<'a> Binner<'a> {
             if got >= want {
                 return Err(input_changed(i, want, got + 1));
             }
-            let full = self.buffers[i]
-                .last()
-                .is_none_or(|b| b.len() == b.capacity());
-            if full {
-                self.new_block(i, (want - got) as usize)?;
-            }
-            if let Some(b) = self.buffers[i].last_mut() {
-                b.push(DVec3::new(p.dot(self.u), p.dot(self.v), t));
+            if direct {
+                if got == 0 {
+                    if let Err(s) = self.open_direct(i)? {
+                        return Ok(Err(s));
+                    }
+                }
+                let (points, heights) = &mut self.direct[i];
+                points.push(DVec2::new(p.dot(self.u), p.dot(self.v)));
+                heights.push(t - self.mids[i]);
+            } else {
+                let full = self.buffers[i]
+                    .last()
+                    .is_none_or(|b| b.len() == b.capacity());
+                if full {
+                    self.new_block(i, (want - got) as usize)?;
+                }
+                if let Some(b) = self.buffers[i].last_mut() {
+                    b.push(DVec3::new(p.dot(self.u), p.dot(self.v), t));
+                }
             }
             self.received[i] = got + 1;
             self.stats.points += 1;
@@ -221,51 +225,11 @@ impl<'a> Binner<'a> {
         if let Err(s) = self.dispatch_ready()? {
             return Ok(Err(s));
         }
-        self.enforce_budget(None, 0)?;
-        Ok(Ok(()))
-    }
-
-    /// [`Binner::push`] in direct mode.
-    fn push_direct(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
-        let skip = self.plan.skip_below as usize;
-        // a copy of the edges (one per chunk), so that the loop may call
-        // `&mut self` methods
-        let edges = self.plan.tiling.clone();
-        let tiling = edges.locator();
-        for p in chunk {
-            let t = p.dot(self.plan.normal);
-            let i = if self.plan.clamp {
-                tiling.slab_of_clamped(t)
-            } else {
-                match tiling.slab_of(t) {
-                    Some(i) => i,
-                    None => continue,
-                }
-            };
-            if i < skip {
-                continue;
-            }
-            let want = self.plan.counts[i];
-            let got = self.received[i];
-            if got >= want {
-                return Err(input_changed(i, want, got + 1));
-            }
-            if got == 0 {
-                if let Err(s) = self.open_direct(i)? {
-                    return Ok(Err(s));
-                }
-            }
-            let (points, heights) = &mut self.direct[i];
-            points.push(DVec2::new(p.dot(self.u), p.dot(self.v)));
-            heights.push(t - self.mids[i]);
-            self.received[i] = got + 1;
-            self.stats.points += 1;
-            if got + 1 == want {
-                self.ready.insert(i);
-            }
+        // (direct mode holds no blocks: nothing to spill)
+        if !direct {
+            self.enforce_budget(None, 0)?;
         }
-        self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
-        self.dispatch_ready()
+        Ok(Ok(()))
     }
 
     /// Whether this binner runs in direct mode (see the module doc).
@@ -358,17 +322,12 @@ impl<'a> Binner<'a> {
                         let mut at = vec![0usize; n];
                         source.read_part(p, parts, chunk_points, &mut |c: &[DVec3]| {
                             if cancel.load(Ordering::Relaxed) {
-                                return Err(Error::usage("stopped", "another stage failed"));
+                                return Err(super::stopped());
                             }
                             for q in c {
                                 let t = q.dot(normal);
-                                let i = if clamp {
-                                    tiling.slab_of_clamped(t)
-                                } else {
-                                    match tiling.slab_of(t) {
-                                        Some(i) => i,
-                                        None => continue,
-                                    }
+                                let Some(i) = tiling.slab(t, clamp) else {
+                                    continue;
                                 };
                                 if i < skip {
                                     continue;
@@ -394,14 +353,7 @@ impl<'a> Binner<'a> {
                 .collect();
             handles
                 .into_iter()
-                .map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        Err(Error::usage(
-                            "internal: a binning thread panicked",
-                            "please report this bug",
-                        ))
-                    })
-                })
+                .map(|h| super::join_pass_thread(h, "a binning thread"))
                 .collect()
         });
         if self.cancel.load(Ordering::Relaxed) {

@@ -38,12 +38,7 @@ impl Histogram {
             let t = p.dot(normal);
             self.extent[0] = self.extent[0].min(t);
             self.extent[1] = self.extent[1].max(t);
-            let slot = if self.clamp {
-                Some(tiling.slab_of_clamped(t))
-            } else {
-                tiling.slab_of(t)
-            };
-            match slot {
+            match tiling.slab(t, self.clamp) {
                 Some(i) => self.counts[i] += 1,
                 None => self.outside += 1,
             }
@@ -60,6 +55,14 @@ impl Histogram {
         self.extent[1] = self.extent[1].max(other.extent[1]);
     }
 
+    /// The first and last slab holding points (`(0, 0)` when none does):
+    /// the slabs [`Histogram::finish_clamped`] keeps.
+    pub fn occupied(&self) -> (usize, usize) {
+        let first = self.counts.iter().position(|&c| c > 0).unwrap_or(0);
+        let last = self.counts.iter().rposition(|&c| c > 0).unwrap_or(0);
+        (first, last)
+    }
+
     /// Points counted into slices.
     pub fn total(&self) -> u64 {
         self.counts.iter().sum()
@@ -73,8 +76,7 @@ impl Histogram {
             return Ok((tiling, self.counts));
         }
         tiling.extend_to(self.extent[0], self.extent[1]);
-        let first = self.counts.iter().position(|&c| c > 0).unwrap_or(0);
-        let last = self.counts.iter().rposition(|&c| c > 0).unwrap_or(0);
+        let (first, last) = self.occupied();
         if first == 0 && last + 1 == self.counts.len() {
             return Ok((tiling, self.counts));
         }

@@ -46,6 +46,26 @@ use crate::Result;
 /// Points handed from the reader to the binner in one message.
 pub const CHUNK_POINTS: usize = 32 * 1024;
 
+/// The error a stage returns when another stage failed and the run stops
+/// (the other stage reports the cause).
+pub(crate) fn stopped() -> crate::Error {
+    crate::Error::usage("stopped", "another stage failed")
+}
+
+/// Joins one of a pass's scoped threads: its result, or a clear internal
+/// error when it panicked (`what`: "a counting thread", ...).
+pub(crate) fn join_pass_thread<T>(
+    h: std::thread::ScopedJoinHandle<'_, Result<T>>,
+    what: &str,
+) -> Result<T> {
+    h.join().unwrap_or_else(|_| {
+        Err(crate::Error::usage(
+            format!("internal: {what} panicked"),
+            "please report this bug; rerun with --threads 1 meanwhile",
+        ))
+    })
+}
+
 /// A slice whose last point has arrived: the unit of work for the workers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FinishedSlice {

@@ -22,7 +22,7 @@ use super::stats::CloudStats;
 use super::summary::Summary;
 use super::workers::{run_worker, WorkerCtx};
 use super::writer::Writer;
-use super::{GeometryProcessor, SliceProcessor, CHUNK_POINTS};
+use super::{stopped, GeometryProcessor, SliceProcessor, CHUNK_POINTS};
 use crate::cli::Outcome;
 use crate::geometry::ExtractParams;
 use crate::output::{self, OutputFormat, OutputOptions};
@@ -240,10 +240,6 @@ impl Drop for CpuOnDrop<'_> {
     fn drop(&mut self) {
         self.0.add_cpu(thread_cpu_seconds() - self.1);
     }
-}
-
-fn stopped() -> Error {
-    Error::usage("stopped", "another stage failed")
 }
 
 impl Job {
@@ -740,14 +736,7 @@ impl Job {
                 })
                 .collect();
             hs.into_iter()
-                .map(|h| {
-                    h.join().unwrap_or_else(|_| {
-                        Err(Error::usage(
-                            "internal: a counting thread panicked",
-                            "please report this bug",
-                        ))
-                    })
-                })
+                .map(|h| super::join_pass_thread(h, "a counting thread"))
                 .collect()
         });
         progress.end_pass();
@@ -957,8 +946,7 @@ impl Job {
         }
         let outside = h.outside;
         // the per-part counts follow the trim of the end slabs
-        let first = h.counts.iter().position(|&c| c > 0).unwrap_or(0);
-        let last = h.counts.iter().rposition(|&c| c > 0).unwrap_or(0);
+        let (first, last) = h.occupied();
         let (tiling, counts) = if clamp {
             h.finish_clamped(tiling).map_err(usage)?
         } else {
@@ -967,7 +955,7 @@ impl Job {
         if let Some(parts) = part_counts.as_mut() {
             if counts.len() != parts.first().map_or(0, |p| p.len()) {
                 for p in parts.iter_mut() {
-                    *p = p[first..=last].to_vec();
+                    *p = p.get(first..=last).map(<[u64]>::to_vec).unwrap_or_default();
                 }
             }
         }
@@ -1099,7 +1087,7 @@ impl Job {
                 let cpu0 = thread_cpu_seconds();
                 let _cpu = CpuOnDrop(&bin_clock, cpu0);
                 let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
-                if let Some(parts) = part_counts.as_deref().filter(|_| b.is_direct()) {
+                if let Some(parts) = part_counts.as_deref() {
                     let t = Instant::now();
                     let advance = |n: usize| progress.advance(n as u64);
                     let r = b.bin_parts(source, parts, CHUNK_POINTS, &advance);

@@ -222,15 +222,11 @@ pub fn adapt(
     let mut rng = 0x2545_F491_4F6C_DD1Du64;
     let info = src.info();
     progress.begin_pass("adaptive", info.point_count, 0.0);
+    let fine = fine.locator();
     src.read(crate::pipeline::CHUNK_POINTS, &mut |c: &[DVec3]| {
         for p in c {
             let t = p.dot(normal);
-            let j = if clamp {
-                Some(fine.slab_of_clamped(t))
-            } else {
-                fine.slab_of(t)
-            };
-            if let Some(j) = j {
+            if let Some(j) = fine.slab(t, clamp) {
                 half_counts[j] += 1;
                 res[j].offer(DVec2::new(p.dot(frame.u), p.dot(frame.v)), cap, &mut rng);
             }

@@ -264,6 +264,17 @@ impl Locator<'_> {
         Some(i)
     }
 
+    /// [`Tiling::slab_of_clamped`] when `clamp` (heights outside go to the
+    /// end slabs, `Some` always), else [`Tiling::slab_of`].
+    #[inline(always)]
+    pub fn slab(&self, t: f64, clamp: bool) -> Option<usize> {
+        if clamp {
+            Some(self.slab_of_clamped(t))
+        } else {
+            self.slab_of(t)
+        }
+    }
+
     /// [`Tiling::slab_of_clamped`].
     #[inline(always)]
     pub fn slab_of_clamped(&self, t: f64) -> usize {
