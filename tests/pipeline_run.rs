@@ -379,14 +379,12 @@ impl SliceProcessor for Sequence {
     }
 }
 
-#[test]
-fn parallel_binning_hands_over_the_same_slices_in_file_order() {
-    let dir = tempfile::tempdir().unwrap();
-    let las = dir.path().join("plate.las");
+/// A 400k-point plate with holes from `xsect-gen`, in `order`.
+fn plate_cloud(path: &Path, order: &str) {
     let gen = std::process::Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
         .args(["cloud", "--shape", "plate_holes", "--points", "400000"])
-        .args(["--order", "shuffled", "--seed", "5", "--quiet", "-o"])
-        .arg(&las)
+        .args(["--order", order, "--seed", "5", "--quiet", "-o"])
+        .arg(path)
         .output()
         .unwrap();
     assert!(
@@ -394,6 +392,13 @@ fn parallel_binning_hands_over_the_same_slices_in_file_order() {
         "{}",
         String::from_utf8_lossy(&gen.stderr)
     );
+}
+
+#[test]
+fn parallel_binning_hands_over_the_same_slices_in_file_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let las = dir.path().join("plate.las");
+    plate_cloud(&las, "shuffled");
     let p = Progress::hidden();
     let run = |name: &str, threads: usize, memory: u64| {
         let mut j = Job::new(&las, &dir.path().join(name), Axis::Z, Some(1.0));
@@ -419,17 +424,7 @@ fn parallel_binning_hands_over_the_same_slices_in_file_order() {
 
     // the same shape in slice order streams through the sequential binner
     let sorted = dir.path().join("sorted.las");
-    let gen = std::process::Command::new(env!("CARGO_BIN_EXE_xsect-gen"))
-        .args(["cloud", "--shape", "plate_holes", "--points", "400000"])
-        .args(["--order", "sorted-z", "--seed", "5", "--quiet", "-o"])
-        .arg(&sorted)
-        .output()
-        .unwrap();
-    assert!(
-        gen.status.success(),
-        "{}",
-        String::from_utf8_lossy(&gen.stderr)
-    );
+    plate_cloud(&sorted, "sorted-z");
     let mut j = Job::new(&sorted, &dir.path().join("sorted"), Axis::Z, Some(1.0));
     j.threads = 2;
     j.memory = 1 << 30;
