@@ -193,7 +193,7 @@ impl<'a> Binner<'a> {
             let want = self.plan.counts[i];
             let got = self.received[i];
             if got >= want {
-                return Err(input_changed(i, want, got + 1));
+                return Err(input_changed(i, None, want, got + 1));
             }
             if direct {
                 if got == 0 {
@@ -335,7 +335,12 @@ impl<'a> Binner<'a> {
                                 let k = at[i];
                                 let (pts, hs) = &mut view[i];
                                 if k >= pts.len() {
-                                    return Err(input_changed(i, pts.len() as u64, k as u64 + 1));
+                                    return Err(input_changed(
+                                        i,
+                                        Some(p),
+                                        pts.len() as u64,
+                                        k as u64 + 1,
+                                    ));
                                 }
                                 pts[k].write(DVec2::new(q.dot(u), q.dot(v)));
                                 hs[k].write(t - mids[i]);
@@ -345,7 +350,12 @@ impl<'a> Binner<'a> {
                             Ok(())
                         })?;
                         if let Some(i) = (0..n).find(|&i| at[i] != view[i].0.len()) {
-                            return Err(input_changed(i, view[i].0.len() as u64, at[i] as u64));
+                            return Err(input_changed(
+                                i,
+                                Some(p),
+                                view[i].0.len() as u64,
+                                at[i] as u64,
+                            ));
                         }
                         Ok(super::memory::thread_cpu_seconds() - cpu0)
                     })
@@ -558,7 +568,12 @@ impl<'a> Binner<'a> {
         let skip = self.plan.skip_below as usize;
         for i in skip..self.plan.counts.len() {
             if self.received[i] != self.plan.counts[i] {
-                return Err(input_changed(i, self.plan.counts[i], self.received[i]));
+                return Err(input_changed(
+                    i,
+                    None,
+                    self.plan.counts[i],
+                    self.received[i],
+                ));
             }
         }
         let _ = self.dispatch_ready()?;
@@ -630,10 +645,13 @@ fn block_points(plan: &BinPlan) -> usize {
     (plan.budget / 8 / slices / POINT_BYTES).clamp(256, 8192) as usize
 }
 
-fn input_changed(slice: usize, want: u64, got: u64) -> Error {
+/// The error for a slice that receives more or fewer points than pass 1
+/// counted for it (in the whole file, or in one `part` of it).
+fn input_changed(slice: usize, part: Option<usize>, want: u64, got: u64) -> Error {
+    let within = part.map_or(String::new(), |p| format!(" in part {p} of the file"));
     Error::Resume {
         what: format!(
-            "the input changed while it was read: slice {slice} was counted with {want} points in the first pass but receives {got}"
+            "the input changed while it was read: slice {slice} was counted with {want} points{within} in the first pass but receives {got}"
         ),
         hint: "make sure nothing writes the input file during the run, then rerun with --force".into(),
     }
