@@ -18,6 +18,7 @@
 pub mod cli;
 pub mod error;
 pub mod geometry;
+mod hint;
 pub mod output;
 pub mod pipeline;
 pub mod record;

@@ -115,7 +115,7 @@ impl SortedGrid {
     /// The grid of [`Grid::new`] over `points`, plus the sorted copy.
     pub fn new(points: &[DVec2], cell: f64) -> SortedGrid {
         let grid = Grid::new(points, cell);
-        let sorted = grid.order.iter().map(|&i| points[i as usize]).collect();
+        let sorted = gather(points, &grid.order);
         SortedGrid { grid, sorted }
     }
 
@@ -247,6 +247,24 @@ pub(crate) fn radix_sort_high(v: &mut Vec<u64>, max: u64) {
         }
         std::mem::swap(v, &mut tmp);
     }
+}
+
+/// `v[order[j]]` for every `j`: the gather of a permutation, with the
+/// items a few places ahead prefetched (a slice in file order is in random
+/// spatial order, so every read of a grid's order is a cache miss that the
+/// prefetch overlaps with the ones before it).
+pub fn gather<T: Copy>(v: &[T], order: &[u32]) -> Vec<T> {
+    const AHEAD: usize = 16;
+    let mut out = Vec::with_capacity(order.len());
+    for (j, &i) in order.iter().enumerate() {
+        if let Some(&a) = order.get(j + AHEAD) {
+            if let Some(x) = v.get(a as usize) {
+                crate::hint::prefetch(std::ptr::from_ref(x).cast());
+            }
+        }
+        out.push(v[i as usize]);
+    }
+    out
 }
 
 /// Axis-aligned bounds of a point set (`(0,0),(0,0)` when empty).

@@ -114,8 +114,8 @@ impl<'a> Sorted<'a> {
         let order = grid.order();
         Sorted {
             grid,
-            xy: order.iter().map(|&i| points[i as usize]).collect(),
-            h: heights.map(|h| order.iter().map(|&i| h[i as usize]).collect()),
+            xy: super::grid::gather(points, order),
+            h: heights.map(|h| super::grid::gather(h, order)),
         }
     }
 }
@@ -392,11 +392,12 @@ struct Scratch {
     r: Vec<f64>,
 }
 
-/// `e^(-x)` for `0 ≤ x` (clamped to 700; relative error below `1e-12`):
+/// `e^(-x)` for `0 ≤ x` (clamped to 700; relative error below `1e-8`, far below what the
+/// weights need):
 /// the Gaussian weights of the centring, inlined and branch-free so that the
 /// weight loops vectorise, instead of a libm call per point. Range
 /// reduction `x = n·ln 2 − r`, `|r| ≤ ln 2 / 2`, and the Taylor polynomial
-/// of degree 10 of `e^r`; the same operations in the same order on every
+/// of degree 7 of `e^r`; the same operations in the same order on every
 /// platform, so results do not depend on the machine.
 #[inline(always)]
 fn exp_neg(x: f64) -> f64 {
@@ -410,13 +411,10 @@ fn exp_neg(x: f64) -> f64 {
     let n = t.to_bits() & 0x7ff; // 0 ..= 1010
     let nf = t - MAGIC;
     let r = (nf * LN2_HI - x) + nf * LN2_LO;
-    // Taylor polynomial of e^r to degree 10, by Horner's rule from the
-    // highest coefficient (1/10!) down (a loop, not nested parentheses,
+    // Taylor polynomial of e^r to degree 7, by Horner's rule from the
+    // highest coefficient (1/7!) down (a loop, not nested parentheses,
     // which rustfmt takes minutes over)
-    const C: [f64; 11] = [
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40320.0,
+    const C: [f64; 8] = [
         1.0 / 5040.0,
         1.0 / 720.0,
         1.0 / 120.0,
@@ -1216,7 +1214,7 @@ mod tests {
         for i in 0..=70_000 {
             let x = i as f64 * 0.01;
             let (got, want) = (exp_neg(x), (-x).exp());
-            assert!((got - want).abs() <= 1e-12 * want, "{x}: {got} vs {want}");
+            assert!((got - want).abs() <= 1e-8 * want, "{x}: {got} vs {want}");
         }
         assert_eq!(exp_neg(0.0), 1.0);
         assert!(exp_neg(1e6) < 1e-300);

@@ -225,13 +225,18 @@ impl Cells {
             Vec::with_capacity(n),
         );
         let mut last = u64::MAX;
-        for &e in &sorted {
+        for (j, &e) in sorted.iter().enumerate() {
             let (g, i) = (e >> 32, e as u32);
             if g != last {
                 let g = g as usize;
                 c.key.push(((g / nx) as u64) << 32 | (g % nx) as u64);
                 c.start.push(c.index.len() as u32);
                 last = g as u64;
+            }
+            if let Some(&a) = sorted.get(j + 16) {
+                let a = a as u32 as usize;
+                crate::hint::prefetch(points[a..].as_ptr().cast());
+                crate::hint::prefetch(heights[a..].as_ptr().cast());
             }
             let (p, h) = (points[i as usize], heights[i as usize]);
             c.index.push(i);
