@@ -30,7 +30,13 @@
 //!    least `corner_angle` and the turn over `±2ε` is less than 1.5 times
 //!    that (a corner's turn is concentrated, an arc's keeps growing), at a
 //!    local maximum; the corner is then placed at the intersection of the
-//!    lines fitted to the two sides, which undoes the rounding of step 2;
+//!    lines fitted to the two sides, which undoes the rounding of step 2.
+//!    On an open piece (a wall broken by occlusion gaps) the turns near an
+//!    end use the points up to the end, and a corner may lie as close as
+//!    `ε/2` to it: a scan's shadow often begins right at a sharp tip, and
+//!    the piece that ends there must keep its tip (scanner `twisted`:
+//!    Hausdorff p95 2.73 → 2.04, scanner pipe 1.33 → 0.65, l_bracket/x
+//!    1.51 → 1.05, the clean pairs unchanged);
 //! 4. [`simplify`]: Douglas–Peucker with tolerance `simplify · ε` between
 //!    corners, so straight edges collapse to their end points.
 //!
@@ -702,13 +708,13 @@ pub fn find_corners(
 ) -> (Vec<DVec2>, Vec<bool>) {
     let n = poly.len();
     let k = ((eps / step).round() as usize).max(2);
-    if n < 6 * k {
+    if n < if closed { 6 * k } else { 2 * k + 1 } {
         return (poly.to_vec(), vec![false; n]);
     }
     let t1: Vec<f64> = (0..n).map(|i| turn(poly, i, k, closed)).collect();
     let mut cand = Vec::new();
     for i in 0..n {
-        if !closed && (i < 2 * k || i + 2 * k >= n) {
+        if !closed && (2 * i < k || 2 * (i + 1) > 2 * n - k) {
             continue;
         }
         if t1[i] < corner_angle {
@@ -1167,6 +1173,24 @@ mod tests {
             let (_, flags) = find_corners(&s, 0.25, 1.0, 35f64.to_radians(), true);
             assert!(flags.iter().all(|f| !f), "radius {r}");
         }
+    }
+
+    #[test]
+    fn an_open_piece_keeps_a_tip_next_to_its_end() {
+        // a 40° tip at the origin, with only 1.25 ε of wall after it (the
+        // scan's shadow begins there)
+        let (eps, step) = (1.0, 0.25);
+        let a = DVec2::new(-20.0, 0.0);
+        let dir = DVec2::from_angle(140f64.to_radians());
+        let b = dir * 1.25;
+        let poly = resample(&[a, DVec2::ZERO, b], step, false);
+        let (out, flags) = find_corners(&poly, step, eps, 35f64.to_radians(), false);
+        let corners: Vec<DVec2> = (0..out.len())
+            .filter(|&i| flags[i])
+            .map(|i| out[i])
+            .collect();
+        assert_eq!(corners.len(), 1, "{corners:?}");
+        assert!(corners[0].length() < 0.05, "{:?}", corners[0]);
     }
 
     #[test]
