@@ -36,7 +36,10 @@
 //!    `ε/2` to it: a scan's shadow often begins right at a sharp tip, and
 //!    the piece that ends there must keep its tip (scanner `twisted`:
 //!    Hausdorff p95 2.73 → 2.04, scanner pipe 1.33 → 0.65, l_bracket/x
-//!    1.51 → 1.05, the clean pairs unchanged);
+//!    1.51 → 1.05, the clean pairs unchanged). A sharp turn over `±ε`
+//!    that mostly cancels over `±2ε` is a spike, not a corner: the walk went
+//!    out round a tuft of stray points and back (`despike` puts it back
+//!    on the chord);
 //! 4. [`simplify`]: Douglas–Peucker with tolerance `simplify · ε` between
 //!    corners, so straight edges collapse to their end points.
 //!
@@ -695,6 +698,51 @@ fn intersect(a: (DVec2, DVec2), b: (DVec2, DVec2)) -> Option<DVec2> {
     Some(a.0 + a.1 * t)
 }
 
+/// `poly` with its spikes flattened: a sample whose turn over `± k`
+/// samples is at least `corner_angle` (and the largest within `± k`) while
+/// the turn over `± 2k` is less than half of it is the tip of an excursion
+/// out and back (a tuft of stray points the rim walk went round, shorter
+/// than `2ε`), not a corner; the samples within `± k` of it are put back on
+/// the chord between its ends.
+fn despike(poly: &[DVec2], k: usize, corner_angle: f64, closed: bool) -> Vec<DVec2> {
+    let n = poly.len();
+    let mut out = poly.to_vec();
+    if n < 4 * k + 1 {
+        return out;
+    }
+    let t1: Vec<f64> = (0..n).map(|i| turn(poly, i, k, closed)).collect();
+    let idx = |j: isize| -> Option<usize> {
+        if closed {
+            Some(j.rem_euclid(n as isize) as usize)
+        } else {
+            usize::try_from(j).ok().filter(|&j| j < n)
+        }
+    };
+    for i in 0..n {
+        if t1[i] < corner_angle || (!closed && (i < 2 * k || i + 2 * k >= n)) {
+            continue;
+        }
+        let ii = i as isize;
+        let peak = (1..=k as isize)
+            .flat_map(|d| [ii - d, ii + d])
+            .filter_map(idx)
+            .all(|j| t1[j] < t1[i] || (t1[j] == t1[i] && j > i));
+        if !peak || turn(poly, i, 2 * k, closed) >= 0.5 * t1[i] {
+            continue;
+        }
+        let (Some(a), Some(b)) = (idx(ii - k as isize), idx(ii + k as isize)) else {
+            continue;
+        };
+        let (pa, pb) = (out[a], out[b]);
+        for d in 1..2 * k as isize {
+            if let Some(j) = idx(ii - k as isize + d) {
+                out[j] = pa.lerp(pb, d as f64 / (2 * k) as f64);
+            }
+        }
+    }
+    out
+}
+
 /// Finds the corners of a resampled polyline with spacing `step` (see the
 /// module doc), moves each to the intersection of its fitted sides and
 /// removes the rounded samples next to it. Returns the new polyline and a
@@ -711,6 +759,8 @@ pub fn find_corners(
     if n < if closed { 6 * k } else { 2 * k + 1 } {
         return (poly.to_vec(), vec![false; n]);
     }
+    let flat = despike(poly, k, corner_angle, closed);
+    let poly = &flat[..];
     let t1: Vec<f64> = (0..n).map(|i| turn(poly, i, k, closed)).collect();
     let mut cand = Vec::new();
     for i in 0..n {
@@ -1173,6 +1223,36 @@ mod tests {
             let (_, flags) = find_corners(&s, 0.25, 1.0, 35f64.to_radians(), true);
             assert!(flags.iter().all(|f| !f), "radius {r}");
         }
+    }
+
+    #[test]
+    fn a_spike_is_flattened_and_a_tip_is_kept() {
+        let (eps, step) = (1.0, 0.25);
+        let angle = 35f64.to_radians();
+        // a straight wall along y = 0 with a tuft out to y = 0.6 and back
+        // over 0.3 ε
+        let wall = [
+            DVec2::new(-10.0, 0.0),
+            DVec2::new(-0.15, 0.0),
+            DVec2::new(0.0, 0.6),
+            DVec2::new(0.15, 0.0),
+            DVec2::new(10.0, 0.0),
+        ];
+        let poly = resample(&wall, step, false);
+        let (out, flags) = find_corners(&poly, step, eps, angle, false);
+        assert!(!flags.iter().any(|&f| f), "a spike is no corner");
+        let worst = out.iter().map(|p| p.y.abs()).fold(0.0, f64::max);
+        assert!(worst < 0.05, "the spike is flattened: {worst}");
+        // a tip with long straight sides stays
+        let tip = [DVec2::new(-10.0, 0.0), DVec2::ZERO, DVec2::new(-10.0, 4.0)];
+        let poly = resample(&tip, step, false);
+        let (out, flags) = find_corners(&poly, step, eps, angle, false);
+        let corners: Vec<DVec2> = (0..out.len())
+            .filter(|&i| flags[i])
+            .map(|i| out[i])
+            .collect();
+        assert_eq!(corners.len(), 1, "{corners:?}");
+        assert!(corners[0].length() < 0.05, "{:?}", corners[0]);
     }
 
     #[test]
