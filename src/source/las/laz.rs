@@ -6,9 +6,17 @@
 //! laszip VLR (item sizes add up to the record length) and the chunk table
 //! (its entry count is bounded by the bytes that hold it, its byte counts by
 //! the file, its point counts by the header), so corrupt counts cannot drive
-//! allocations. With a chunk table, decoding runs in parallel on all cores
-//! (`las` feature `laz-parallel`); without one (LAZ 1.0 point-wise files) it
-//! runs on one thread.
+//! allocations. With a fixed-size chunk table at the start of the point
+//! data (what laszip writes by default), the chunks are decoded straight from
+//! the mapping by the `laz` crate's sequential decoder, one per thread, each
+//! thread seeking to its own chunks (`decode_chunks`; no join between
+//! batches, no copy of the compressed data). Measured on a 10M-point PF1
+//! file (`xsect-bench-read`, 2026-12-17): 2.7–3.5 Mpts/s on one thread
+//! against 2.1–2.7 through the `las` crate's reader, 4.9–6.3 on two against
+//! 4.1–5.2. A variable-size table (COPC) is decoded through the `las` crate's
+//! parallel reader (`las` feature `laz-parallel`), which does its own chunk
+//! bookkeeping; without a table (LAZ 1.0 point-wise files) decoding runs on
+//! one thread.
 //!
 //! For layered chunks (point formats 6–10) the per-chunk layer sizes are
 //! checked against the chunk's byte count too (the `laz` crate allocates each
@@ -44,10 +52,70 @@ pub struct LazSource {
     chunk_size: u64,
     /// True when a valid chunk table allows parallel decoding.
     parallel_ok: bool,
+    /// The laszip VLR and, per compressed chunk, its byte range in the file
+    /// and its point count, when the chunk table at the start of the point
+    /// data is valid: each chunk then decodes on its own ([`decode_chunks`]).
+    chunks: Option<(laz::LazVlr, Vec<ChunkSpan>)>,
+}
+
+/// Where one compressed chunk lies and how many points it holds.
+#[derive(Debug, Clone, Copy)]
+struct ChunkSpan {
+    /// Byte offset of the chunk in the file.
+    start: u64,
+    /// Index of its first point.
+    first: u64,
+    /// Its compressed size and point count.
+    entry: laz::laszip::ChunkTableEntry,
 }
 
 fn le_u16(b: &[u8], o: usize) -> u16 {
     u16::from_le_bytes([b[o], b[o + 1]])
+}
+
+/// The little-endian u64 at `o` (as the chunk-table offset is stored);
+/// `u64::MAX` past the end.
+fn le_u64(b: &[u8], o: u64) -> u64 {
+    usize::try_from(o)
+        .ok()
+        .and_then(|o| b.get(o..o.checked_add(8)?))
+        .map_or(u64::MAX, |w| {
+            u64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]])
+        })
+}
+
+/// The byte range and point count of every chunk that holds points, the
+/// first starting at `data` (after the chunk-table offset). A fixed-size
+/// table's entries all say `chunk_size`; the last chunk holds the rest.
+fn chunk_spans(
+    entries: &[laz::laszip::ChunkTableEntry],
+    data: u64,
+    chunk_size: u64,
+    point_count: u64,
+) -> Vec<ChunkSpan> {
+    let mut spans = Vec::with_capacity(entries.len());
+    let (mut at, mut left) = (data, point_count);
+    for e in entries {
+        if left == 0 {
+            break;
+        }
+        let n = if chunk_size == 0 {
+            e.point_count
+        } else {
+            chunk_size
+        }
+        .min(left);
+        let mut entry = *e;
+        entry.point_count = n;
+        spans.push(ChunkSpan {
+            start: at,
+            first: point_count - left,
+            entry,
+        });
+        at += e.byte_count;
+        left -= n;
+    }
+    spans
 }
 
 impl LazSource {
@@ -123,6 +191,7 @@ impl LazSource {
             ));
         }
         let mut parallel_ok = false;
+        let mut chunks = None;
         let len = bytes.len_u64();
         let s = layout.point_offset;
         if layout.point_count > 0 && (compressor == 2 || compressor == 3) {
@@ -203,6 +272,16 @@ impl LazSource {
                         .map_err(|(at, what)| bad(at, what))?;
                     }
                     parallel_ok = true;
+                    // fixed-size chunks only: the sequential decoder's seek
+                    // takes a point's place in its chunk as the index modulo
+                    // that chunk's count, right only when all are equal
+                    // (COPC's variable chunks keep the `las` crate's path)
+                    if chunk_size > 0 && t == le_u64(&bytes, s) {
+                        chunks = Some((
+                            laz_vlr.clone(),
+                            chunk_spans(entries, s + 8, chunk_size, layout.point_count),
+                        ));
+                    }
                 }
                 None => layout
                     .warnings
@@ -216,15 +295,22 @@ impl LazSource {
             bytes,
             chunk_size: chunk_size.max(1),
             parallel_ok,
+            chunks,
         })
     }
 
     fn read_with(
         &self,
-        parallel: bool,
+        threads: usize,
         chunk_points: usize,
         sink: &mut ChunkSink<'_>,
     ) -> Result<ReadStats> {
+        if let Some((vlr, spans)) = &self.chunks {
+            if self.layout.point_count > 0 {
+                return self.decode_chunks(vlr, spans, threads, chunk_points, sink);
+            }
+        }
+        let parallel = threads > 1;
         let path = self.path();
         let laz_err = |what: String| {
             Error::bad_input(
@@ -303,6 +389,129 @@ impl LazSource {
         Ok(stats)
     }
 }
+
+impl LazSource {
+    /// Decodes the chunks on `threads` threads of their own, chunk `c` on
+    /// thread `c mod threads`, each chunk as soon as its thread is free
+    /// (no join between batches, where the threads would wait for the one
+    /// that drew the slowest chunk); the points are emitted in file order
+    /// from one bounded channel per thread, at most [`CHUNKS_AHEAD`] chunks
+    /// ahead of the one being emitted.
+    fn decode_chunks(
+        &self,
+        vlr: &laz::LazVlr,
+        spans: &[ChunkSpan],
+        threads: usize,
+        chunk_points: usize,
+        sink: &mut ChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        let path = self.path();
+        let rl = vlr.items_size() as usize;
+        let bytes: &[u8] = &self.bytes;
+        let threads = threads.min(spans.len()).max(1);
+        let point_offset = self.layout.point_offset;
+        // one sequential decoder per thread over the mapped file, seeking
+        // to each of its chunks by the chunk table (no copy of the input)
+        let decoder = || -> std::result::Result<ChunkDecoder<'_>, String> {
+            let mut cur = Cursor::new(bytes);
+            cur.set_position(point_offset);
+            catch_unwind(AssertUnwindSafe(|| {
+                laz::LasZipDecompressor::new(cur, vlr.clone())
+            }))
+            .map_err(|_| "the LAZ decoder crashed on the chunk table".to_string())?
+            .map_err(|e| e.to_string())
+        };
+        let decode = |dec: &mut ChunkDecoder<'_>,
+                      span: &ChunkSpan|
+         -> std::result::Result<Vec<u8>, String> {
+            let mut out = vec![0u8; span.entry.point_count as usize * rl];
+            catch_unwind(AssertUnwindSafe(|| -> std::result::Result<(), String> {
+                dec.seek(span.first).map_err(|e| e.to_string())?;
+                dec.decompress_many(&mut out).map_err(|e| e.to_string())
+            }))
+            .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())??;
+            Ok(out)
+        };
+        let scale = self.layout.raw.scale;
+        let offset = self.layout.raw.offset;
+        let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
+        let mut done = 0u64;
+        let mut emit = |c: usize, got: std::result::Result<Vec<u8>, String>| -> Result<()> {
+            let span = &spans[c];
+            let raw = got.map_err(|e| {
+                Error::bad_input(
+                    path,
+                    Some(Location::Byte(span.start)),
+                    format!("LAZ decoding failed after {done} points, in chunk {c}: {e}"),
+                    "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
+                )
+            })?;
+            for r in raw.chunks_exact(rl) {
+                let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
+                let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
+                let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
+                em.push(DVec3::new(
+                    f64::from(x) * scale[0] + offset[0],
+                    f64::from(y) * scale[1] + offset[1],
+                    f64::from(z) * scale[2] + offset[2],
+                ))?;
+            }
+            done += span.entry.point_count;
+            Ok(())
+        };
+        if threads == 1 {
+            let mut dec = decoder();
+            for (c, span) in spans.iter().enumerate() {
+                let got = dec
+                    .as_mut()
+                    .map_err(|e| e.clone())
+                    .and_then(|d| decode(d, span));
+                emit(c, got)?;
+            }
+        } else {
+            std::thread::scope(|scope| -> Result<()> {
+                let mut rxs = Vec::with_capacity(threads);
+                for t in 0..threads {
+                    let (tx, rx) = crossbeam_channel::bounded(CHUNKS_AHEAD);
+                    rxs.push(rx);
+                    let (decode, decoder) = (&decode, &decoder);
+                    scope.spawn(move || {
+                        let mut dec = decoder();
+                        for span in spans.iter().skip(t).step_by(threads) {
+                            let r = dec
+                                .as_mut()
+                                .map_err(|e| e.clone())
+                                .and_then(|d| decode(d, span));
+                            let failed = r.is_err();
+                            // a closed channel: the reader stopped
+                            if tx.send(r).is_err() || failed {
+                                return;
+                            }
+                        }
+                    });
+                }
+                for c in 0..spans.len() {
+                    let got = rxs[c % threads]
+                        .recv()
+                        .map_err(|_| "a LAZ decoding thread stopped".to_string())
+                        .and_then(|r| r);
+                    emit(c, got)?;
+                }
+                Ok(())
+            })?;
+        }
+        let mut stats = em.finish(true)?;
+        stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
+        Ok(stats)
+    }
+}
+
+/// The sequential laszip decoder over the mapped file.
+type ChunkDecoder<'a> = laz::LasZipDecompressor<'a, Cursor<&'a [u8]>>;
+
+/// Decoded chunks a decoding thread of [`LazSource::decode_chunks`] may hold
+/// ready ahead of the reader (about 1.4 MB each at 50 000 points of 28 bytes).
+const CHUNKS_AHEAD: usize = 1;
 
 /// Checks the layer sizes at the start of every layered chunk (point formats
 /// 6–10): `[first point, record_length bytes][u32 count][u32 size per layer]`
@@ -468,7 +677,8 @@ impl PointSource for LazSource {
     }
 
     fn read(&self, chunk_points: usize, sink: &mut ChunkSink<'_>) -> Result<ReadStats> {
-        self.read_with(true, chunk_points, sink)
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        self.read_with(threads, chunk_points, sink)
     }
 
     fn read_parallel(
@@ -477,7 +687,7 @@ impl PointSource for LazSource {
         threads: usize,
         sink: &ParChunkSink<'_>,
     ) -> Result<ReadStats> {
-        self.read_with(threads > 1, chunk_points, &mut |c: &[DVec3]| sink(c))
+        self.read_with(threads, chunk_points, &mut |c: &[DVec3]| sink(c))
     }
 
     fn details(&self) -> SourceDetails {
