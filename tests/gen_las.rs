@@ -278,3 +278,60 @@ fn laspy_reads_every_point_format() {
         }
     }
 }
+
+/// A LAZ file of several chunks reads the same points in the same order on
+/// one decoding thread and on two, and a sink that fails stops the read with
+/// its error (the decoding threads do not hang on their channels).
+#[test]
+fn laz_chunks_decode_in_file_order_on_any_thread_count() {
+    use std::sync::Mutex;
+    let dir = tempfile::tempdir().unwrap();
+    let laz = dir.path().join("c.laz");
+    // 230k points: 5 chunks of laszip's default 50 000, the last one short
+    cloud(
+        &laz,
+        "plate_holes",
+        230_000,
+        &["--format", "laz", "--order", "shuffled"],
+    );
+    let src = xsect::source::open(&laz).unwrap();
+    let read = |threads: usize| {
+        let pts = Mutex::new(Vec::new());
+        let stats = src
+            .read_parallel(4096, threads, &|c: &[glam::DVec3]| {
+                pts.lock().unwrap().extend_from_slice(c);
+                Ok(())
+            })
+            .unwrap();
+        assert_eq!(stats.points, 230_000);
+        pts.into_inner().unwrap()
+    };
+    let one = read(1);
+    let two = read(2);
+    assert_eq!(one.len(), 230_000);
+    assert!(
+        one == two,
+        "two decoding threads changed the points or their order"
+    );
+    // the `las` crate's own reader agrees, point by point
+    let (las_h, las_p) = read_las(&laz);
+    assert_eq!(las_h.number_of_points(), 230_000);
+    assert_eq!(las_p.len(), one.len());
+    for (a, b) in las_p.iter().zip(&one) {
+        assert_eq!(glam::DVec3::from(a.xyz), *b);
+    }
+    for threads in [1, 2, 3] {
+        let calls = Mutex::new(0);
+        let err = src
+            .read_parallel(4096, threads, &|_c: &[glam::DVec3]| {
+                let mut n = calls.lock().unwrap();
+                *n += 1;
+                if *n == 3 {
+                    return Err(xsect::Error::bad_input(&laz, None, "stop", "test"));
+                }
+                Ok(())
+            })
+            .unwrap_err();
+        assert!(err.to_string().contains("stop"), "{err}");
+    }
+}
