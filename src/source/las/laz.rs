@@ -361,16 +361,13 @@ impl LazSource {
             }
             let rl = pd.record_len();
             let n = n.min(want);
-            for r in pd.raw_bytes()[..n as usize * rl].chunks_exact(rl) {
-                let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
-                let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
-                let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
-                em.push(DVec3::new(
-                    f64::from(x) * scale[0] + offset[0],
-                    f64::from(y) * scale[1] + offset[1],
-                    f64::from(z) * scale[2] + offset[2],
-                ))?;
-            }
+            push_records(
+                &mut em,
+                &pd.raw_bytes()[..n as usize * rl],
+                rl,
+                scale,
+                offset,
+            )?;
             done += n;
         }
         if done < self.layout.point_count {
@@ -446,16 +443,7 @@ impl LazSource {
                     "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
                 )
             })?;
-            for r in raw.chunks_exact(rl) {
-                let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
-                let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
-                let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
-                em.push(DVec3::new(
-                    f64::from(x) * scale[0] + offset[0],
-                    f64::from(y) * scale[1] + offset[1],
-                    f64::from(z) * scale[2] + offset[2],
-                ))?;
-            }
+            push_records(&mut em, &raw, rl, scale, offset)?;
             done += span.entry.point_count;
             Ok(())
         };
@@ -504,6 +492,28 @@ impl LazSource {
         stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
         Ok(stats)
     }
+}
+
+/// Emits the x, y, z (world coordinates) of the decompressed records `raw`,
+/// `rl` bytes each.
+fn push_records<F: FnMut(&[DVec3]) -> Result<()>>(
+    em: &mut Emitter<F>,
+    raw: &[u8],
+    rl: usize,
+    scale: [f64; 3],
+    offset: [f64; 3],
+) -> Result<()> {
+    for r in raw.chunks_exact(rl) {
+        let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
+        let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
+        let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
+        em.push(DVec3::new(
+            f64::from(x) * scale[0] + offset[0],
+            f64::from(y) * scale[1] + offset[1],
+            f64::from(z) * scale[2] + offset[2],
+        ))?;
+    }
+    Ok(())
 }
 
 /// The sequential laszip decoder over the mapped file.
