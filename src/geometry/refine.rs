@@ -91,12 +91,36 @@ pub fn resample(poly: &[DVec2], step: f64, closed: bool) -> Vec<DVec2> {
 }
 
 fn at(poly: &[DVec2], i: isize, closed: bool) -> DVec2 {
-    let n = poly.len() as isize;
+    poly[index_clamped(poly.len(), i, closed)]
+}
+
+/// Sample `j` of a polyline of `n > 0` samples: wrapped around when
+/// `closed`, clamped to the ends otherwise.
+fn index_clamped(n: usize, j: isize, closed: bool) -> usize {
     if closed {
-        poly[i.rem_euclid(n) as usize]
+        j.rem_euclid(n as isize) as usize
     } else {
-        poly[i.clamp(0, n - 1) as usize]
+        j.clamp(0, n as isize - 1) as usize
     }
+}
+
+/// Sample `j` of a polyline of `n > 0` samples: wrapped around when
+/// `closed`, `None` past an end otherwise.
+fn index(n: usize, j: isize, closed: bool) -> Option<usize> {
+    if closed {
+        Some(j.rem_euclid(n as isize) as usize)
+    } else {
+        usize::try_from(j).ok().filter(|&j| j < n)
+    }
+}
+
+/// Whether `t[i]` is the largest of `t[i - k ..= i + k]` (ties: the first).
+fn is_peak(t: &[f64], i: usize, k: usize, closed: bool) -> bool {
+    let ii = i as isize;
+    (1..=k as isize)
+        .flat_map(|d| [ii - d, ii + d])
+        .filter_map(|j| index(t.len(), j, closed))
+        .all(|j| t[j] < t[i] || (t[j] == t[i] && j > i))
 }
 
 /// Unit tangent at sample `i` from the chord between `i - k` and `i + k`.
@@ -330,15 +354,7 @@ pub fn centre_sorted(
 fn stencil_any(flags: &[bool], k: usize, closed: bool, out: &mut [bool]) {
     let n = flags.len();
     for (i, o) in out.iter_mut().enumerate() {
-        *o = (0..=2 * k).any(|d| {
-            let j = i as isize + d as isize - k as isize;
-            let j = if closed {
-                j.rem_euclid(n as isize)
-            } else {
-                j.clamp(0, n as isize - 1)
-            };
-            flags[j as usize]
-        });
+        *o = (0..=2 * k).any(|d| flags[index_clamped(n, (i + d) as isize - k as isize, closed)]);
     }
 }
 
@@ -698,44 +714,43 @@ fn intersect(a: (DVec2, DVec2), b: (DVec2, DVec2)) -> Option<DVec2> {
     Some(a.0 + a.1 * t)
 }
 
-/// `poly` with its spikes flattened: a sample whose turn over `± k`
-/// samples is at least `corner_angle` (and the largest within `± k`) while
-/// the turn over `± 2k` is less than half of it is the tip of an excursion
-/// out and back (a tuft of stray points the rim walk went round, shorter
-/// than `2ε`), not a corner; the samples within `± k` of it are put back on
-/// the chord between its ends.
-fn despike(poly: &[DVec2], k: usize, corner_angle: f64, closed: bool) -> Vec<DVec2> {
+/// `poly` with its spikes flattened, `None` when it has none (`t1`: the
+/// turn over `± k` samples at each sample): a sample whose turn is at least
+/// `corner_angle` and the largest within `± k` while the turn over `± 2k`
+/// is less than half of it is the tip of an excursion out and back (a tuft
+/// of stray points the rim walk went round, shorter than `2ε`), not a
+/// corner; the samples within `± k` of it are put back on the chord between
+/// its ends.
+fn despike(
+    poly: &[DVec2],
+    t1: &[f64],
+    k: usize,
+    corner_angle: f64,
+    closed: bool,
+) -> Option<Vec<DVec2>> {
     let n = poly.len();
-    let mut out = poly.to_vec();
     if n < 4 * k + 1 {
-        return out;
+        return None;
     }
-    let t1: Vec<f64> = (0..n).map(|i| turn(poly, i, k, closed)).collect();
-    let idx = |j: isize| -> Option<usize> {
-        if closed {
-            Some(j.rem_euclid(n as isize) as usize)
-        } else {
-            usize::try_from(j).ok().filter(|&j| j < n)
-        }
-    };
+    let mut out: Option<Vec<DVec2>> = None;
     for i in 0..n {
         if t1[i] < corner_angle || (!closed && (i < 2 * k || i + 2 * k >= n)) {
             continue;
         }
-        let ii = i as isize;
-        let peak = (1..=k as isize)
-            .flat_map(|d| [ii - d, ii + d])
-            .filter_map(idx)
-            .all(|j| t1[j] < t1[i] || (t1[j] == t1[i] && j > i));
-        if !peak || turn(poly, i, 2 * k, closed) >= 0.5 * t1[i] {
+        if !is_peak(t1, i, k, closed) || turn(poly, i, 2 * k, closed) >= 0.5 * t1[i] {
             continue;
         }
-        let (Some(a), Some(b)) = (idx(ii - k as isize), idx(ii + k as isize)) else {
+        let ii = i as isize;
+        let (Some(a), Some(b)) = (
+            index(n, ii - k as isize, closed),
+            index(n, ii + k as isize, closed),
+        ) else {
             continue;
         };
+        let out = out.get_or_insert_with(|| poly.to_vec());
         let (pa, pb) = (out[a], out[b]);
         for d in 1..2 * k as isize {
-            if let Some(j) = idx(ii - k as isize + d) {
+            if let Some(j) = index(n, ii - k as isize + d, closed) {
                 out[j] = pa.lerp(pb, d as f64 / (2 * k) as f64);
             }
         }
@@ -759,9 +774,16 @@ pub fn find_corners(
     if n < if closed { 6 * k } else { 2 * k + 1 } {
         return (poly.to_vec(), vec![false; n]);
     }
-    let flat = despike(poly, k, corner_angle, closed);
-    let poly = &flat[..];
-    let t1: Vec<f64> = (0..n).map(|i| turn(poly, i, k, closed)).collect();
+    let turns = |poly: &[DVec2]| -> Vec<f64> { (0..n).map(|i| turn(poly, i, k, closed)).collect() };
+    let mut t1 = turns(poly);
+    let flat = despike(poly, &t1, k, corner_angle, closed);
+    let poly = match &flat {
+        Some(flat) => {
+            t1 = turns(flat);
+            &flat[..]
+        }
+        None => poly,
+    };
     let mut cand = Vec::new();
     for i in 0..n {
         if !closed && (2 * i < k || 2 * (i + 1) > 2 * n - k) {
@@ -775,22 +797,7 @@ pub fn find_corners(
             continue;
         }
         // local maximum within ±k (ties: first)
-        let mut best = true;
-        for d in 1..=k as isize {
-            for j in [i as isize - d, i as isize + d] {
-                let jj = if closed {
-                    j.rem_euclid(n as isize) as usize
-                } else if j < 0 || j >= n as isize {
-                    continue;
-                } else {
-                    j as usize
-                };
-                if t1[jj] > t1[i] || (t1[jj] == t1[i] && (jj < i)) {
-                    best = false;
-                }
-            }
-        }
-        if best {
+        if is_peak(&t1, i, k, closed) {
             cand.push(i);
         }
     }
@@ -845,14 +852,9 @@ pub fn find_corners(
     for (ci, &i) in cand.iter().enumerate() {
         for d in 1..k as isize {
             for j in [i as isize - d, i as isize + d] {
-                let jj = if closed {
-                    j.rem_euclid(n as isize) as usize
-                } else if j < 0 || j >= n as isize {
-                    continue;
-                } else {
-                    j as usize
-                };
-                drop[jj] = true;
+                if let Some(j) = index(n, j, closed) {
+                    drop[j] = true;
+                }
             }
         }
         is_corner[i] = Some(ci);
@@ -1247,6 +1249,11 @@ mod tests {
         let tip = [DVec2::new(-10.0, 0.0), DVec2::ZERO, DVec2::new(-10.0, 4.0)];
         let poly = resample(&tip, step, false);
         let (out, flags) = find_corners(&poly, step, eps, angle, false);
+        assert_one_corner_at_origin(&out, &flags);
+    }
+
+    /// `find_corners` found exactly one corner, at the origin.
+    fn assert_one_corner_at_origin(out: &[DVec2], flags: &[bool]) {
         let corners: Vec<DVec2> = (0..out.len())
             .filter(|&i| flags[i])
             .map(|i| out[i])
@@ -1265,12 +1272,7 @@ mod tests {
         let b = dir * 1.25;
         let poly = resample(&[a, DVec2::ZERO, b], step, false);
         let (out, flags) = find_corners(&poly, step, eps, 35f64.to_radians(), false);
-        let corners: Vec<DVec2> = (0..out.len())
-            .filter(|&i| flags[i])
-            .map(|i| out[i])
-            .collect();
-        assert_eq!(corners.len(), 1, "{corners:?}");
-        assert!(corners[0].length() < 0.05, "{:?}", corners[0]);
+        assert_one_corner_at_origin(&out, &flags);
     }
 
     #[test]
