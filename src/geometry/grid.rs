@@ -254,17 +254,25 @@ pub(crate) fn radix_sort_high(v: &mut Vec<u64>, max: u64) {
 /// spatial order, so every read of a grid's order is a cache miss that the
 /// prefetch overlaps with the ones before it).
 pub fn gather<T: Copy>(v: &[T], order: &[u32]) -> Vec<T> {
-    const AHEAD: usize = 16;
     let mut out = Vec::with_capacity(order.len());
     for (j, &i) in order.iter().enumerate() {
-        if let Some(&a) = order.get(j + AHEAD) {
-            if let Some(x) = v.get(a as usize) {
-                crate::hint::prefetch(std::ptr::from_ref(x).cast());
-            }
+        if let Some(&a) = order.get(j + GATHER_AHEAD) {
+            prefetch_item(v, a as usize);
         }
         out.push(v[i as usize]);
     }
     out
+}
+
+/// How many places ahead a gather in permutation order prefetches.
+pub(crate) const GATHER_AHEAD: usize = 16;
+
+/// Asks the CPU to bring `v[i]` into the cache (a hint; nothing when `i`
+/// is out of range).
+pub(crate) fn prefetch_item<T>(v: &[T], i: usize) {
+    if let Some(x) = v.get(i) {
+        crate::hint::prefetch(std::ptr::from_ref(x).cast());
+    }
 }
 
 /// Axis-aligned bounds of a point set (`(0,0),(0,0)` when empty).

@@ -233,10 +233,10 @@ impl Cells {
                 c.start.push(c.index.len() as u32);
                 last = g as u64;
             }
-            if let Some(&a) = sorted.get(j + 16) {
-                let a = a as u32 as usize;
-                crate::hint::prefetch(points[a..].as_ptr().cast());
-                crate::hint::prefetch(heights[a..].as_ptr().cast());
+            // the gather of `grid::gather`, into four arrays at once
+            if let Some(&a) = sorted.get(j + super::grid::GATHER_AHEAD) {
+                super::grid::prefetch_item(points, a as u32 as usize);
+                super::grid::prefetch_item(heights, a as u32 as usize);
             }
             let (p, h) = (points[i as usize], heights[i as usize]);
             c.index.push(i);
