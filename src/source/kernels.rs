@@ -12,6 +12,8 @@
 
 use glam::DVec3;
 
+use crate::hint::prefetch;
+
 // The packed kernels store f64 lanes straight into `[DVec3]`: glam's `DVec3`
 // is `repr(C)` { x, y, z } with no padding.
 const _: () = assert!(core::mem::size_of::<DVec3>() == 24 && core::mem::align_of::<DVec3>() == 8);
@@ -21,8 +23,6 @@ const _: () = assert!(core::mem::size_of::<DVec3>() == 24 && core::mem::align_of
 /// best of 3): without the prefetch float32 PLY is 10 % slower, float64 PLY
 /// 24 %, LAS PF1 17 %; 1–4 KiB ahead are all within noise of each other.
 const PREFETCH_AHEAD: usize = 2048;
-
-use crate::hint::prefetch;
 
 /// What one conversion pass saw of its chunk.
 #[derive(Debug, Clone, Copy)]

@@ -53,8 +53,9 @@ pub struct LazSource {
     /// True when a valid chunk table allows parallel decoding.
     parallel_ok: bool,
     /// The laszip VLR and, per compressed chunk, its byte range in the file
-    /// and its point count, when the chunk table at the start of the point
-    /// data is valid: each chunk then decodes on its own ([`decode_chunks`]).
+    /// and its point count, when the file has points and a valid fixed-size
+    /// chunk table whose offset is at the start of the point data: each chunk
+    /// then decodes on its own ([`LazSource::decode_chunks`]).
     chunks: Option<(laz::LazVlr, Vec<ChunkSpan>)>,
 }
 
@@ -73,20 +74,9 @@ fn le_u16(b: &[u8], o: usize) -> u16 {
     u16::from_le_bytes([b[o], b[o + 1]])
 }
 
-/// The little-endian u64 at `o` (as the chunk-table offset is stored);
-/// `u64::MAX` past the end.
-fn le_u64(b: &[u8], o: u64) -> u64 {
-    usize::try_from(o)
-        .ok()
-        .and_then(|o| b.get(o..o.checked_add(8)?))
-        .map_or(u64::MAX, |w| {
-            u64::from_le_bytes([w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]])
-        })
-}
-
-/// The byte range and point count of every chunk that holds points, the
-/// first starting at `data` (after the chunk-table offset). A fixed-size
-/// table's entries all say `chunk_size`; the last chunk holds the rest.
+/// The byte range and point count of every chunk of a fixed-size table
+/// that holds points, the first starting at `data` (after the chunk-table
+/// offset): `chunk_size` points each, the last chunk the rest.
 fn chunk_spans(
     entries: &[laz::laszip::ChunkTableEntry],
     data: u64,
@@ -99,12 +89,7 @@ fn chunk_spans(
         if left == 0 {
             break;
         }
-        let n = if chunk_size == 0 {
-            e.point_count
-        } else {
-            chunk_size
-        }
-        .min(left);
+        let n = chunk_size.min(left);
         let mut entry = *e;
         entry.point_count = n;
         spans.push(ChunkSpan {
@@ -202,7 +187,7 @@ impl LazSource {
                 ));
             }
             match chunk_table_offset(&bytes, s) {
-                Some(t) => {
+                Some((t, at_start)) => {
                     let n = u64::from(u32::from_le_bytes([
                         bytes[t as usize + 4],
                         bytes[t as usize + 5],
@@ -276,7 +261,7 @@ impl LazSource {
                     // takes a point's place in its chunk as the index modulo
                     // that chunk's count, right only when all are equal
                     // (COPC's variable chunks keep the `las` crate's path)
-                    if chunk_size > 0 && t == le_u64(&bytes, s) {
+                    if chunk_size > 0 && at_start {
                         chunks = Some((
                             laz_vlr.clone(),
                             chunk_spans(entries, s + 8, chunk_size, layout.point_count),
@@ -305,10 +290,9 @@ impl LazSource {
         chunk_points: usize,
         sink: &mut ChunkSink<'_>,
     ) -> Result<ReadStats> {
+        // (`chunks` is only set for a file with points)
         if let Some((vlr, spans)) = &self.chunks {
-            if self.layout.point_count > 0 {
-                return self.decode_chunks(vlr, spans, threads, chunk_points, sink);
-            }
+            return self.decode_chunks(vlr, spans, threads, chunk_points, sink);
         }
         let parallel = threads > 1;
         let path = self.path();
@@ -385,9 +369,7 @@ impl LazSource {
         stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
         Ok(stats)
     }
-}
 
-impl LazSource {
     /// Decodes the chunks on `threads` threads of their own, chunk `c` on
     /// thread `c mod threads`, each chunk as soon as its thread is free
     /// (no join between batches, where the threads would wait for the one
@@ -659,8 +641,10 @@ impl Seek for SanitizedFile {
 }
 
 /// The chunk-table offset stored at the start of the point data (or, when a
-/// writer could not update it, in the last 8 bytes), if it points inside the file.
-fn chunk_table_offset(bytes: &[u8], s: u64) -> Option<u64> {
+/// writer could not update it, in the last 8 bytes), if it points inside the
+/// file, and whether it was the one at the start (where the `laz` crate's own
+/// decoder looks for it).
+fn chunk_table_offset(bytes: &[u8], s: u64) -> Option<(u64, bool)> {
     let len = bytes.len() as u64;
     let at = |o: u64| {
         let mut a = [0u8; 8];
@@ -670,12 +654,12 @@ fn chunk_table_offset(bytes: &[u8], s: u64) -> Option<u64> {
     let valid = |t: i64| t > s as i64 && (t as u64).checked_add(8).is_some_and(|e| e <= len);
     let t = at(s);
     if valid(t) {
-        return Some(t as u64);
+        return Some((t as u64, true));
     }
     if len >= 8 && len - 8 >= s {
         let t = at(len - 8);
         if valid(t) {
-            return Some(t as u64);
+            return Some((t as u64, false));
         }
     }
     None
