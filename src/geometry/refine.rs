@@ -34,9 +34,8 @@
 //!    On an open piece (a wall broken by occlusion gaps) the turns near an
 //!    end use the points up to the end, and a corner may lie as close as
 //!    `ε/2` to it: a scan's shadow often begins right at a sharp tip, and
-//!    the piece that ends there must keep its tip (scanner `twisted`:
-//!    Hausdorff p95 2.73 → 2.04, scanner pipe 1.33 → 0.65, l_bracket/x
-//!    1.51 → 1.05, the clean pairs unchanged). A sharp turn over `±ε`
+//!    the piece that ends there must keep its tip (the harness figures
+//!    are in BENCHMARKS.md, 2026-12-17). A sharp turn over `±ε`
 //!    that mostly cancels over `±2ε` is a spike, not a corner: the walk went
 //!    out round a tuft of stray points and back (`despike` puts it back
 //!    on the chord);
@@ -417,9 +416,8 @@ struct Scratch {
     r: Vec<f64>,
 }
 
-/// `e^(-x)` for `0 ≤ x` (clamped to 700; relative error below `1e-8`, far below what the
-/// weights need):
-/// the Gaussian weights of the centring, inlined and branch-free so that the
+/// `e^(-x)` for `0 ≤ x` (clamped to 700; relative error below `1e-8`, far
+/// below what the weights need): the Gaussian weights of the centring, inlined and branch-free so that the
 /// weight loops vectorise, instead of a libm call per point. Range
 /// reduction `x = n·ln 2 − r`, `|r| ≤ ln 2 / 2`, and the Taylor polynomial
 /// of degree 7 of `e^r`; the same operations in the same order on every
