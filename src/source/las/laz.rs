@@ -375,7 +375,8 @@ impl LazSource {
     /// (no join between batches, where the threads would wait for the one
     /// that drew the slowest chunk); the points are emitted in file order
     /// from one bounded channel per thread, at most [`CHUNKS_AHEAD`] chunks
-    /// ahead of the one being emitted.
+    /// ahead of the one being emitted. Emitted chunks' buffers go back to
+    /// their thread for its next chunk.
     fn decode_chunks(
         &self,
         vlr: &laz::LazVlr,
@@ -400,10 +401,14 @@ impl LazSource {
             .map_err(|_| "the LAZ decoder crashed on the chunk table".to_string())?
             .map_err(|e| e.to_string())
         };
+        // into `out`, a buffer recycled from an earlier chunk where there is
+        // one (a fresh 1.4 MB buffer per chunk costs a page fault per 4 KiB,
+        // and its release an unmap that stalls the other threads' faults)
         let decode = |dec: &mut ChunkDecoder<'_>,
-                      span: &ChunkSpan|
+                      span: &ChunkSpan,
+                      mut out: Vec<u8>|
          -> std::result::Result<Vec<u8>, String> {
-            let mut out = vec![0u8; span.entry.point_count as usize * rl];
+            out.resize(span.entry.point_count as usize * rl, 0);
             catch_unwind(AssertUnwindSafe(|| -> std::result::Result<(), String> {
                 dec.seek(span.first).map_err(|e| e.to_string())?;
                 dec.decompress_many(&mut out).map_err(|e| e.to_string())
@@ -415,7 +420,8 @@ impl LazSource {
         let offset = self.layout.raw.offset;
         let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
         let mut done = 0u64;
-        let mut emit = |c: usize, got: std::result::Result<Vec<u8>, String>| -> Result<()> {
+        // emits chunk `c` and returns its buffer for reuse
+        let mut emit = |c: usize, got: std::result::Result<Vec<u8>, String>| -> Result<Vec<u8>> {
             let span = &spans[c];
             let raw = got.map_err(|e| {
                 Error::bad_input(
@@ -427,31 +433,38 @@ impl LazSource {
             })?;
             push_records(&mut em, &raw, rl, scale, offset)?;
             done += span.entry.point_count;
-            Ok(())
+            Ok(raw)
         };
         if threads == 1 {
             let mut dec = decoder();
+            let mut buf = Vec::new();
             for (c, span) in spans.iter().enumerate() {
                 let got = dec
                     .as_mut()
                     .map_err(|e| e.clone())
-                    .and_then(|d| decode(d, span));
-                emit(c, got)?;
+                    .and_then(|d| decode(d, span, std::mem::take(&mut buf)));
+                buf = emit(c, got)?;
             }
         } else {
             std::thread::scope(|scope| -> Result<()> {
                 let mut rxs = Vec::with_capacity(threads);
+                // per thread, the emitted chunks' buffers going back to it
+                let mut backs = Vec::with_capacity(threads);
                 for t in 0..threads {
                     let (tx, rx) = crossbeam_channel::bounded(CHUNKS_AHEAD);
+                    let (back_tx, back_rx) =
+                        crossbeam_channel::bounded::<Vec<u8>>(CHUNKS_AHEAD + 1);
                     rxs.push(rx);
+                    backs.push(back_tx);
                     let (decode, decoder) = (&decode, &decoder);
                     scope.spawn(move || {
                         let mut dec = decoder();
                         for span in spans.iter().skip(t).step_by(threads) {
+                            let buf = back_rx.try_recv().unwrap_or_default();
                             let r = dec
                                 .as_mut()
                                 .map_err(|e| e.clone())
-                                .and_then(|d| decode(d, span));
+                                .and_then(|d| decode(d, span, buf));
                             let failed = r.is_err();
                             // a closed channel: the reader stopped
                             if tx.send(r).is_err() || failed {
@@ -465,7 +478,9 @@ impl LazSource {
                         .recv()
                         .map_err(|_| "a LAZ decoding thread stopped".to_string())
                         .and_then(|r| r);
-                    emit(c, got)?;
+                    let buf = emit(c, got)?;
+                    // a full return channel: the thread has enough; drop it
+                    let _ = backs[c % threads].try_send(buf);
                 }
                 Ok(())
             })?;
