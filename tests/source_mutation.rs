@@ -12,7 +12,7 @@
 //! headers are). A per-case peak-memory check (Linux `VmHWM`, reset between
 //! cases) turns any allocation driven by a corrupt count into a failure.
 //!
-//! Run more cases locally: `XSECT_MUTATION_CASES=3000 cargo test --release
+//! Run more cases locally: `XSECT_MUTATION_CASES=3000 cargo test --profile release-tests
 //! --test source_mutation -- --nocapture` (57 653 cases: clean at the time of
 //! writing); `XSECT_MUTATION_SEED=n` changes the seed, `XSECT_MUTATION_VERBOSE=1`
 //! prints each case.
