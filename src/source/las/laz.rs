@@ -318,9 +318,8 @@ impl LazSource {
         let mut reader = catch_unwind(AssertUnwindSafe(|| las::Reader::with_options(cursor, opts)))
             .map_err(|_| laz_err("the LAZ reader crashed on this file's header".into()))?
             .map_err(|e| laz_err(format!("cannot open the LAZ stream: {e}")))?;
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
         let batch = if par {
-            (self.chunk_size.min(1 << 20) * threads).max(chunk_points as u64)
+            (self.chunk_size.min(1 << 20) * threads as u64).max(chunk_points as u64)
         } else {
             (chunk_points as u64).clamp(1, 1 << 20)
         };
@@ -374,9 +373,11 @@ impl LazSource {
     /// thread `c mod threads`, each chunk as soon as its thread is free
     /// (no join between batches, where the threads would wait for the one
     /// that drew the slowest chunk); the points are emitted in file order
-    /// from one bounded channel per thread, at most [`CHUNKS_AHEAD`] chunks
-    /// ahead of the one being emitted. Emitted chunks' buffers go back to
-    /// their thread for its next chunk.
+    /// from one bounded channel per thread, at most [`CHUNKS_AHEAD`] pieces
+    /// ahead of the one being emitted. A chunk is decoded in pieces of at
+    /// most `chunk_points` points, so memory does not depend on the chunk
+    /// size the file declares; emitted pieces' buffers go back to their
+    /// thread for its next piece.
     fn decode_chunks(
         &self,
         vlr: &laz::LazVlr,
@@ -390,6 +391,14 @@ impl LazSource {
         let bytes: &[u8] = &self.bytes;
         let threads = threads.min(spans.len()).max(1);
         let point_offset = self.layout.point_offset;
+        let piece = chunk_points.max(1) as u64;
+        // the point counts of a chunk's pieces
+        let pieces = |span: &ChunkSpan| {
+            let n = span.entry.point_count;
+            (0..n)
+                .step_by(piece as usize)
+                .map(move |a| (n - a).min(piece) as usize)
+        };
         // one sequential decoder per thread over the mapped file, seeking
         // to each of its chunks by the chunk table (no copy of the input)
         let decoder = || -> std::result::Result<ChunkDecoder<'_>, String> {
@@ -401,54 +410,64 @@ impl LazSource {
             .map_err(|_| "the LAZ decoder crashed on the chunk table".to_string())?
             .map_err(|e| e.to_string())
         };
-        // into `out`, a buffer recycled from an earlier chunk where there is
-        // one (a fresh 1.4 MB buffer per chunk costs a page fault per 4 KiB,
-        // and its release an unmap that stalls the other threads' faults)
+        let seek = |dec: &mut ChunkDecoder<'_>, span: &ChunkSpan| {
+            catch_unwind(AssertUnwindSafe(|| dec.seek(span.first)))
+                .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())?
+                .map_err(|e| e.to_string())
+        };
+        // the next `n` points of the chunk being decoded, into `out`: a
+        // buffer recycled from an earlier piece where there is one (a fresh
+        // buffer per piece costs a page fault per 4 KiB, and its release an
+        // unmap that stalls the other threads' faults)
         let decode = |dec: &mut ChunkDecoder<'_>,
-                      span: &ChunkSpan,
+                      n: usize,
                       mut out: Vec<u8>|
          -> std::result::Result<Vec<u8>, String> {
-            out.resize(span.entry.point_count as usize * rl, 0);
-            catch_unwind(AssertUnwindSafe(|| -> std::result::Result<(), String> {
-                dec.seek(span.first).map_err(|e| e.to_string())?;
-                dec.decompress_many(&mut out).map_err(|e| e.to_string())
-            }))
-            .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())??;
+            out.resize(n * rl, 0);
+            catch_unwind(AssertUnwindSafe(|| dec.decompress_many(&mut out)))
+                .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())?
+                .map_err(|e| e.to_string())?;
             Ok(out)
         };
         let scale = self.layout.raw.scale;
         let offset = self.layout.raw.offset;
         let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
         let mut done = 0u64;
-        // emits chunk `c` and returns its buffer for reuse
+        // emits a piece of chunk `c` and returns its buffer for reuse
         let mut emit = |c: usize, got: std::result::Result<Vec<u8>, String>| -> Result<Vec<u8>> {
-            let span = &spans[c];
             let raw = got.map_err(|e| {
                 Error::bad_input(
                     path,
-                    Some(Location::Byte(span.start)),
+                    Some(Location::Byte(spans[c].start)),
                     format!("LAZ decoding failed after {done} points, in chunk {c}: {e}"),
                     "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
                 )
             })?;
             push_records(&mut em, &raw, rl, scale, offset)?;
-            done += span.entry.point_count;
+            done += (raw.len() / rl) as u64;
             Ok(raw)
         };
         if threads == 1 {
             let mut dec = decoder();
             let mut buf = Vec::new();
             for (c, span) in spans.iter().enumerate() {
-                let got = dec
+                let sought = dec
                     .as_mut()
                     .map_err(|e| e.clone())
-                    .and_then(|d| decode(d, span, std::mem::take(&mut buf)));
-                buf = emit(c, got)?;
+                    .and_then(|d| seek(d, span));
+                for n in pieces(span) {
+                    let got = sought.clone().and_then(|()| {
+                        dec.as_mut()
+                            .map_err(|e| e.clone())
+                            .and_then(|d| decode(d, n, std::mem::take(&mut buf)))
+                    });
+                    buf = emit(c, got)?;
+                }
             }
         } else {
             std::thread::scope(|scope| -> Result<()> {
                 let mut rxs = Vec::with_capacity(threads);
-                // per thread, the emitted chunks' buffers going back to it
+                // per thread, the emitted pieces' buffers going back to it
                 let mut backs = Vec::with_capacity(threads);
                 for t in 0..threads {
                     let (tx, rx) = crossbeam_channel::bounded(CHUNKS_AHEAD);
@@ -456,31 +475,40 @@ impl LazSource {
                         crossbeam_channel::bounded::<Vec<u8>>(CHUNKS_AHEAD + 1);
                     rxs.push(rx);
                     backs.push(back_tx);
-                    let (decode, decoder) = (&decode, &decoder);
+                    let (decode, decoder, seek, pieces) = (&decode, &decoder, &seek, &pieces);
                     scope.spawn(move || {
                         let mut dec = decoder();
                         for span in spans.iter().skip(t).step_by(threads) {
-                            let buf = back_rx.try_recv().unwrap_or_default();
-                            let r = dec
+                            let sought = dec
                                 .as_mut()
                                 .map_err(|e| e.clone())
-                                .and_then(|d| decode(d, span, buf));
-                            let failed = r.is_err();
-                            // a closed channel: the reader stopped
-                            if tx.send(r).is_err() || failed {
-                                return;
+                                .and_then(|d| seek(d, span));
+                            for n in pieces(span) {
+                                let buf = back_rx.try_recv().unwrap_or_default();
+                                let r = sought.clone().and_then(|()| {
+                                    dec.as_mut()
+                                        .map_err(|e| e.clone())
+                                        .and_then(|d| decode(d, n, buf))
+                                });
+                                let failed = r.is_err();
+                                // a closed channel: the reader stopped
+                                if tx.send(r).is_err() || failed {
+                                    return;
+                                }
                             }
                         }
                     });
                 }
-                for c in 0..spans.len() {
-                    let got = rxs[c % threads]
-                        .recv()
-                        .map_err(|_| "a LAZ decoding thread stopped".to_string())
-                        .and_then(|r| r);
-                    let buf = emit(c, got)?;
-                    // a full return channel: the thread has enough; drop it
-                    let _ = backs[c % threads].try_send(buf);
+                for (c, span) in spans.iter().enumerate() {
+                    for _ in pieces(span) {
+                        let got = rxs[c % threads]
+                            .recv()
+                            .map_err(|_| "a LAZ decoding thread stopped".to_string())
+                            .and_then(|r| r);
+                        let buf = emit(c, got)?;
+                        // a full return channel: the thread has enough; drop it
+                        let _ = backs[c % threads].try_send(buf);
+                    }
                 }
                 Ok(())
             })?;
@@ -516,8 +544,8 @@ fn push_records<F: FnMut(&[DVec3]) -> Result<()>>(
 /// The sequential laszip decoder over the mapped file.
 type ChunkDecoder<'a> = laz::LasZipDecompressor<'a, Cursor<&'a [u8]>>;
 
-/// Decoded chunks a decoding thread of [`LazSource::decode_chunks`] may hold
-/// ready ahead of the reader (about 1.4 MB each at 50 000 points of 28 bytes).
+/// Decoded pieces a decoding thread of [`LazSource::decode_chunks`] may hold
+/// ready ahead of the reader (at most the reader's chunk of points each).
 const CHUNKS_AHEAD: usize = 1;
 
 /// Checks the layer sizes at the start of every layered chunk (point formats
