@@ -10,10 +10,9 @@
 //! data (what laszip writes by default), the chunks are decoded straight from
 //! the mapping by the `laz` crate's sequential decoder, one per thread, each
 //! thread seeking to its own chunks (`decode_chunks`; no join between
-//! batches, no copy of the compressed data). Measured on a 10M-point PF1
-//! file (`xsect-bench-read`, 2026-12-17): 2.7–3.5 Mpts/s on one thread
-//! against 2.1–2.7 through the `las` crate's reader, 4.9–6.3 on two against
-//! 4.1–5.2. A variable-size table (COPC) is decoded through the `las` crate's
+//! batches, no copy of the compressed data, pieces of at most the reader's
+//! chunk of points; figures in BENCHMARKS.md). A variable-size table (COPC)
+//! is decoded through the `las` crate's
 //! parallel reader (`las` feature `laz-parallel`), which does its own chunk
 //! bookkeeping; without a table (LAZ 1.0 point-wise files) decoding runs on
 //! one thread.
