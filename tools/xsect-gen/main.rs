@@ -132,6 +132,10 @@ struct CloudArgs {
     /// like occluders; the point count is kept.
     #[arg(long, default_value_t = 0)]
     gaps: usize,
+    /// An occluder gap at a given place: X,Y,Z,R (model coordinates; may
+    /// repeat), added to the random --gaps.
+    #[arg(long = "gap", allow_hyphen_values = true)]
+    gap: Vec<String>,
     /// Write the gaps (centre, radius; model coordinates) to this JSON file.
     #[arg(long)]
     gaps_out: Option<PathBuf>,
@@ -284,7 +288,24 @@ fn cloud(a: CloudArgs) -> Result<()> {
             "use at most 100 gaps",
         ));
     }
-    let gaps = sampling::make_gaps(&shape, a.gaps, a.seed);
+    let mut gaps = sampling::make_gaps(&shape, a.gaps, a.seed);
+    for g in &a.gap {
+        let v: Vec<f64> = g
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .unwrap_or_default();
+        if v.len() != 4 || v.iter().any(|x| !x.is_finite()) || v[3] <= 0.0 {
+            return Err(Error::usage(
+                format!("--gap {g}: not X,Y,Z,R"),
+                "give four numbers, the last (the radius) > 0, e.g. --gap 36,22,18,13",
+            ));
+        }
+        gaps.push(sampling::Gap {
+            centre: [v[0], v[1], v[2]],
+            radius: v[3],
+        });
+    }
     let uncovered = sampling::uncovered_fraction(&shape, &gaps, a.seed);
     if uncovered < 0.05 {
         return Err(Error::usage(
@@ -329,7 +350,7 @@ fn cloud(a: CloudArgs) -> Result<()> {
         a.noise,
         a.outliers,
         a.order,
-        a.gaps,
+        params.gaps.len(),
         a.seed
     );
     let t0 = Instant::now();
