@@ -63,6 +63,20 @@ pub struct LoopRecord {
     pub gaps: Vec<GapSpan>,
     /// Number of slice points in this loop's component.
     pub points: usize,
+    /// Set when this hole was not measured in this slice (or only in
+    /// small part) and was carried over from an earlier slice that
+    /// measured it (see `pipeline::carry`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub carried: Option<CarriedFrom>,
+}
+
+/// Where a carried loop comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CarriedFrom {
+    /// The slice whose measured loop this one copies (moved onto this plane).
+    pub slice: u64,
+    /// Fraction of the loop's outline measured in this slice (0: none).
+    pub measured: f64,
 }
 
 impl LoopRecord {
@@ -86,6 +100,7 @@ impl LoopRecord {
                 .collect(),
             gaps: l.gaps.clone(),
             points: l.points,
+            carried: None,
         }
     }
 }

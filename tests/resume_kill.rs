@@ -1,7 +1,7 @@
 //! `kill -9` at random moments, then `--resume`: every output must be
 //! byte-identical to an uninterrupted run. Runs the built `xsect` binary.
 //!
-//! Bounded for CI: about 10 kill/resume rounds on a 40k-point shuffled
+//! Bounded for CI: about 10 kill/resume rounds on a 150k-point shuffled
 //! cloud (with a small --memory so the spill path is exercised too).
 //! `XSECT_KILL_ROUNDS` and `XSECT_KILL_SEED` change the rounds and the seed.
 
@@ -13,7 +13,9 @@ use glam::DVec3;
 use xsect::pipeline::cache::write_raw_points;
 
 fn cloud(n: usize) -> Vec<DVec3> {
-    // a tube with a few features, in shuffled order
+    // a tube with a few features and a bore (r = 22) that an occluder hides
+    // in part for z in 62..70 and wholly for z in 70..85 (so the hole
+    // continuation's state crosses checkpoints), in shuffled order
     let mut s = 0x9E37_79B9_7F4A_7C15u64;
     let mut next = move || {
         s ^= s << 13;
@@ -27,6 +29,19 @@ fn cloud(n: usize) -> Vec<DVec3> {
             let z = (next() % 1_000_000) as f64 / 10_000.0; // 0..100
             let r = if z > 40.0 && z < 60.0 { 30.0 } else { 40.0 };
             DVec3::new(r * a.cos(), r * a.sin(), z)
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .enumerate()
+        .filter_map(|(i, p)| {
+            if i % 3 != 0 {
+                return Some(p);
+            }
+            // every third point moves onto the bore, unless hidden
+            let a = p.y.atan2(p.x) + std::f64::consts::PI; // 0..2π
+            let hidden = (p.z > 70.0 && p.z < 85.0)
+                || (p.z > 62.0 && p.z <= 70.0 && a < (p.z - 62.0) / 8.0 * 6.0);
+            (!hidden).then(|| DVec3::new(22.0 * a.cos(), 22.0 * a.sin(), p.z))
         })
         .collect()
 }
@@ -64,7 +79,7 @@ fn outputs(dir: &Path) -> Vec<u8> {
 fn kill_at_random_moments_then_resume_gives_identical_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("tube.pts");
-    write_raw_points(&input, &cloud(40_000)).unwrap();
+    write_raw_points(&input, &cloud(150_000)).unwrap();
 
     let reference = dir.path().join("ref");
     let t = Instant::now();
@@ -75,6 +90,8 @@ fn kill_at_random_moments_then_resume_gives_identical_bytes() {
     assert_eq!(want.iter().filter(|&&b| b == b'\n').count(), 200);
     // real curves, so resuming must reproduce the geometry's output exactly
     assert!(String::from_utf8_lossy(&want).contains("\"control_points\""));
+    // and holes carried across the occluder, so its state is resumed too
+    assert!(String::from_utf8_lossy(&want).contains("\"carried\""));
 
     let rounds: u64 = std::env::var("XSECT_KILL_ROUNDS")
         .ok()

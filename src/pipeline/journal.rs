@@ -3,7 +3,8 @@
 //! It holds the input's fingerprint (size, mtime, a hash of its first and
 //! last 64 KiB), the job's parameters, the slicing plan (direction, slab
 //! edges, per-slice counts: a resumed run skips passes 0 and 1), how many
-//! slices have been written, each sink's [`SinkState`] and running totals.
+//! slices have been written, each sink's [`SinkState`], the hole
+//! continuation's state and running totals.
 //! It is replaced atomically (write a temp file, fsync, rename, fsync the
 //! directory), and only after the sinks' own checkpoints are flushed and
 //! synced, so the journal never points past bytes that are on disk.
@@ -16,7 +17,7 @@ use crate::output::{OutputFormat, SinkState};
 use crate::{Error, Result};
 
 /// Journal format version.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Bytes hashed at each end of the input for the fingerprint.
 pub const HASH_BYTES: u64 = 64 * 1024;
 
@@ -108,6 +109,8 @@ pub struct JobParams {
     pub extract: String,
     /// Output options, as JSON.
     pub output: String,
+    /// The hole continuation's parameters, as JSON.
+    pub carry: String,
 }
 
 impl JobParams {
@@ -145,6 +148,7 @@ impl JobParams {
             older.extract.clone(),
         );
         cmp("output options", self.output.clone(), older.output.clone());
+        cmp("hole continuation", self.carry.clone(), older.carry.clone());
         cmp("input path", self.input.clone(), older.input.clone());
         c
     }
@@ -182,6 +186,8 @@ pub struct Totals {
     pub holes: u64,
     /// Outlier points dropped.
     pub outliers: u64,
+    /// Of which carried over from an earlier slice (`pipeline::carry`).
+    pub carried: u64,
     /// Slices whose extraction failed.
     pub failed: u64,
     /// The first failed slice indices (at most 1000 kept).
@@ -194,6 +200,7 @@ impl Totals {
         self.points += r.points;
         self.loops += r.loops.len() as u64;
         self.holes += r.loops.iter().filter(|l| l.hole).count() as u64;
+        self.carried += r.loops.iter().filter(|l| l.carried.is_some()).count() as u64;
         self.outliers += r.outliers as u64;
         if r.error.is_some() {
             self.failed += 1;
@@ -221,6 +228,9 @@ pub struct Journal {
     pub sinks: Vec<SinkState>,
     /// Totals over the written slices.
     pub totals: Totals,
+    /// The hole continuation's state after the last written slice
+    /// ([`HoleCarry::state`](super::carry::HoleCarry::state)).
+    pub carry_state: Vec<u8>,
     /// True once every sink is finished.
     pub finished: bool,
 }
@@ -294,6 +304,7 @@ mod tests {
             formats: vec![OutputFormat::Jsonl],
             extract: "{}".into(),
             output: "{}".into(),
+            carry: "{}".into(),
         }
     }
 
@@ -323,6 +334,7 @@ mod tests {
                 state: vec![1, 2],
             }],
             totals: Totals::default(),
+            carry_state: Vec::new(),
             finished: false,
         };
         let p = dir.path().join("journal.bin");

@@ -17,7 +17,9 @@
 //! * [`workers`]: N threads running a [`SliceProcessor`] per slice; a failure
 //!   (error or panic) becomes a failed record, and the run goes on.
 //! * [`writer`]: a reorder buffer that emits records in slice order to every
-//!   sink and checkpoints them into the [`journal`] for `--resume`.
+//!   sink and checkpoints them into the [`journal`] for `--resume`; before
+//!   writing, it passes each record through the [`carry`] (holes an
+//!   occluder hid in some slices, carried over from the slices that saw them).
 //! * [`cache`]: the raw decoded-point file, so LAZ / text inputs are decoded once.
 //! * [`progress`], [`summary`]: what the user sees.
 //!
@@ -25,6 +27,7 @@
 
 pub mod binning;
 pub mod cache;
+pub mod carry;
 pub mod histogram;
 pub mod journal;
 pub mod memory;
@@ -89,6 +92,9 @@ pub struct SliceResult {
     pub record: SliceRecord,
     /// At most [`workers::PREVIEW_POINTS`] of the slice's points (empty unless a sink wants them).
     pub preview: Vec<DVec2>,
+    /// Which cells of the plane hold points, for the hole continuation
+    /// ([`carry`]); `None` when it is off.
+    pub occupancy: Option<carry::Occupancy>,
 }
 
 /// The per-slice work. The real implementation is [`GeometryProcessor`];

@@ -11,6 +11,7 @@ use glam::DVec3;
 
 use super::binning::{BinPlan, BinStats, Binner};
 use super::cache::{open_input, RawPointFile, RawPointWriter};
+use super::carry::{CarryParams, HoleCarry};
 use super::histogram::Histogram;
 use super::journal::{journal_path, Fingerprint, JobParams, Journal, Plan, Totals, VERSION};
 use super::memory::{
@@ -100,6 +101,11 @@ pub struct RunArgs {
     /// Thin each slice to about this many points before extracting (an even, order-independent subset); 0 keeps all.
     #[arg(long, default_value_t = 2 * crate::geometry::epsilon::MAX_POINTS)]
     pub max_slice_points: usize,
+    /// Do not carry holes across slices: a hole an occluder hides in some
+    /// slices is then missing there (by default it is copied from the last
+    /// slice that measured it and flagged `carried`).
+    #[arg(long)]
+    pub no_carry_holes: bool,
     /// Progress display.
     #[arg(long, value_enum, default_value = "auto")]
     pub progress: ProgressMode,
@@ -162,6 +168,8 @@ pub struct Job {
     pub output: OutputOptions,
     /// Geometry parameters.
     pub extract: ExtractParams,
+    /// Hole continuation across slices.
+    pub carry: CarryParams,
     /// Time between checkpoints.
     pub checkpoint_every: Duration,
     /// Worker memory charged per point in flight.
@@ -289,6 +297,10 @@ impl Job {
                 max_points: a.max_slice_points,
                 ..ExtractParams::default()
             },
+            carry: CarryParams {
+                enabled: !a.no_carry_holes,
+                ..CarryParams::default()
+            },
             checkpoint_every,
             worker_bytes_per_point: WORKER_BYTES_PER_POINT,
         }
@@ -312,6 +324,7 @@ impl Job {
             formats: vec![OutputFormat::Jsonl],
             output: OutputOptions::default(),
             extract: ExtractParams::default(),
+            carry: CarryParams::default(),
             checkpoint_every: CHECKPOINT_EVERY,
             worker_bytes_per_point: WORKER_BYTES_PER_POINT,
         }
@@ -328,6 +341,7 @@ impl Job {
             formats: self.formats.clone(),
             extract: serde_json::to_string(&self.extract).unwrap_or_default(),
             output: serde_json::to_string(&self.output).unwrap_or_default(),
+            carry: serde_json::to_string(&self.carry).unwrap_or_default(),
         }
     }
 
@@ -391,6 +405,7 @@ impl Job {
             written: 0,
             sinks: Vec::new(),
             totals: Totals::default(),
+            carry_state: Vec::new(),
             finished: false,
         };
         if self.force {
@@ -652,6 +667,7 @@ impl Job {
             slices: plan.map_or(0, |p| p.counts.len() as u64),
             loops: j.totals.loops,
             holes: j.totals.holes,
+            carried_holes: j.totals.carried,
             outliers_dropped: j.totals.outliers,
             failed_slices: j.totals.failed,
             failed_slice_indices: j.totals.failed_slices.clone(),
@@ -1039,6 +1055,7 @@ impl Job {
         };
         progress.begin_pass("pass 2 slice", info.point_count, bpp);
         let jpath = journal_path(&self.outdir);
+        let carry = HoleCarry::restore(self.carry.clone(), &journal.carry_state)?;
         let mut writer = Writer::new(
             sinks,
             journal,
@@ -1046,6 +1063,7 @@ impl Job {
             total,
             self.checkpoint_every,
             progress,
+            carry,
         );
         let mut bin_stats = BinStats::default();
         let ctx = WorkerCtx {
@@ -1053,6 +1071,10 @@ impl Job {
             ledger: &ledger,
             bytes_per_point: self.worker_bytes_per_point,
             want_preview,
+            occupancy_cell: self
+                .carry
+                .enabled
+                .then(|| 1.0 / self.extract.eps_factor.max(1e-9)),
         };
         let parallel = part_counts.is_some();
         std::thread::scope(|s| {

@@ -37,6 +37,8 @@ pub struct Summary {
     pub loops: u64,
     /// Of which holes.
     pub holes: u64,
+    /// Of which carried over from an earlier slice (not measured here; `carried` in the record).
+    pub carried_holes: u64,
     /// Outlier points dropped by the geometry.
     pub outliers_dropped: u64,
     /// Slices whose extraction failed.
@@ -70,8 +72,14 @@ impl Summary {
     pub fn lines(&self) -> Vec<String> {
         let mut v = vec![
             format!(
-                "xsect: {} slices, {} loops ({} holes), {} points, {} outlier points dropped, {} failed slices",
-                self.slices, self.loops, self.holes, self.points, self.outliers_dropped, self.failed_slices
+                "xsect: {} slices, {} loops ({} holes, {} of them carried from another slice), {} points, {} outlier points dropped, {} failed slices",
+                self.slices,
+                self.loops,
+                self.holes,
+                self.carried_holes,
+                self.points,
+                self.outliers_dropped,
+                self.failed_slices
             ),
             format!(
                 "xsect: {:.2} s wall, {:.2} Mpts/s, peak RSS {} (anonymous {}; budget {}), spilled {}, {} threads",

@@ -9,6 +9,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use crossbeam_channel::{Receiver, Sender};
 use glam::DVec2;
 
+use super::carry::Occupancy;
 use super::memory::Ledger;
 use super::{FinishedSlice, SliceProcessor, SliceResult};
 use crate::record::SliceRecord;
@@ -27,6 +28,9 @@ pub struct WorkerCtx<'a> {
     pub bytes_per_point: u64,
     /// Whether any sink draws points.
     pub want_preview: bool,
+    /// When the writer continues holes across slices, it needs each slab's
+    /// [`Occupancy`], with cells of this fraction of the slice's ε.
+    pub occupancy_cell: Option<f64>,
 }
 
 /// Processes one slice, turning errors and panics into a failed record.
@@ -98,6 +102,10 @@ pub fn run_worker(
         } else {
             Vec::new()
         };
+        let occupancy = match ctx.occupancy_cell {
+            Some(f) if record.error.is_none() => Occupancy::of(&slice.points, record.epsilon * f),
+            _ => None,
+        };
         drop(slice);
         // the arena now holds the largest working memory so far
         let keep = before.max(working) - retained;
@@ -105,7 +113,14 @@ pub fn run_worker(
         ctx.ledger.retain(keep);
         ctx.ledger.release(cost - keep);
         busy += t.elapsed();
-        if tx.send(SliceResult { record, preview }).is_err() {
+        if tx
+            .send(SliceResult {
+                record,
+                preview,
+                occupancy,
+            })
+            .is_err()
+        {
             break;
         }
     }
@@ -182,6 +197,7 @@ mod tests {
             ledger: &ledger,
             bytes_per_point: 10,
             want_preview: false,
+            occupancy_cell: None,
         };
         let cost = |n: u64| n * super::super::binning::inflight_bytes_per_point(10);
         let (tx, rx) = crossbeam_channel::unbounded();

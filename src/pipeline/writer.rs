@@ -9,11 +9,16 @@
 //! files, and then replaces the journal: a reader of `curves.jsonl` mid-run
 //! sees only whole lines, and a crash loses at most the records after the
 //! last checkpoint, which `--resume` recomputes.
+//!
+//! Each record passes through the [`HoleCarry`] just before it is written
+//! (in slice order, so the continuation sees the slices in order); its
+//! state is checkpointed with the sinks'.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use super::carry::HoleCarry;
 use super::journal::Journal;
 use super::progress::Progress;
 use super::SliceResult;
@@ -43,13 +48,14 @@ pub struct Writer<'a> {
     last_checkpoint: Instant,
     checkpoint_every: Duration,
     progress: &'a Progress,
+    carry: HoleCarry,
     /// Most records held out of order at once.
     pub peak_pending: usize,
 }
 
 impl<'a> Writer<'a> {
     /// A writer continuing `journal` (slices `0..journal.written` are already
-    /// in the sinks) up to `total` slices.
+    /// in the sinks, and `carry` continues from them) up to `total` slices.
     pub fn new(
         sinks: Vec<Box<dyn CurveSink>>,
         journal: Journal,
@@ -57,6 +63,7 @@ impl<'a> Writer<'a> {
         total: u64,
         checkpoint_every: Duration,
         progress: &'a Progress,
+        carry: HoleCarry,
     ) -> Self {
         Writer {
             sinks,
@@ -67,6 +74,7 @@ impl<'a> Writer<'a> {
             last_checkpoint: Instant::now(),
             checkpoint_every,
             progress,
+            carry,
             peak_pending: 0,
         }
     }
@@ -87,7 +95,8 @@ impl<'a> Writer<'a> {
         }
         self.pending.insert(i, r);
         self.peak_pending = self.peak_pending.max(self.pending.len());
-        while let Some(r) = self.pending.remove(&self.journal.written) {
+        while let Some(mut r) = self.pending.remove(&self.journal.written) {
+            self.carry.apply(&mut r.record, r.occupancy.as_ref());
             for s in self.sinks.iter_mut() {
                 s.write_slice(&r.record, &r.preview)?;
             }
@@ -110,6 +119,7 @@ impl<'a> Writer<'a> {
             sync_path(s.path())?;
         }
         self.journal.sinks = states;
+        self.journal.carry_state = self.carry.state();
         self.journal.save(&self.journal_path)?;
         self.last_checkpoint = Instant::now();
         Ok(())
