@@ -90,7 +90,11 @@ fn an_occluded_hole_is_carried_and_flagged() {
         &["--noise", "0.02", "--gap", "36,22,18,13", "--seed", "5"],
     );
 
-    let recs = run(&input, &dir.path().join("carry"), &[]);
+    let recs = run(
+        &input,
+        &dir.path().join("carry"),
+        &["--formats", "jsonl,dxf"],
+    );
     let inside: Vec<&Value> = recs
         .iter()
         .filter(|r| mid_z(r) > 0.0 && mid_z(r) < 20.0)
@@ -143,6 +147,16 @@ fn an_occluded_hole_is_carried_and_flagged() {
     )
     .unwrap();
     assert_eq!(summary["carried_holes"].as_u64(), Some(carried_slices));
+    // the DXF draws the carried holes in their own colour (30, orange)
+    let dxf = std::fs::read_to_string(dir.path().join("carry").join("curves.dxf")).unwrap();
+    let lines: Vec<&str> = dxf.lines().map(str::trim).collect();
+    let colours: Vec<&str> = lines
+        .windows(2)
+        .filter(|w| w[0] == "62")
+        .map(|w| w[1])
+        .collect();
+    let orange = colours.iter().filter(|c| **c == "30").count() as u64;
+    assert_eq!(orange, carried_slices, "{colours:?}");
 
     // without the continuation those slices miss the hole
     let plain = run(&input, &dir.path().join("plain"), &["--no-carry-holes"]);

@@ -6,7 +6,9 @@
 //!   set: the knot vector is written clamped, which every reader evaluates
 //!   alike.
 //! * Layers: `SLICE_000012` holds every loop of slice 12. Outer loops have
-//!   colour 1 (red), holes colour 5 (blue).
+//!   colour 1 (red), holes colour 5 (blue), holes carried over from another
+//!   slice (not measured in this one; `carried` in the record) colour 30
+//!   (orange).
 //! * With [`OutputOptions::feature_polylines`], each loop's feature points as a
 //!   closed 3D `POLYLINE` on layer `FEATURES` (colour 8, grey).
 //!
@@ -35,6 +37,8 @@ const MODEL_SPACE: u64 = 0x1F;
 pub const OUTER_COLOUR: u32 = 1;
 /// Colour of holes (blue).
 pub const HOLE_COLOUR: u32 = 5;
+/// Colour of holes carried over from another slice (orange).
+pub const CARRIED_COLOUR: u32 = 30;
 /// Colour of feature polylines (grey).
 pub const FEATURE_COLOUR: u32 = 8;
 /// The layer of the feature polylines.
@@ -586,7 +590,11 @@ impl CurveSink for DxfSink {
                 )
             })?;
             let (c, closed) = cad_form(&curve);
-            let colour = if l.hole { HOLE_COLOUR } else { OUTER_COLOUR };
+            let colour = match (l.hole, l.carried.is_some()) {
+                (true, true) => CARRIED_COLOUR,
+                (true, false) => HOLE_COLOUR,
+                (false, _) => OUTER_COLOUR,
+            };
             self.spline(&c, closed, normal, &layer, colour);
             if self.features && l.feature_points.len() >= 2 {
                 self.polyline(&l.feature_points);
