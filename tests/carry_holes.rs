@@ -5,7 +5,10 @@
 //! (30, 22) hole, and the built `xsect run` slices it along z.
 //!
 //! The occluder (centre (36, 22, 18), r = 13, on the hole's wall) hides
-//! part of that hole's wall above z ≈ 5 and all of it above z ≈ 13.
+//! part of that hole's wall above z ≈ 5 and all of it above z ≈ 13: the
+//! hole is carried forward, from the slices below. Its mirror image
+//! (centre z = 2) hides the wall below z ≈ 15, wholly below z ≈ 7: the hole
+//! is carried backward, from the slices above (the writer's look-ahead).
 
 mod gen_common;
 
@@ -109,8 +112,9 @@ fn an_occluded_hole_is_carried_and_flagged() {
         let mut seen: Vec<(f64, f64)> = Vec::new();
         for l in &hs {
             let (h, dev) = nearest_hole(l);
-            // a slice's own gap fill (a bridge) is looser than measured walls
-            let bound = if l.get("gaps").is_some() { 1.0 } else { 0.3 };
+            // a carried hole is a measured outline; the slices' own loops
+            // (gap fills, the last slice under the top face) are looser
+            let bound = if l.get("carried").is_some() { 0.3 } else { 1.0 };
             assert!(
                 dev < bound,
                 "z = {z}: a hole {dev} off the true circle at {h:?}"
@@ -128,7 +132,7 @@ fn an_occluded_hole_is_carried_and_flagged() {
                 );
                 assert!(z > 5.0, "z = {z}: carried below the occluder");
                 let from = c["slice"].as_u64().unwrap();
-                assert!(from < r["slice"].as_u64().unwrap());
+                assert!(from < r["slice"].as_u64().unwrap(), "carried forward");
                 let m = c["measured"].as_f64().unwrap();
                 assert!((0.0..0.9).contains(&m), "{m}");
                 carried_slices += 1;
@@ -172,4 +176,41 @@ fn an_occluded_hole_is_carried_and_flagged() {
         .iter()
         .flat_map(|r| r["loops"].as_array().unwrap())
         .all(|l| l.get("carried").is_none()));
+}
+
+#[test]
+fn a_hole_hidden_in_the_first_slices_is_carried_backward() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("plate.las");
+    gen_common::cloud(
+        &input,
+        "plate_holes",
+        200_000,
+        &["--noise", "0.02", "--gap", "36,22,2,13", "--seed", "5"],
+    );
+    let recs = run(&input, &dir.path().join("carry"), &[]);
+    let mut unmeasured = 0;
+    for r in recs.iter().filter(|r| mid_z(r) > 0.0 && mid_z(r) < 20.0) {
+        let z = mid_z(r);
+        let hs = holes(r);
+        assert_eq!(hs.len(), 4, "slice at z = {z}: {} holes", hs.len());
+        for l in hs {
+            let (h, dev) = nearest_hole(l);
+            let bound = if l.get("carried").is_some() { 0.3 } else { 1.0 };
+            assert!(
+                dev < bound,
+                "z = {z}: a hole {dev} off the true circle at {h:?}"
+            );
+            if let Some(c) = l.get("carried") {
+                assert_eq!(h, (30.0, 22.0));
+                assert!(z < 15.0, "z = {z}: carried above the occluder");
+                let from = c["slice"].as_u64().unwrap();
+                assert!(from > r["slice"].as_u64().unwrap(), "carried backward");
+                if c["measured"].as_f64() == Some(0.0) {
+                    unmeasured += 1;
+                }
+            }
+        }
+    }
+    assert!(unmeasured >= 6, "{unmeasured} carried unmeasured holes");
 }

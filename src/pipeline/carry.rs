@@ -25,12 +25,20 @@
 //!
 //! A carried or replaced loop says so in its record (`carried`): the slice
 //! it comes from and the fraction of it measured in this slice. Nothing else
-//! of the record changes. The continuation runs forward (in slice order);
-//! a hole hidden below the first slice that measures it is not restored.
+//! of the record changes.
 //!
-//! This is pure code on records: no I/O, no threads. Its state between
-//! slices ([`HoleCarry::state`]) is small (one loop per open track) and is
-//! saved in the journal, so a resumed run continues it exactly.
+//! The writer runs one continuation forward over the records it writes,
+//! and, for each record, a fresh one backward over the [`LOOK_AHEAD`]
+//! records after it (it holds them back that long), so a hole hidden in the
+//! slices before the ones that measure it is restored too, up to
+//! [`LOOK_AHEAD`] slices back. Loops one continuation carried are not
+//! measurements for the other.
+//!
+//! This is pure code on records: no I/O, no threads. The forward state
+//! between slices ([`HoleCarry::state`]) is small (one loop per open track)
+//! and is saved in the journal, so a resumed run continues it exactly.
+
+use std::collections::HashMap;
 
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
@@ -101,6 +109,11 @@ pub struct Occupancy {
     ny: usize,
     bits: Vec<u64>,
 }
+
+/// Slices the writer holds back so that a continuation can run backwards
+/// into the slice it writes: a hole hidden in the slices before the ones
+/// that measure it is restored up to this many slices back.
+pub const LOOK_AHEAD: usize = 16;
 
 /// Most cells along either side of an [`Occupancy`] grid.
 pub const OCCUPANCY_CELLS: usize = 512;
@@ -176,13 +189,19 @@ impl Occupancy {
         let c1 = ((hi - self.origin) / self.cell).ceil();
         // at most 256 × 256 samples, however fine the grid is
         let step = ((c1 - c0).max_element() / 256.0).ceil().max(1.0) as usize;
+        let near = EdgeGrid::new(poly, |_| true, margin);
         let (mut inside, mut full) = (0u64, 0u64);
+        let mut crossings = Vec::new();
         let mut cy = c0.y;
         while cy <= c1.y {
+            // where the row crosses the outline: inside between odd and even
+            let y = self.origin.y + (cy + 0.5) * self.cell;
+            row_crossings(poly, y, &mut crossings);
             let mut cx = c0.x;
             while cx <= c1.x {
                 let c = self.origin + (DVec2::new(cx, cy) + 0.5) * self.cell;
-                if contains(poly, c) && boundary_distance(poly, c) >= margin {
+                let left = crossings.partition_point(|&x| x < c.x);
+                if left % 2 == 1 && !near.near(c, margin) {
                     inside += 1;
                     if self
                         .index(c)
@@ -223,6 +242,164 @@ fn boundary_distance(poly: &[DVec2], p: DVec2) -> f64 {
     (0..n)
         .map(|i| seg_dist(p, poly[i], poly[(i + 1) % n]))
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The x where the closed polygon's edges cross the line at height `y`
+/// (half-open in y, as the even-odd test counts them), sorted.
+fn row_crossings(poly: &[DVec2], y: f64, out: &mut Vec<f64>) {
+    out.clear();
+    let n = poly.len();
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if (a.y > y) != (b.y > y) {
+            out.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
+        }
+    }
+    out.sort_unstable_by(f64::total_cmp);
+}
+
+/// A polygon's edges bucketed in a grid of cells twice the query distance,
+/// so "is `q` within `tol` of the outline?" looks at a few edges instead
+/// of all of them (outlines may have thousands of feature points).
+struct EdgeGrid<'a> {
+    poly: &'a [DVec2],
+    cell: f64,
+    buckets: HashMap<(i64, i64), Vec<u32>>,
+}
+
+impl<'a> EdgeGrid<'a> {
+    /// The edges `i` (from point `i` to `i + 1`) of `poly` with `keep(i)`,
+    /// for queries within `tol`.
+    fn new(poly: &'a [DVec2], keep: impl Fn(usize) -> bool, tol: f64) -> Self {
+        // (a degenerate tolerance puts every edge in one cell)
+        let cell = if tol.is_finite() && tol > 0.0 {
+            2.0 * tol
+        } else {
+            f64::MAX / 4.0
+        };
+        let mut buckets: HashMap<(i64, i64), Vec<u32>> = HashMap::new();
+        let n = poly.len();
+        for i in (0..n).filter(|&i| keep(i)) {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            // samples every half cell: every point of the edge is within a
+            // quarter cell of one, so a query's 3 × 3 cells reach it
+            let steps = ((a.distance(b) / (0.5 * cell)).ceil() as usize).min(1 << 20);
+            let mut last = None;
+            for k in 0..=steps {
+                let q = a.lerp(b, k as f64 / steps.max(1) as f64);
+                let key = ((q.x / cell).floor() as i64, (q.y / cell).floor() as i64);
+                if last != Some(key) {
+                    let v = buckets.entry(key).or_default();
+                    if v.last() != Some(&(i as u32)) {
+                        v.push(i as u32);
+                    }
+                    last = Some(key);
+                }
+            }
+        }
+        EdgeGrid {
+            poly,
+            cell,
+            buckets,
+        }
+    }
+
+    /// Whether `q` lies within `tol` (at most the `tol` given to `new`) of a kept edge.
+    fn near(&self, q: DVec2, tol: f64) -> bool {
+        let n = self.poly.len();
+        let (cx, cy) = (
+            (q.x / self.cell).floor() as i64,
+            (q.y / self.cell).floor() as i64,
+        );
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                if let Some(v) = self.buckets.get(&(cx + dx, cy + dy)) {
+                    for &e in v {
+                        let e = e as usize;
+                        if seg_dist(q, self.poly[e], self.poly[(e + 1) % n]) <= tol {
+                            return true;
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// The loops of a slice bucketed by bounding box, so a track looks only at
+/// the loops near it (a perforated sheet has thousands of holes per slice).
+struct BoxIndex {
+    cell: f64,
+    buckets: HashMap<(i64, i64), Vec<u32>>,
+    /// Loops too large to bucket (e.g. the outer outline): always candidates.
+    large: Vec<u32>,
+}
+
+impl BoxIndex {
+    /// Most cells a loop's box may cover before it counts as large.
+    const MAX_CELLS: i64 = 256;
+
+    fn new(loops: &[PlaneLoop]) -> Self {
+        let mut ext: Vec<f64> = loops
+            .iter()
+            .map(|l| (l.hi - l.lo).max_element())
+            .filter(|e| e.is_finite() && *e > 0.0)
+            .collect();
+        let cell = if ext.is_empty() {
+            1.0
+        } else {
+            let k = ext.len() / 2;
+            *ext.select_nth_unstable_by(k, f64::total_cmp).1
+        };
+        let mut ix = BoxIndex {
+            cell,
+            buckets: HashMap::new(),
+            large: Vec::new(),
+        };
+        for (i, l) in loops.iter().enumerate() {
+            match ix.cells(l.lo, l.hi) {
+                Some((x0, y0, x1, y1)) => {
+                    for y in y0..=y1 {
+                        for x in x0..=x1 {
+                            ix.buckets.entry((x, y)).or_default().push(i as u32);
+                        }
+                    }
+                }
+                None => ix.large.push(i as u32),
+            }
+        }
+        ix
+    }
+
+    fn cells(&self, lo: DVec2, hi: DVec2) -> Option<(i64, i64, i64, i64)> {
+        let f = |v: f64| (v / self.cell).floor();
+        let (x0, y0, x1, y1) = (f(lo.x), f(lo.y), f(hi.x), f(hi.y));
+        let span = (x1 - x0 + 1.0) * (y1 - y0 + 1.0);
+        let ok = [x0, y0, x1, y1].iter().all(|v| v.is_finite())
+            && span <= (Self::MAX_CELLS * Self::MAX_CELLS) as f64;
+        ok.then_some((x0 as i64, y0 as i64, x1 as i64, y1 as i64))
+    }
+
+    /// The loops whose boxes may meet `[lo, hi]`, in index order.
+    fn near(&self, lo: DVec2, hi: DVec2, all: usize) -> Vec<usize> {
+        let mut v: Vec<usize> = self.large.iter().map(|&i| i as usize).collect();
+        match self.cells(lo, hi) {
+            Some((x0, y0, x1, y1)) => {
+                for y in y0..=y1 {
+                    for x in x0..=x1 {
+                        if let Some(b) = self.buckets.get(&(x, y)) {
+                            v.extend(b.iter().map(|&i| i as usize));
+                        }
+                    }
+                }
+            }
+            None => return (0..all).collect(),
+        }
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
 }
 
 fn perimeter(poly: &[DVec2]) -> f64 {
@@ -297,16 +474,14 @@ impl PlaneLoop {
     /// Fraction of this (track) loop's outline, by length, within `tol` of
     /// `other`'s measured edges: how much of the hole `other` saw.
     fn covered_by(&self, other: &PlaneLoop, tol: f64) -> f64 {
-        let (n, m) = (self.poly.len(), other.poly.len());
+        let grid = EdgeGrid::new(&other.poly, |e| other.edge_measured[e], tol);
+        let n = self.poly.len();
         let (mut near, mut all) = (0.0, 0.0);
         for i in 0..n {
             let (a, b) = (self.poly[i], self.poly[(i + 1) % n]);
             let w = a.distance(b);
-            let q = a.lerp(b, 0.5);
             all += w;
-            if (0..m).any(|e| {
-                other.edge_measured[e] && seg_dist(q, other.poly[e], other.poly[(e + 1) % m]) <= tol
-            }) {
+            if grid.near(a.lerp(b, 0.5), tol) {
                 near += w;
             }
         }
@@ -336,11 +511,12 @@ impl PlaneLoop {
 
     /// Fraction of measured feature points within `tol` of `track`'s outline.
     fn near_fraction(&self, track: &[DVec2], tol: f64) -> f64 {
+        let grid = EdgeGrid::new(track, |_| true, tol);
         let (mut near, mut all) = (0usize, 0usize);
         for (p, m) in self.poly.iter().zip(&self.measured) {
             if *m {
                 all += 1;
-                if boundary_distance(track, *p) <= tol {
+                if grid.near(*p, tol) {
                     near += 1;
                 }
             }
@@ -425,6 +601,16 @@ impl HoleCarry {
         Ok(HoleCarry { params, tracks })
     }
 
+    /// Whether the continuation is on.
+    pub fn enabled(&self) -> bool {
+        self.params.enabled
+    }
+
+    /// A continuation with the same parameters and no tracks.
+    pub fn fresh(&self) -> Self {
+        HoleCarry::new(self.params.clone())
+    }
+
     /// Open tracks (holes being followed).
     pub fn tracks(&self) -> usize {
         self.tracks.len()
@@ -433,15 +619,36 @@ impl HoleCarry {
     /// Passes one record (the next in slice order): replaces or adds the
     /// loops the tracks restore, and updates the tracks. `occupancy` is the
     /// slab's point occupancy in the record's plane coordinates; without it
-    /// no hole is carried into a slice where it is missing.
+    /// no hole is carried into a slice where it is missing. Loops already
+    /// carried (by another continuation) are not measurements: they match
+    /// no track, and a track does not carry a hole onto one.
     pub fn apply(&mut self, rec: &mut SliceRecord, occupancy: Option<&Occupancy>) {
+        let (replaced, added) = self.step(rec, occupancy);
+        for (i, l) in replaced {
+            rec.loops[i] = l;
+        }
+        rec.loops.extend(added);
+    }
+
+    /// Updates the tracks with one record as [`apply`](Self::apply) does,
+    /// without changing the record.
+    pub fn observe(&mut self, rec: &SliceRecord, occupancy: Option<&Occupancy>) {
+        let _ = self.step(rec, occupancy);
+    }
+
+    /// The loops to replace (index, loop) and to add, and the updated tracks.
+    fn step(
+        &mut self,
+        rec: &SliceRecord,
+        occupancy: Option<&Occupancy>,
+    ) -> (Vec<(usize, LoopRecord)>, Vec<LoopRecord>) {
         if !self.params.enabled {
-            return;
+            return (Vec::new(), Vec::new());
         }
         if rec.error.is_some() {
             // nothing known about this slice: the tracks cannot continue across it
             self.tracks.clear();
-            return;
+            return (Vec::new(), Vec::new());
         }
         let p = self.params.clone();
         let frame = rec.plane.frame();
@@ -450,8 +657,10 @@ impl HoleCarry {
         let eps = rec.epsilon.max(0.0);
         let loops: Vec<PlaneLoop> = rec.loops.iter().map(|l| PlaneLoop::of(l, &frame)).collect();
         let mut taken = vec![false; loops.len()];
+        let index = BoxIndex::new(&loops);
         let mut keep = Vec::with_capacity(self.tracks.len());
         let mut added = Vec::new();
+        let mut replaced = Vec::new();
         let tracks = std::mem::take(&mut self.tracks);
         for mut t in tracks {
             let moved = t.moved(normal, h);
@@ -466,8 +675,15 @@ impl HoleCarry {
             let (tlo, thi) = bbox(tpoly);
             // the slice's hole that is this track's, if any
             let mut best: Option<(usize, f64)> = None;
-            for (i, l) in loops.iter().enumerate() {
-                if taken[i] || !rec.loops[i].hole || !rec.loops[i].closed {
+            let pad = DVec2::splat(tol);
+            let nearby = index.near(tlo - pad, thi + pad, loops.len());
+            for &i in &nearby {
+                let l = &loops[i];
+                if taken[i]
+                    || !rec.loops[i].hole
+                    || !rec.loops[i].closed
+                    || rec.loops[i].carried.is_some()
+                {
                     continue;
                 }
                 let overlap = l.lo.x <= thi.x + tol
@@ -514,7 +730,7 @@ impl HoleCarry {
                             slice: t.from_slice,
                             measured: m.min(1.0),
                         });
-                        rec.loops[i] = r;
+                        replaced.push((i, r));
                     }
                     t.state = TrackState::Fading;
                 }
@@ -528,22 +744,30 @@ impl HoleCarry {
             let Some(centre) = centroid(tpoly) else {
                 continue;
             };
-            let depth = loops
-                .iter()
-                .zip(&rec.loops)
-                .filter(|(l, r)| r.closed && l.poly.len() >= 3 && contains(&l.poly, centre))
+            let depth = index
+                .near(centre, centre, loops.len())
+                .into_iter()
+                .filter(|&i| {
+                    let l = &loops[i];
+                    rec.loops[i].closed && l.poly.len() >= 3 && contains(&l.poly, centre)
+                })
                 .count();
             if depth % 2 == 0 {
                 continue; // not inside material
             }
-            let clear = loops.iter().all(|l| {
+            let tgrid = EdgeGrid::new(tpoly, |_| true, tol);
+            let clear = nearby.iter().map(|&i| &loops[i]).all(|l| {
                 l.lo.x > thi.x + tol
                     || l.hi.x < tlo.x - tol
                     || l.lo.y > thi.y + tol
                     || l.hi.y < tlo.y - tol
-                    || l.poly
-                        .iter()
-                        .all(|q| !contains(tpoly, *q) && boundary_distance(tpoly, *q) > tol)
+                    || l.poly.iter().all(|q| {
+                        let far_box = q.x < tlo.x - tol
+                            || q.x > thi.x + tol
+                            || q.y < tlo.y - tol
+                            || q.y > thi.y + tol;
+                        far_box || (!tgrid.near(*q, tol) && !contains(tpoly, *q))
+                    })
             });
             if !clear {
                 continue;
@@ -580,8 +804,8 @@ impl HoleCarry {
                 });
             }
         }
-        rec.loops.extend(added);
         self.tracks = keep;
+        (replaced, added)
     }
 }
 

@@ -12,13 +12,18 @@
 //!
 //! Each record passes through the [`HoleCarry`] just before it is written
 //! (in slice order, so the continuation sees the slices in order); its
-//! state is checkpointed with the sinks'.
+//! state is checkpointed with the sinks'. When holes are carried, the last
+//! [`LOOK_AHEAD`] records in order wait in a window before they are
+//! written: a fresh continuation runs backwards over them into the record
+//! being written, so a hole hidden in the slices before the ones that
+//! measure it is restored too. The window is not journaled: a resumed run
+//! recomputes those slices anyway.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use super::carry::HoleCarry;
+use super::carry::{HoleCarry, LOOK_AHEAD};
 use super::journal::Journal;
 use super::progress::Progress;
 use super::SliceResult;
@@ -49,6 +54,11 @@ pub struct Writer<'a> {
     checkpoint_every: Duration,
     progress: &'a Progress,
     carry: HoleCarry,
+    /// Records in order, not yet written: the look-ahead of the backward
+    /// hole continuation (empty when it is off).
+    window: VecDeque<SliceResult>,
+    /// The next slice index to move from `pending` into `window`.
+    next_in: u64,
     /// Most records held out of order at once.
     pub peak_pending: usize,
 }
@@ -65,7 +75,9 @@ impl<'a> Writer<'a> {
         progress: &'a Progress,
         carry: HoleCarry,
     ) -> Self {
+        let next_in = journal.written;
         Writer {
+            next_in,
             sinks,
             journal,
             journal_path,
@@ -75,6 +87,7 @@ impl<'a> Writer<'a> {
             checkpoint_every,
             progress,
             carry,
+            window: VecDeque::new(),
             peak_pending: 0,
         }
     }
@@ -84,10 +97,11 @@ impl<'a> Writer<'a> {
         self.journal.written
     }
 
-    /// Takes one result; writes every record that is now in order.
+    /// Takes one result; writes every record that is now in order (all
+    /// but the last [`LOOK_AHEAD`] when holes are carried).
     pub fn accept(&mut self, r: SliceResult) -> Result<()> {
         let i = r.record.slice;
-        if i < self.journal.written || i >= self.total {
+        if i < self.next_in || i >= self.total {
             return Err(Error::usage(
                 format!("internal: record for slice {i} outside the pending range"),
                 "this is a bug; please report it",
@@ -95,19 +109,42 @@ impl<'a> Writer<'a> {
         }
         self.pending.insert(i, r);
         self.peak_pending = self.peak_pending.max(self.pending.len());
-        while let Some(mut r) = self.pending.remove(&self.journal.written) {
-            self.carry.apply(&mut r.record, r.occupancy.as_ref());
-            for s in self.sinks.iter_mut() {
-                s.write_slice(&r.record, &r.preview)?;
+        let ahead = if self.carry.enabled() { LOOK_AHEAD } else { 0 };
+        while let Some(r) = self.pending.remove(&self.next_in) {
+            self.window.push_back(r);
+            self.next_in += 1;
+            while self.window.len() > ahead {
+                self.write_next()?;
             }
-            self.journal.totals.add(&r.record);
-            self.journal.written += 1;
-            self.progress
-                .slice_done(r.record.loops.len() as u64, r.record.error.is_some());
         }
         if self.last_checkpoint.elapsed() >= self.checkpoint_every {
             self.checkpoint()?;
         }
+        Ok(())
+    }
+
+    /// Writes the first record of the window: through the forward hole
+    /// continuation (whose state covers the written records), then the
+    /// backward one over the records after it in the window.
+    fn write_next(&mut self) -> Result<()> {
+        let Some(mut r) = self.window.pop_front() else {
+            return Ok(());
+        };
+        self.carry.apply(&mut r.record, r.occupancy.as_ref());
+        if self.carry.enabled() {
+            let mut back = self.carry.fresh();
+            for w in self.window.iter().rev() {
+                back.observe(&w.record, w.occupancy.as_ref());
+            }
+            back.apply(&mut r.record, r.occupancy.as_ref());
+        }
+        for s in self.sinks.iter_mut() {
+            s.write_slice(&r.record, &r.preview)?;
+        }
+        self.journal.totals.add(&r.record);
+        self.journal.written += 1;
+        self.progress
+            .slice_done(r.record.loops.len() as u64, r.record.error.is_some());
         Ok(())
     }
 
@@ -127,6 +164,9 @@ impl<'a> Writer<'a> {
 
     /// After the last record: finishes the sinks and marks the journal finished.
     pub fn finish(mut self) -> Result<Journal> {
+        while !self.window.is_empty() {
+            self.write_next()?;
+        }
         if self.journal.written != self.total {
             return Err(Error::usage(
                 format!(
