@@ -265,6 +265,13 @@ struct EdgeGrid<'a> {
     poly: &'a [DVec2],
     cell: f64,
     buckets: HashMap<(i64, i64), Vec<u32>>,
+    /// Small outlines are not bucketed: their kept edges are all scanned.
+    small: Option<Vec<u32>>,
+}
+
+impl EdgeGrid<'_> {
+    /// Outlines up to this many edges are scanned whole.
+    const SMALL: usize = 48;
 }
 
 impl<'a> EdgeGrid<'a> {
@@ -279,6 +286,14 @@ impl<'a> EdgeGrid<'a> {
         };
         let mut buckets: HashMap<(i64, i64), Vec<u32>> = HashMap::new();
         let n = poly.len();
+        if n <= Self::SMALL {
+            return EdgeGrid {
+                poly,
+                cell,
+                buckets,
+                small: Some((0..n).filter(|&i| keep(i)).map(|i| i as u32).collect()),
+            };
+        }
         for i in (0..n).filter(|&i| keep(i)) {
             let (a, b) = (poly[i], poly[(i + 1) % n]);
             // samples every half cell: every point of the edge is within a
@@ -301,12 +316,36 @@ impl<'a> EdgeGrid<'a> {
             poly,
             cell,
             buckets,
+            small: None,
         }
     }
 
     /// Whether `q` lies within `tol` (at most the `tol` given to `new`) of a kept edge.
     fn near(&self, q: DVec2, tol: f64) -> bool {
+        self.near_from(q, tol, &mut 0)
+    }
+
+    /// [`near`](Self::near), for a run of queries along an outline that
+    /// follows this one: a small outline's scan starts at the edge the last
+    /// query hit (`hint`), so matching outlines cost one edge per query.
+    fn near_from(&self, q: DVec2, tol: f64, hint: &mut usize) -> bool {
         let n = self.poly.len();
+        let hit = |e: u32| {
+            let e = e as usize;
+            seg_dist(q, self.poly[e], self.poly[(e + 1) % n]) <= tol
+        };
+        if let Some(all) = &self.small {
+            let k = all.len();
+            let start = (*hint).min(k.saturating_sub(1));
+            for j in 0..k {
+                let idx = (start + j) % k;
+                if hit(all[idx]) {
+                    *hint = idx;
+                    return true;
+                }
+            }
+            return false;
+        }
         let (cx, cy) = (
             (q.x / self.cell).floor() as i64,
             (q.y / self.cell).floor() as i64,
@@ -314,11 +353,8 @@ impl<'a> EdgeGrid<'a> {
         for dy in -1..=1 {
             for dx in -1..=1 {
                 if let Some(v) = self.buckets.get(&(cx + dx, cy + dy)) {
-                    for &e in v {
-                        let e = e as usize;
-                        if seg_dist(q, self.poly[e], self.poly[(e + 1) % n]) <= tol {
-                            return true;
-                        }
+                    if v.iter().any(|&e| hit(e)) {
+                        return true;
                     }
                 }
             }
@@ -477,11 +513,12 @@ impl PlaneLoop {
         let grid = EdgeGrid::new(&other.poly, |e| other.edge_measured[e], tol);
         let n = self.poly.len();
         let (mut near, mut all) = (0.0, 0.0);
+        let mut hint = 0;
         for i in 0..n {
             let (a, b) = (self.poly[i], self.poly[(i + 1) % n]);
             let w = a.distance(b);
             all += w;
-            if grid.near(a.lerp(b, 0.5), tol) {
+            if grid.near_from(a.lerp(b, 0.5), tol, &mut hint) {
                 near += w;
             }
         }
@@ -513,10 +550,11 @@ impl PlaneLoop {
     fn near_fraction(&self, track: &[DVec2], tol: f64) -> f64 {
         let grid = EdgeGrid::new(track, |_| true, tol);
         let (mut near, mut all) = (0usize, 0usize);
+        let mut hint = 0;
         for (p, m) in self.poly.iter().zip(&self.measured) {
             if *m {
                 all += 1;
-                if grid.near(*p, tol) {
+                if grid.near_from(*p, tol, &mut hint) {
                     near += 1;
                 }
             }
@@ -663,8 +701,9 @@ impl HoleCarry {
         let mut replaced = Vec::new();
         let tracks = std::mem::take(&mut self.tracks);
         for mut t in tracks {
-            let moved = t.moved(normal, h);
-            let tloop = PlaneLoop::of(&moved, &frame);
+            // the plane coordinates do not depend on the height: the shape
+            // is only moved onto this plane when it is written into it
+            let tloop = PlaneLoop::of(&t.shape, &frame);
             let tpoly = &tloop.poly;
             if tpoly.len() < 3 {
                 continue;
@@ -705,7 +744,7 @@ impl HoleCarry {
                 let m = tloop.covered_by(l, tol);
                 let self_m = if own > 0.0 { l.measured_len / own } else { 0.0 };
                 if m >= p.good_above && self_m >= p.good_above {
-                    t.shape = rec.loops[i].clone();
+                    t.shape.clone_from(&rec.loops[i]);
                     t.shape.carried = None;
                     t.from_slice = rec.slice;
                     t.from_height = h;
@@ -724,7 +763,7 @@ impl HoleCarry {
                         l.stray_distance(tpoly) > limit
                     };
                     if m < p.replace_below || stray {
-                        let mut r = moved;
+                        let mut r = t.moved(normal, h);
                         r.points = rec.loops[i].points;
                         r.carried = Some(CarriedFrom {
                             slice: t.from_slice,
@@ -779,7 +818,7 @@ impl HoleCarry {
             if !empty {
                 continue;
             }
-            let mut r = moved;
+            let mut r = t.moved(normal, h);
             r.carried = Some(CarriedFrom {
                 slice: t.from_slice,
                 measured: 0.0,
