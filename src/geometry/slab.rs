@@ -12,7 +12,11 @@
 //!   of a wall crossing the whole slab (a face's heights are concentrated
 //!   within the noise);
 //! * **not crossing**: fewer than `cross_fraction` of the local points lie on
-//!   one side of the mid-plane (the wall ends before reaching it).
+//!   one side of the mid-plane (the wall ends before reaching it);
+//! * **beyond a face**: near a face lying wholly on one side of the
+//!   mid-plane, the points farther out than the face where they make up
+//!   most of their cell (a wall ending at the face; see
+//!   `drop_beyond_faces`).
 //!
 //! The walls that cross the mid-plane remain; they carry the section.
 
@@ -66,6 +70,10 @@ pub fn filter(
     let reach = (radius / cells.cell).ceil().min(1e6) as u64 + 1;
     let mut lo_cur = vec![0usize; 2 * reach as usize + 1];
     let mut hi_cur = lo_cur.clone();
+    // per cell: its centroid, and for a face cell lying wholly on one side
+    // of the mid-plane its far edge (NaN otherwise; see `drop_beyond_faces`)
+    let mut centroid = vec![DVec2::ZERO; cells.key.len()];
+    let mut face_level = vec![f64::NAN; cells.key.len()];
     for ci in 0..cells.key.len() {
         let range = cells.start[ci] as usize..cells.start[ci + 1] as usize;
         let members = &cells.index[range.clone()];
@@ -74,6 +82,7 @@ pub fn filter(
             c += DVec2::new(x, y);
         }
         let c = c / members.len() as f64;
+        centroid[ci] = c;
         // every point within `radius` of the centroid
         let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0.0f64, 0.0f64);
         let (x0, y0) = cells.cell_xy(c - DVec2::splat(radius));
@@ -125,6 +134,10 @@ pub fn filter(
         } else {
             (false, false)
         };
+        if face && minority < cross_fraction {
+            // the face's far edge: its mean height one spread farther out
+            face_level[ci] = if mean < 0.0 { mean - std } else { mean + std };
+        }
         if drop {
             for &i in members {
                 keep[i as usize] = false;
@@ -163,7 +176,131 @@ pub fn filter(
             }
         }
     }
+    drop_beyond_faces(
+        &cells,
+        &centroid,
+        &face_level,
+        2.0 * radius,
+        &mut keep,
+        &mut stats,
+    );
     (keep, stats)
+}
+
+/// Walls ending at a face beside the mid-plane (a leg's outer walls under a
+/// hole's bottom, the larger cylinder under a step): the wall's cells next
+/// to the face are kept when their neighbourhood reaches the crossing wall
+/// beside them, and the face band drops only the heights of the face, so the
+/// wall's points farther from the mid-plane than the face remain and can
+/// join the sections on both sides of it (clean `l_bracket` along z, the
+/// slab at the hole's bottom: one loop instead of two).
+///
+/// A face here is a face cell lying wholly on one side of the mid-plane
+/// whose eight neighbouring cells all hold points (an area: a line of cells
+/// along a wall, where one scan line can make the heights look like a
+/// face's, is not one); its far edge is its mean height one spread farther
+/// from the mid-plane (`face_level`, NaN for other cells). In a kept cell
+/// within `within` of such faces, the points beyond all of them (below the
+/// lowest far edge, above the highest) go — when they are at least half of
+/// the cell's kept points: the cell is the wall's end under the face. A
+/// wall crossing the slab beside a face keeps its few points that scatter
+/// beyond it.
+fn drop_beyond_faces(
+    cells: &Cells,
+    centroid: &[DVec2],
+    face_level: &[f64],
+    within: f64,
+    keep: &mut [bool],
+    stats: &mut SlabFilter,
+) {
+    // only faces that are areas: a cell whose eight neighbours all hold
+    // points (a line of cells along a wall, where a scan line can make the
+    // heights look like a face's, is not one); tested only for the faces
+    // near a candidate cell
+    let occupied = |row: u64, col: u64| cells.key.binary_search(&(row << 32 | col)).is_ok();
+    // per cell: 0 not tested yet, 1 an area, 2 not
+    let mut is_area = vec![0u8; cells.key.len()];
+    let mut area = |ci: usize| {
+        if is_area[ci] == 0 {
+            let (row, col) = (cells.key[ci] >> 32, cells.key[ci] & 0xffff_ffff);
+            let inner = row > 0
+                && col > 0
+                && (row - 1..=row + 1).all(|r| (col - 1..=col + 1).all(|c| occupied(r, c)));
+            is_area[ci] = if inner { 1 } else { 2 };
+        }
+        is_area[ci] == 1
+    };
+    // the faces nearest to the mid-plane on each side (area or not): a
+    // point no farther out is beyond no face
+    let (mut near_lo, mut near_hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for &m in face_level.iter().filter(|m| !m.is_nan()) {
+        if m < 0.0 {
+            near_lo = near_lo.max(m);
+        } else {
+            near_hi = near_hi.min(m);
+        }
+    }
+    if near_lo == f64::NEG_INFINITY && near_hi == f64::INFINITY {
+        return;
+    }
+    let reach = (within / cells.cell).ceil().min(1e6) as u64 + 1;
+    let w2 = within * within;
+    for ci in 0..cells.key.len() {
+        let range = cells.start[ci] as usize..cells.start[ci + 1] as usize;
+        let members = &cells.index[range.clone()];
+        let hs = &cells.h[range];
+        // a cell whose kept points are not mostly beyond the nearest faces
+        // is not mostly beyond the faces near it either
+        let (mut kept, mut out) = (0usize, 0usize);
+        for (&i, &h) in members.iter().zip(hs) {
+            if keep[i as usize] {
+                kept += 1;
+                out += (h < near_lo || h > near_hi) as usize;
+            }
+        }
+        if out == 0 || 2 * out < kept {
+            continue;
+        }
+        // the faces within `within`: the lowest below and the highest
+        // above the mid-plane
+        let (row, col) = (cells.key[ci] >> 32, cells.key[ci] & 0xffff_ffff);
+        let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
+        for r in row.saturating_sub(reach)..=row + reach {
+            let from = r << 32 | col.saturating_sub(reach);
+            let to = r << 32 | (col + reach).min(u32::MAX as u64);
+            let a = cells.key.partition_point(|&k| k < from);
+            for cj in a..cells.key.len() {
+                if cells.key[cj] > to {
+                    break;
+                }
+                let m = face_level[cj];
+                if m.is_nan() || centroid[cj].distance_squared(centroid[ci]) > w2 || !area(cj) {
+                    continue;
+                }
+                if m < 0.0 {
+                    lo = Some(lo.map_or(m, |l| l.min(m)));
+                } else {
+                    hi = Some(hi.map_or(m, |h| h.max(m)));
+                }
+            }
+        }
+        let beyond = |h: f64| lo.is_some_and(|l| h < l) || hi.is_some_and(|u| h > u);
+        let out = members
+            .iter()
+            .zip(hs)
+            .filter(|&(&i, &h)| keep[i as usize] && beyond(h))
+            .count();
+        if 2 * out < kept {
+            continue;
+        }
+        for (&i, &h) in members.iter().zip(hs) {
+            let i = i as usize;
+            if keep[i] && beyond(h) {
+                keep[i] = false;
+                stats.non_crossing_points += 1;
+            }
+        }
+    }
 }
 
 /// The points sorted by square cell (row by row; within a cell by index;

@@ -246,3 +246,77 @@ fn a_slab_denser_than_max_points_is_thinned_and_keeps_its_loops() {
     let d = max_dist_to_polygon(&o.loops[0].feature_points, &outer);
     assert!(d < 0.3, "{d}");
 }
+
+#[test]
+fn walls_under_a_hole_do_not_join_the_sections_beside_it() {
+    // (the walls under the hole joined the two with this sampling before
+    // `slab` dropped the points beyond a face)
+    assert_eq!(hole_leg(11), 2);
+}
+
+/// The loops of [`walls_under_a_hole_do_not_join_the_sections_beside_it`]'s
+/// slab sampled with `seed` (checked when there are two).
+fn hole_leg(seed: u64) -> usize {
+    // a leg x ∈ [-50, -35], y ∈ [-30, 30] with a horizontal through-hole
+    // along x (radius 7.7, bottom 0.31 below the mid-plane): the section is
+    // two rectangles, y ≤ -2.16 and y ≥ 2.16. The slab holds the hole's
+    // bottom (a face beside the mid-plane) and the leg's outer walls below
+    // it, which cross no mid-plane and must not join the two.
+    let mut rng = Rng::new(seed);
+    let (r, zc) = (7.7, -0.31 + 7.7);
+    let per_area = 10.5;
+    let mut p3: Vec<[f64; 3]> = Vec::new();
+    let mut push = |x: f64, y: f64, z: f64, rng: &mut Rng| {
+        let q = [
+            x + 0.05 * rng.normal(),
+            y + 0.05 * rng.normal(),
+            z + 0.05 * rng.normal(),
+        ];
+        if (-0.5..0.5).contains(&q[2]) {
+            p3.push(q);
+        }
+    };
+    // the outer walls x = -50, -35 (outside the hole) and y = ±30
+    for x in [-50.0, -35.0] {
+        for _ in 0..(60.0 * per_area) as usize {
+            let (y, z) = (-30.0 + 60.0 * rng.uniform(), rng.uniform() - 0.5);
+            if y * y + (z - zc) * (z - zc) >= r * r {
+                push(x, y, z, &mut rng);
+            }
+        }
+    }
+    for y in [-30.0, 30.0] {
+        for _ in 0..(15.0 * per_area) as usize {
+            let (x, z) = (-50.0 + 15.0 * rng.uniform(), rng.uniform() - 0.5);
+            push(x, y, z, &mut rng);
+        }
+    }
+    // the hole's bottom, up to the slab's top
+    let half = ((zc - 0.6) / r).acos();
+    for _ in 0..(15.0 * 2.0 * half * r * per_area) as usize {
+        let (x, a) = (
+            -50.0 + 15.0 * rng.uniform(),
+            half * (2.0 * rng.uniform() - 1.0),
+        );
+        push(x, r * a.sin(), zc - r * a.cos(), &mut rng);
+    }
+    let pts: Vec<DVec2> = p3.iter().map(|q| DVec2::new(q[0], q[1])).collect();
+    let hs: Vec<f64> = p3.iter().map(|q| q[2]).collect();
+    let o = extract_outline_slab(&pts, &hs, &ExtractParams::default());
+    if o.loops.len() != 2 {
+        return o.loops.len();
+    }
+    let edge = (2.0 * r * 0.31 - 0.31 * 0.31f64).sqrt();
+    for l in &o.loops {
+        assert!(!l.hole && l.gaps.is_empty());
+        // each loop stays on one side of the hole, its edge near the hole's
+        let near = l
+            .feature_points
+            .iter()
+            .map(|p| p.y.abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!((near - edge).abs() < 0.3, "{near} vs {edge}");
+        assert!(l.feature_points.iter().all(|p| p.y.abs() > edge - 0.3));
+    }
+    o.loops.len()
+}
