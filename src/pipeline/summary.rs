@@ -72,11 +72,18 @@ impl Summary {
     pub fn lines(&self) -> Vec<String> {
         let mut v = vec![
             format!(
-                "xsect: {} slices, {} loops ({} holes, {} of them carried from another slice), {} points, {} outlier points dropped, {} failed slices",
+                "xsect: {} slices, {} loops ({} holes{}), {} points, {} outlier points dropped, {} failed slices",
                 self.slices,
                 self.loops,
                 self.holes,
-                self.carried_holes,
+                if self.carried_holes > 0 {
+                    format!(
+                        ", of which {} not measured in their slice but carried from another: `carried` in the record",
+                        self.carried_holes
+                    )
+                } else {
+                    String::new()
+                },
                 self.points,
                 self.outliers_dropped,
                 self.failed_slices
