@@ -16,6 +16,7 @@
 use std::f64::consts::{PI, TAU};
 
 use glam::DVec2;
+use xsect::geometry::hull::outline_distance;
 use xsect::geometry::spline::{interpolate_closed, Parametrization};
 
 /// A tiny deterministic generator (xorshift64*), enough for a study.
@@ -227,24 +228,6 @@ impl Sampling {
     }
 }
 
-fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
-    let d = b - a;
-    let l2 = d.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + d * t)
-}
-
-fn dist_to_polyline(p: DVec2, poly: &[DVec2]) -> f64 {
-    let n = poly.len();
-    (0..n)
-        .map(|i| seg_dist(p, poly[i], poly[(i + 1) % n]))
-        .fold(f64::INFINITY, f64::min)
-}
-
 fn inside(p: DVec2, poly: &[DVec2]) -> bool {
     let n = poly.len();
     let mut c = false;
@@ -294,7 +277,7 @@ fn score(shape: &Shape, pts: &[DVec2], corners: &[bool], param: Parametrization)
     let curve = spline.sample(4000);
     let mut sc = Score::default();
     for &p in &curve {
-        let d = dist_to_polyline(p, &truth);
+        let d = outline_distance(&truth, p);
         sc.max_dev = sc.max_dev.max(d);
         if inside(p, &truth) {
             sc.inward = sc.inward.max(d);
@@ -303,7 +286,7 @@ fn score(shape: &Shape, pts: &[DVec2], corners: &[bool], param: Parametrization)
         }
     }
     for &p in truth.iter().step_by(4) {
-        sc.max_dev = sc.max_dev.max(dist_to_polyline(p, &curve));
+        sc.max_dev = sc.max_dev.max(outline_distance(&curve, p));
     }
     Some(Score {
         self_crossing: self_crossing(&spline.sample(800)),

@@ -58,6 +58,25 @@ pub fn signed_area(poly: &[DVec2]) -> f64 {
     0.5 * a
 }
 
+/// Distance from `p` to the segment `a`–`b` (to `a` when it has no length).
+pub fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let l2 = ab.length_squared();
+    if l2 <= 0.0 {
+        return p.distance(a);
+    }
+    let t = ((p - a).dot(ab) / l2).clamp(0.0, 1.0);
+    p.distance(a + ab * t)
+}
+
+/// Distance from `p` to the outline of the closed polygon `poly`.
+pub fn outline_distance(poly: &[DVec2], p: DVec2) -> f64 {
+    let n = poly.len();
+    (0..n)
+        .map(|i| segment_distance(p, poly[i], poly[(i + 1) % n]))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Even-odd point-in-polygon test.
 pub fn contains(poly: &[DVec2], p: DVec2) -> bool {
     let n = poly.len();

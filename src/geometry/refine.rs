@@ -50,6 +50,7 @@
 use glam::DVec2;
 
 use super::grid::Grid;
+use super::hull::segment_distance;
 
 /// At most this many points of a centring window are used (an even subset).
 pub const WINDOW_CAP: usize = 96;
@@ -941,16 +942,6 @@ pub fn smooth(pts: &[DVec2], corners: &[bool], m: usize, closed: bool) -> Vec<DV
     out
 }
 
-fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
-    let ab = b - a;
-    let l2 = ab.length_squared();
-    if l2 <= 0.0 {
-        return p.distance(a);
-    }
-    let t = ((p - a).dot(ab) / l2).clamp(0.0, 1.0);
-    p.distance(a + ab * t)
-}
-
 fn dp(pts: &[DVec2], tol: f64, keep: &mut [bool], lo: usize, hi: usize) {
     // iterative to avoid deep recursion on long runs
     let mut stack = vec![(lo, hi)];
@@ -961,7 +952,7 @@ fn dp(pts: &[DVec2], tol: f64, keep: &mut [bool], lo: usize, hi: usize) {
         let (a, b) = (pts[lo], pts[hi]);
         let mut best = (0.0, lo);
         for (j, &p) in pts.iter().enumerate().take(hi).skip(lo + 1) {
-            let d = seg_dist(p, a, b);
+            let d = segment_distance(p, a, b);
             if d > best.0 {
                 best = (d, j);
             }
@@ -1084,7 +1075,7 @@ pub fn collapse_straight_runs(
             continue;
         }
         let (pa, pb) = (pts[a % n], pts[b % n]);
-        let chord = (a + 1..b).all(|j| seg_dist(pts[j % n], pa, pb) <= tol);
+        let chord = (a + 1..b).all(|j| segment_distance(pts[j % n], pa, pb) <= tol);
         if chord || within_fitted_line(pts, a, b, tol) {
             for j in a + 1..b {
                 drop[j % n] = true;

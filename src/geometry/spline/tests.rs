@@ -1,6 +1,7 @@
 //! Unit and property tests of the closed spline interpolation and evaluation.
 
 use super::*;
+use crate::geometry::hull::segment_distance;
 use glam::DVec2;
 use proptest::prelude::*;
 use std::f64::consts::TAU;
@@ -27,13 +28,6 @@ fn size_of(pts: &[DVec2]) -> f64 {
         .iter()
         .fold(DVec2::splat(f64::NEG_INFINITY), |a, &p| a.max(p));
     dist(hi, lo)
-}
-
-/// Distance from `p` to the segment `a`-`b`.
-fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
-    let d = b - a;
-    let t = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
-    p.distance(a + d * t)
 }
 
 /// Checks the standard form, closure and interpolation of every point.
@@ -133,7 +127,7 @@ fn rectangle_of_four_corners_is_the_exact_rectangle() {
         let s = &ci.spline;
         for p in s.sample(4000) {
             let d = (0..4)
-                .map(|i| seg_dist(p, pts[i], pts[(i + 1) % 4]))
+                .map(|i| segment_distance(p, pts[i], pts[(i + 1) % 4]))
                 .fold(f64::INFINITY, f64::min);
             assert!(d <= 1e-15, "{p} is {d} off the rectangle");
         }
@@ -219,7 +213,10 @@ fn single_corner_and_mixed_corners() {
             let (ta, tb) = (ci.params[w], ci.params[w + 1]);
             for i in 0..=50 {
                 let p = s.eval(ta + (tb - ta) * i as f64 / 50.0);
-                assert!(seg_dist(p, pts[w], pts[w + 1]) < 1e-14, "edge {w}: {p}");
+                assert!(
+                    segment_distance(p, pts[w], pts[w + 1]) < 1e-14,
+                    "edge {w}: {p}"
+                );
             }
         }
     }
@@ -521,7 +518,7 @@ proptest! {
                 if tb <= ta { tb = ci.spline.domain().1; }
                 for k in 0..=20 {
                     let p = ci.spline.eval(ta + (tb - ta) * k as f64 / 20.0);
-                    prop_assert!(seg_dist(p, pts[i], pts[j]) < 1e-12, "edge {}: {}", i, p);
+                    prop_assert!(segment_distance(p, pts[i], pts[j]) < 1e-12, "edge {}: {}", i, p);
                 }
             }
         }
