@@ -12,7 +12,7 @@
 
 mod gen_common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde_json::Value;
@@ -82,16 +82,42 @@ fn nearest_hole(l: &Value) -> ((f64, f64), f64) {
     (h, dev)
 }
 
-#[test]
-fn an_occluded_hole_is_carried_and_flagged() {
-    let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("plate.las");
+/// The generated plate with one occluder gap (`X,Y,Z,R`), in `dir`.
+fn plate_with_gap(dir: &Path, gap: &str) -> PathBuf {
+    let input = dir.join("plate.las");
     gen_common::cloud(
         &input,
         "plate_holes",
         200_000,
-        &["--noise", "0.02", "--gap", "36,22,18,13", "--seed", "5"],
+        &["--noise", "0.02", "--gap", gap, "--seed", "5"],
     );
+    input
+}
+
+/// A slice's holes with the true hole each is: there must be four, each
+/// near its true circle (a carried hole is a measured outline; the slices'
+/// own loops — gap fills, the last slice under the top face — are looser).
+fn holes_on_truth(r: &Value) -> Vec<((f64, f64), &Value)> {
+    let z = mid_z(r);
+    let hs = holes(r);
+    assert_eq!(hs.len(), 4, "slice at z = {z}: {} holes", hs.len());
+    hs.into_iter()
+        .map(|l| {
+            let (h, dev) = nearest_hole(l);
+            let bound = if l.get("carried").is_some() { 0.3 } else { 1.0 };
+            assert!(
+                dev < bound,
+                "z = {z}: a hole {dev} off the true circle at {h:?}"
+            );
+            (h, l)
+        })
+        .collect()
+}
+
+#[test]
+fn an_occluded_hole_is_carried_and_flagged() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = plate_with_gap(dir.path(), "36,22,18,13");
 
     let recs = run(
         &input,
@@ -107,18 +133,8 @@ fn an_occluded_hole_is_carried_and_flagged() {
     let mut unmeasured = 0;
     for r in &inside {
         let z = mid_z(r);
-        let hs = holes(r);
-        assert_eq!(hs.len(), 4, "slice at z = {z}: {} holes", hs.len());
         let mut seen: Vec<(f64, f64)> = Vec::new();
-        for l in &hs {
-            let (h, dev) = nearest_hole(l);
-            // a carried hole is a measured outline; the slices' own loops
-            // (gap fills, the last slice under the top face) are looser
-            let bound = if l.get("carried").is_some() { 0.3 } else { 1.0 };
-            assert!(
-                dev < bound,
-                "z = {z}: a hole {dev} off the true circle at {h:?}"
-            );
+        for (h, l) in holes_on_truth(r) {
             assert!(
                 !seen.contains(&h),
                 "z = {z}: two loops for the hole at {h:?}"
@@ -181,26 +197,12 @@ fn an_occluded_hole_is_carried_and_flagged() {
 #[test]
 fn a_hole_hidden_in_the_first_slices_is_carried_backward() {
     let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("plate.las");
-    gen_common::cloud(
-        &input,
-        "plate_holes",
-        200_000,
-        &["--noise", "0.02", "--gap", "36,22,2,13", "--seed", "5"],
-    );
+    let input = plate_with_gap(dir.path(), "36,22,2,13");
     let recs = run(&input, &dir.path().join("carry"), &[]);
     let mut unmeasured = 0;
     for r in recs.iter().filter(|r| mid_z(r) > 0.0 && mid_z(r) < 20.0) {
         let z = mid_z(r);
-        let hs = holes(r);
-        assert_eq!(hs.len(), 4, "slice at z = {z}: {} holes", hs.len());
-        for l in hs {
-            let (h, dev) = nearest_hole(l);
-            let bound = if l.get("carried").is_some() { 0.3 } else { 1.0 };
-            assert!(
-                dev < bound,
-                "z = {z}: a hole {dev} off the true circle at {h:?}"
-            );
+        for (h, l) in holes_on_truth(r) {
             if let Some(c) = l.get("carried") {
                 assert_eq!(h, (30.0, 22.0));
                 assert!(z < 15.0, "z = {z}: carried above the occluder");

@@ -43,7 +43,7 @@ use std::collections::HashMap;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::hull::{contains, signed_area};
+use crate::geometry::hull::{contains, outline_distance, segment_distance, signed_area};
 use crate::record::{CarriedFrom, LoopRecord, SliceRecord};
 use crate::slicing::SliceFrame;
 use crate::{Error, Result};
@@ -225,25 +225,6 @@ fn bbox(poly: &[DVec2]) -> (DVec2, DVec2) {
     )
 }
 
-fn seg_dist(p: DVec2, a: DVec2, b: DVec2) -> f64 {
-    let d = b - a;
-    let l2 = d.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    p.distance(a + d * t)
-}
-
-/// Distance from `p` to the closed polygon's outline.
-fn boundary_distance(poly: &[DVec2], p: DVec2) -> f64 {
-    let n = poly.len();
-    (0..n)
-        .map(|i| seg_dist(p, poly[i], poly[(i + 1) % n]))
-        .fold(f64::INFINITY, f64::min)
-}
-
 /// The x where the closed polygon's edges cross the line at height `y`
 /// (half-open in y, as the even-odd test counts them), sorted.
 fn row_crossings(poly: &[DVec2], y: f64, out: &mut Vec<f64>) {
@@ -332,7 +313,7 @@ impl<'a> EdgeGrid<'a> {
         let n = self.poly.len();
         let hit = |e: u32| {
             let e = e as usize;
-            seg_dist(q, self.poly[e], self.poly[(e + 1) % n]) <= tol
+            segment_distance(q, self.poly[e], self.poly[(e + 1) % n]) <= tol
         };
         if let Some(all) = &self.small {
             let k = all.len();
@@ -438,6 +419,11 @@ impl BoxIndex {
     }
 }
 
+/// Whether the boxes `[lo, hi]` and `[tlo, thi]` come within `tol` of each other.
+fn boxes_meet(lo: DVec2, hi: DVec2, tlo: DVec2, thi: DVec2, tol: f64) -> bool {
+    lo.x <= thi.x + tol && hi.x >= tlo.x - tol && lo.y <= thi.y + tol && hi.y >= tlo.y - tol
+}
+
 fn perimeter(poly: &[DVec2]) -> f64 {
     let n = poly.len();
     (0..n).map(|i| poly[i].distance(poly[(i + 1) % n])).sum()
@@ -492,6 +478,16 @@ impl PlaneLoop {
         }
     }
 
+    /// Fraction of the loop's own outline, by length, that was measured.
+    fn measured_fraction(&self) -> f64 {
+        let own = perimeter(&self.poly);
+        if own > 0.0 {
+            self.measured_len / own
+        } else {
+            0.0
+        }
+    }
+
     /// Farthest distance of the loop's outline (every edge, sampled: a
     /// flagged gap fill, or a chord that closed a partial arc) from
     /// `track`'s outline.
@@ -501,7 +497,7 @@ impl PlaneLoop {
         for i in 0..n {
             let (a, b) = (self.poly[i], self.poly[(i + 1) % n]);
             for k in 0..8 {
-                worst = worst.max(boundary_distance(track, a.lerp(b, k as f64 / 8.0)));
+                worst = worst.max(outline_distance(track, a.lerp(b, k as f64 / 8.0)));
             }
         }
         worst
@@ -537,7 +533,7 @@ impl PlaneLoop {
             .iter()
             .zip(&self.measured)
             .filter(|(_, m)| **m)
-            .map(|(p, _)| boundary_distance(track, *p))
+            .map(|(p, _)| outline_distance(track, *p))
             .collect();
         if d.is_empty() {
             return 0.0;
@@ -725,11 +721,7 @@ impl HoleCarry {
                 {
                     continue;
                 }
-                let overlap = l.lo.x <= thi.x + tol
-                    && l.hi.x >= tlo.x - tol
-                    && l.lo.y <= thi.y + tol
-                    && l.hi.y >= tlo.y - tol;
-                if !overlap {
+                if !boxes_meet(l.lo, l.hi, tlo, thi, tol) {
                     continue;
                 }
                 let f = l.near_fraction(tpoly, tol);
@@ -740,10 +732,8 @@ impl HoleCarry {
             if let Some((i, _)) = best {
                 taken[i] = true;
                 let l = &loops[i];
-                let own = perimeter(&l.poly);
                 let m = tloop.covered_by(l, tol);
-                let self_m = if own > 0.0 { l.measured_len / own } else { 0.0 };
-                if m >= p.good_above && self_m >= p.good_above {
+                if m >= p.good_above && l.measured_fraction() >= p.good_above {
                     t.shape.clone_from(&rec.loops[i]);
                     t.shape.carried = None;
                     t.from_slice = rec.slice;
@@ -796,16 +786,10 @@ impl HoleCarry {
             }
             let tgrid = EdgeGrid::new(tpoly, |_| true, tol);
             let clear = nearby.iter().map(|&i| &loops[i]).all(|l| {
-                l.lo.x > thi.x + tol
-                    || l.hi.x < tlo.x - tol
-                    || l.lo.y > thi.y + tol
-                    || l.hi.y < tlo.y - tol
+                !boxes_meet(l.lo, l.hi, tlo, thi, tol)
                     || l.poly.iter().all(|q| {
-                        let far_box = q.x < tlo.x - tol
-                            || q.x > thi.x + tol
-                            || q.y < tlo.y - tol
-                            || q.y > thi.y + tol;
-                        far_box || (!tgrid.near(*q, tol) && !contains(tpoly, *q))
+                        !boxes_meet(*q, *q, tlo, thi, tol)
+                            || (!tgrid.near(*q, tol) && !contains(tpoly, *q))
                     })
             });
             if !clear {
@@ -832,8 +816,7 @@ impl HoleCarry {
             if taken[i] || !r.hole || !r.closed || r.carried.is_some() || l.poly.len() < 3 {
                 continue;
             }
-            let own = perimeter(&l.poly);
-            if own > 0.0 && l.measured_len / own >= p.good_above {
+            if l.measured_fraction() >= p.good_above {
                 keep.push(Track {
                     shape: r.clone(),
                     from_slice: rec.slice,
@@ -973,6 +956,15 @@ mod tests {
         r
     }
 
+    /// A continuation that has passed slices `0..n` of [`occluded_plate`].
+    fn through(n: u64) -> HoleCarry {
+        let mut c = HoleCarry::new(CarryParams::default());
+        for k in 0..n {
+            run(&mut c, k, None);
+        }
+        c
+    }
+
     fn carried(r: &SliceRecord) -> Vec<&LoopRecord> {
         r.loops.iter().filter(|l| l.carried.is_some()).collect()
     }
@@ -1012,10 +1004,7 @@ mod tests {
 
     #[test]
     fn a_hole_that_ends_fully_measured_is_not_carried() {
-        let mut c = HoleCarry::new(CarryParams::default());
-        for k in 0..3 {
-            run(&mut c, k, None);
-        }
+        let mut c = through(3);
         // slice 3 without the partial arc: the hole stopped after slice 2
         let mut r = record(
             3,
@@ -1032,19 +1021,13 @@ mod tests {
 
     #[test]
     fn points_inside_the_hole_end_the_track() {
-        let mut c = HoleCarry::new(CarryParams::default());
-        for k in 0..4 {
-            run(&mut c, k, None);
-        }
+        let mut c = through(4);
         // a scanned bottom face fills the hole in slice 4
         let r = run(&mut c, 4, Some((HOLE, 3.0)));
         assert!(carried(&r).is_empty());
         assert!(carried(&run(&mut c, 5, None)).is_empty());
         // and without an occupancy grid nothing is carried either
-        let mut c = HoleCarry::new(CarryParams::default());
-        for k in 0..4 {
-            run(&mut c, k, None);
-        }
+        let mut c = through(4);
         let mut r = occluded_plate(4);
         c.apply(&mut r, None);
         assert!(carried(&r).is_empty());
@@ -1052,10 +1035,7 @@ mod tests {
 
     #[test]
     fn a_loop_near_the_hole_stops_the_carry() {
-        let mut c = HoleCarry::new(CarryParams::default());
-        for k in 0..4 {
-            run(&mut c, k, None);
-        }
+        let mut c = through(4);
         // a bigger, well-measured hole around the old one (a counterbore)
         let mut r = occluded_plate(4);
         r.loops.push(ring(HOLE, 5.0, 4.5, true));
@@ -1092,10 +1072,7 @@ mod tests {
 
     #[test]
     fn a_failed_slice_ends_every_track() {
-        let mut c = HoleCarry::new(CarryParams::default());
-        for k in 0..4 {
-            run(&mut c, k, None);
-        }
+        let mut c = through(4);
         let mut f = occluded_plate(4);
         f.loops.clear();
         f.error = Some("failed".into());
@@ -1126,10 +1103,7 @@ mod tests {
 
     #[test]
     fn a_partial_arc_closed_by_a_chord_is_replaced() {
-        let mut c = HoleCarry::new(CarryParams::default());
-        for k in 0..3 {
-            run(&mut c, k, None);
-        }
+        let mut c = through(3);
         // two thirds of the wall, closed by a chord that is not flagged as a gap
         let mut r = occluded_plate(3);
         let mut l = arc(HOLE, 3.0, 3.5, 32);
