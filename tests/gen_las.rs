@@ -279,11 +279,15 @@ fn laspy_reads_every_point_format() {
     }
 }
 
-/// A LAZ file of several chunks reads the same points in the same order on
-/// one decoding thread and on two, and a sink that fails stops the read with
-/// its error (the decoding threads do not hang on their channels).
+/// A LAZ file of several chunks: `read` hands the points over in file order
+/// (decoded on every core, in order through the channels), exactly as the
+/// `las` crate reads them; `read_parallel` on one thread does too, and on two
+/// or three threads (each thread decoding whole chunks and calling the sink
+/// itself) hands over the same points in some order, with the same
+/// statistics. A sink that fails stops the read with its error (no decoding
+/// thread hangs).
 #[test]
-fn laz_chunks_decode_in_file_order_on_any_thread_count() {
+fn laz_chunks_decode_to_the_same_points_on_any_thread_count() {
     use std::sync::Mutex;
     let dir = tempfile::tempdir().unwrap();
     let laz = dir.path().join("c.laz");
@@ -295,31 +299,69 @@ fn laz_chunks_decode_in_file_order_on_any_thread_count() {
         &["--format", "laz", "--order", "shuffled"],
     );
     let src = xsect::source::open(&laz).unwrap();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores < 2 {
+        eprintln!("note: one core: `read` decodes on one thread, its threaded in-order path is not exercised");
+    }
+    let mut ordered = Vec::new();
+    let ordered_stats = src
+        .read(4096, &mut |c: &[glam::DVec3]| {
+            assert!(c.len() <= 4096);
+            ordered.extend_from_slice(c);
+            Ok(())
+        })
+        .unwrap();
+    assert_eq!(ordered_stats.points, 230_000);
     let read = |threads: usize| {
         let pts = Mutex::new(Vec::new());
         let stats = src
             .read_parallel(4096, threads, &|c: &[glam::DVec3]| {
+                assert!(c.len() <= 4096);
                 pts.lock().unwrap().extend_from_slice(c);
                 Ok(())
             })
             .unwrap();
         assert_eq!(stats.points, 230_000);
+        assert_eq!(stats.bounds, ordered_stats.bounds, "{threads} threads");
+        assert_eq!(stats.bytes, ordered_stats.bytes, "{threads} threads");
         pts.into_inner().unwrap()
     };
     let one = read(1);
-    let two = read(2);
-    assert_eq!(one.len(), 230_000);
     assert!(
-        one == two,
-        "two decoding threads changed the points or their order"
+        one == ordered,
+        "one decoding thread changed the points or their order"
     );
+    let key = |p: &glam::DVec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    let mut sorted = ordered.clone();
+    sorted.sort_by_key(key);
+    for threads in [2, 3] {
+        let mut got = read(threads);
+        assert_eq!(got.len(), 230_000);
+        got.sort_by_key(key);
+        assert!(
+            got == sorted,
+            "{threads} decoding threads changed the points"
+        );
+    }
     // the `las` crate's own reader agrees, point by point
     let (las_h, las_p) = read_las(&laz);
     assert_eq!(las_h.number_of_points(), 230_000);
-    assert_eq!(las_p.len(), one.len());
-    for (a, b) in las_p.iter().zip(&one) {
+    assert_eq!(las_p.len(), ordered.len());
+    for (a, b) in las_p.iter().zip(&ordered) {
         assert_eq!(glam::DVec3::from(a.xyz), *b);
     }
+    let calls = Mutex::new(0);
+    let err = src
+        .read(4096, &mut |_c: &[glam::DVec3]| {
+            let mut n = calls.lock().unwrap();
+            *n += 1;
+            if *n == 3 {
+                return Err(xsect::Error::bad_input(&laz, None, "stop", "test"));
+            }
+            Ok(())
+        })
+        .unwrap_err();
+    assert!(err.to_string().contains("stop"), "{err}");
     for threads in [1, 2, 3] {
         let calls = Mutex::new(0);
         let err = src

@@ -9,10 +9,14 @@
 //! allocations. With a fixed-size chunk table at the start of the point
 //! data (what laszip writes by default), the chunks are decoded straight from
 //! the mapping by the `laz` crate's sequential decoder, one per thread, each
-//! thread seeking to its own chunks (`decode_chunks`; no join between
-//! batches, no copy of the compressed data, pieces of at most the reader's
-//! chunk of points; figures in BENCHMARKS.md). A variable-size table (COPC)
-//! is decoded through the `las` crate's
+//! thread seeking to its chunks and converting its own pieces (at most the
+//! reader's chunk of points) to world coordinates; no copy of the compressed
+//! data. `read` hands the pieces over in file order through one bounded
+//! channel per thread (`decode_chunks`); `read_parallel`, whose sink takes
+//! chunks in any order from any thread, lets each thread take the next chunk
+//! not yet taken and call the sink itself (`decode_chunks_unordered`): no
+//! thread waits for another. Figures in BENCHMARKS.md. A variable-size table
+//! (COPC) is decoded through the `las` crate's
 //! parallel reader (`las` feature `laz-parallel`), which does its own chunk
 //! bookkeeping; without a table (LAZ 1.0 point-wise files) decoding runs on
 //! one thread.
@@ -30,12 +34,15 @@
 use std::io::{Cursor, Read, Seek, SeekFrom};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use glam::DVec3;
 use las::{LazParallelism, PointDataBuilder, ReaderOptions};
 
 use super::{is_laszip_vlr, LasLayout};
 use crate::error::Location;
+use crate::source::emit::{merge_stats, ChunkStats};
+use crate::source::kernels;
 use crate::source::{
     ChunkSink, Emitter, FileBytes, ParChunkSink, PointSource, ReadStats, SourceDetails, SourceInfo,
 };
@@ -368,15 +375,16 @@ impl LazSource {
         Ok(stats)
     }
 
-    /// Decodes the chunks on `threads` threads of their own, chunk `c` on
-    /// thread `c mod threads`, each chunk as soon as its thread is free
-    /// (no join between batches, where the threads would wait for the one
-    /// that drew the slowest chunk); the points are emitted in file order
-    /// from one bounded channel per thread, at most [`CHUNKS_AHEAD`] pieces
-    /// ahead of the one being emitted. A chunk is decoded in pieces of at
-    /// most `chunk_points` points, so memory does not depend on the chunk
-    /// size the file declares; emitted pieces' buffers go back to their
-    /// thread for its next piece.
+    /// Decodes the chunks in file order for [`PointSource::read`]: on the
+    /// calling thread, or on `threads` threads of their own, chunk `c` on
+    /// thread `c mod threads`, each chunk as soon as its thread is free (no
+    /// join between batches, where the threads would wait for the one that
+    /// drew the slowest chunk). The pieces are handed to the sink in file
+    /// order, from one bounded channel per thread holding up to
+    /// [`pieces_ahead`] pieces: enough for a thread to decode its next chunks
+    /// while the sink takes the other threads' chunks (with room for fewer,
+    /// the threads wait on the sink, see BENCHMARKS.md). The emitted pieces'
+    /// buffers go back to their thread for its next piece.
     fn decode_chunks(
         &self,
         vlr: &laz::LazVlr,
@@ -385,110 +393,52 @@ impl LazSource {
         chunk_points: usize,
         sink: &mut ChunkSink<'_>,
     ) -> Result<ReadStats> {
-        let path = self.path();
-        let rl = vlr.items_size() as usize;
-        let bytes: &[u8] = &self.bytes;
+        let job = ChunkDecoding::new(self, vlr, chunk_points);
         let threads = threads.min(spans.len()).max(1);
-        let point_offset = self.layout.point_offset;
-        let piece = chunk_points.max(1) as u64;
-        // the point counts of a chunk's pieces
-        let pieces = |span: &ChunkSpan| {
-            let n = span.entry.point_count;
-            (0..n)
-                .step_by(piece as usize)
-                .map(move |a| (n - a).min(piece) as usize)
-        };
-        // one sequential decoder per thread over the mapped file, seeking
-        // to each of its chunks by the chunk table (no copy of the input)
-        let decoder = || -> std::result::Result<ChunkDecoder<'_>, String> {
-            let mut cur = Cursor::new(bytes);
-            cur.set_position(point_offset);
-            catch_unwind(AssertUnwindSafe(|| {
-                laz::LasZipDecompressor::new(cur, vlr.clone())
-            }))
-            .map_err(|_| "the LAZ decoder crashed on the chunk table".to_string())?
-            .map_err(|e| e.to_string())
-        };
-        let seek = |dec: &mut ChunkDecoder<'_>, span: &ChunkSpan| {
-            catch_unwind(AssertUnwindSafe(|| dec.seek(span.first)))
-                .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())?
-                .map_err(|e| e.to_string())
-        };
-        // the next `n` points of the chunk being decoded, into `out`: a
-        // buffer recycled from an earlier piece where there is one (a fresh
-        // buffer per piece costs a page fault per 4 KiB, and its release an
-        // unmap that stalls the other threads' faults)
-        let decode = |dec: &mut ChunkDecoder<'_>,
-                      n: usize,
-                      mut out: Vec<u8>|
-         -> std::result::Result<Vec<u8>, String> {
-            out.resize(n * rl, 0);
-            catch_unwind(AssertUnwindSafe(|| dec.decompress_many(&mut out)))
-                .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())?
-                .map_err(|e| e.to_string())?;
-            Ok(out)
-        };
-        let scale = self.layout.raw.scale;
-        let offset = self.layout.raw.offset;
-        let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
-        let mut done = 0u64;
-        // emits a piece of chunk `c` and returns its buffer for reuse
-        let mut emit = |c: usize, got: std::result::Result<Vec<u8>, String>| -> Result<Vec<u8>> {
-            let raw = got.map_err(|e| {
-                Error::bad_input(
-                    path,
-                    Some(Location::Byte(spans[c].start)),
-                    format!("LAZ decoding failed after {done} points, in chunk {c}: {e}"),
-                    "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
-                )
-            })?;
-            push_records(&mut em, &raw, rl, scale, offset)?;
-            done += (raw.len() / rl) as u64;
-            Ok(raw)
+        let mut st = ChunkStats::default();
+        // hands a piece of chunk `c` to the sink and returns its buffer
+        let mut emit = |c: usize, got: std::result::Result<Piece, String>| -> Result<Vec<DVec3>> {
+            let Piece { mut pts, probe } = got.map_err(|e| job.error(&spans[c], c, &e))?;
+            let kept = st.take_probed(&mut pts, &probe);
+            if kept > 0 {
+                sink(&pts[..kept])?;
+            }
+            Ok(pts)
         };
         if threads == 1 {
-            let mut dec = decoder();
-            let mut buf = Vec::new();
+            let mut dec = job.decoder();
+            let (mut raw, mut buf) = (Vec::new(), Vec::new());
             for (c, span) in spans.iter().enumerate() {
-                let sought = dec
-                    .as_mut()
-                    .map_err(|e| e.clone())
-                    .and_then(|d| seek(d, span));
-                for n in pieces(span) {
-                    let got = sought.clone().and_then(|()| {
-                        dec.as_mut()
-                            .map_err(|e| e.clone())
-                            .and_then(|d| decode(d, n, std::mem::take(&mut buf)))
-                    });
+                let sought = job.seek(&mut dec, span);
+                for n in job.pieces(span) {
+                    let got = sought
+                        .clone()
+                        .and_then(|()| job.decode(&mut dec, n, &mut raw, std::mem::take(&mut buf)));
                     buf = emit(c, got)?;
                 }
             }
         } else {
+            let ahead = pieces_ahead(spans, job.piece, threads);
             std::thread::scope(|scope| -> Result<()> {
                 let mut rxs = Vec::with_capacity(threads);
                 // per thread, the emitted pieces' buffers going back to it
                 let mut backs = Vec::with_capacity(threads);
                 for t in 0..threads {
-                    let (tx, rx) = crossbeam_channel::bounded(CHUNKS_AHEAD);
-                    let (back_tx, back_rx) =
-                        crossbeam_channel::bounded::<Vec<u8>>(CHUNKS_AHEAD + 1);
+                    let (tx, rx) = crossbeam_channel::bounded(ahead);
+                    let (back_tx, back_rx) = crossbeam_channel::bounded::<Vec<DVec3>>(ahead + 1);
                     rxs.push(rx);
                     backs.push(back_tx);
-                    let (decode, decoder, seek, pieces) = (&decode, &decoder, &seek, &pieces);
+                    let job = &job;
                     scope.spawn(move || {
-                        let mut dec = decoder();
+                        let mut dec = job.decoder();
+                        let mut raw = Vec::new();
                         for span in spans.iter().skip(t).step_by(threads) {
-                            let sought = dec
-                                .as_mut()
-                                .map_err(|e| e.clone())
-                                .and_then(|d| seek(d, span));
-                            for n in pieces(span) {
+                            let sought = job.seek(&mut dec, span);
+                            for n in job.pieces(span) {
                                 let buf = back_rx.try_recv().unwrap_or_default();
-                                let r = sought.clone().and_then(|()| {
-                                    dec.as_mut()
-                                        .map_err(|e| e.clone())
-                                        .and_then(|d| decode(d, n, buf))
-                                });
+                                let r = sought
+                                    .clone()
+                                    .and_then(|()| job.decode(&mut dec, n, &mut raw, buf));
                                 let failed = r.is_err();
                                 // a closed channel: the reader stopped
                                 if tx.send(r).is_err() || failed {
@@ -499,7 +449,7 @@ impl LazSource {
                     });
                 }
                 for (c, span) in spans.iter().enumerate() {
-                    for _ in pieces(span) {
+                    for _ in job.pieces(span) {
                         let got = rxs[c % threads]
                             .recv()
                             .map_err(|_| "a LAZ decoding thread stopped".to_string())
@@ -512,10 +462,216 @@ impl LazSource {
                 Ok(())
             })?;
         }
-        let mut stats = em.finish(true)?;
+        Ok(st.finish(self.bytes.len_u64() - self.layout.point_offset))
+    }
+
+    /// Decodes the chunks for [`PointSource::read_parallel`], whose sink
+    /// takes chunks from any thread in any order: each of `threads` threads
+    /// takes the next chunk not yet taken, decodes it and hands its pieces to
+    /// the sink itself. No thread waits for another (nor for the sink on
+    /// another thread), and the points never move between cores. The first
+    /// error (the sink's, or the decoder's on the earliest failing chunk)
+    /// stops every thread at its next chunk.
+    fn decode_chunks_unordered(
+        &self,
+        vlr: &laz::LazVlr,
+        spans: &[ChunkSpan],
+        threads: usize,
+        chunk_points: usize,
+        sink: &ParChunkSink<'_>,
+    ) -> Result<ReadStats> {
+        let job = ChunkDecoding::new(self, vlr, chunk_points);
+        let threads = threads.min(spans.len()).max(1);
+        let next = AtomicUsize::new(0);
+        let stop = AtomicBool::new(false);
+        // one thread's share: its statistics, or the chunk it failed on and why
+        let work = || -> std::result::Result<ReadStats, (usize, Error)> {
+            let mut dec = job.decoder();
+            let (mut raw, mut buf) = (Vec::new(), Vec::new());
+            let mut st = ChunkStats::default();
+            while !stop.load(Ordering::Relaxed) {
+                let c = next.fetch_add(1, Ordering::Relaxed);
+                let Some(span) = spans.get(c) else { break };
+                let fail = |e: Error| {
+                    stop.store(true, Ordering::Relaxed);
+                    (c, e)
+                };
+                job.seek(&mut dec, span)
+                    .map_err(|e| fail(job.error(span, c, &e)))?;
+                for n in job.pieces(span) {
+                    let Piece { mut pts, probe } = job
+                        .decode(&mut dec, n, &mut raw, std::mem::take(&mut buf))
+                        .map_err(|e| fail(job.error(span, c, &e)))?;
+                    let kept = st.take_probed(&mut pts, &probe);
+                    if kept > 0 {
+                        sink(&pts[..kept]).map_err(fail)?;
+                    }
+                    buf = pts;
+                }
+            }
+            Ok(st.finish(0))
+        };
+        let results: Vec<std::result::Result<ReadStats, (usize, Error)>> =
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..threads).map(|_| scope.spawn(work)).collect();
+                handles
+                    .into_iter()
+                    .map(|h| {
+                        h.join().unwrap_or_else(|_| {
+                            Err((
+                                usize::MAX,
+                                Error::bad_input(
+                                    self.path(),
+                                    None,
+                                    "a LAZ decoding thread panicked",
+                                    "this is a bug in xsect; please report it with the file",
+                                ),
+                            ))
+                        })
+                    })
+                    .collect()
+            });
+        let mut parts = Vec::with_capacity(results.len());
+        let mut first_error: Option<(usize, Error)> = None;
+        for r in results {
+            match r {
+                Ok(st) => parts.push(st),
+                Err((c, e)) => {
+                    if first_error.as_ref().is_none_or(|(f, _)| c < *f) {
+                        first_error = Some((c, e));
+                    }
+                }
+            }
+        }
+        if let Some((_, e)) = first_error {
+            return Err(e);
+        }
+        let mut stats = merge_stats(&parts);
         stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
         Ok(stats)
     }
+}
+
+/// What every decoding thread of [`LazSource::decode_chunks`] and
+/// [`LazSource::decode_chunks_unordered`] needs: the mapped file, the laszip
+/// VLR, the record layout and the piece size. A chunk is decoded in pieces of
+/// at most the reader's chunk of points, so memory does not depend on the
+/// chunk size the file declares, and each piece is converted to world
+/// coordinates on the thread that decoded it.
+struct ChunkDecoding<'a> {
+    path: &'a Path,
+    bytes: &'a [u8],
+    vlr: &'a laz::LazVlr,
+    point_offset: u64,
+    /// Bytes per decompressed record.
+    rl: usize,
+    scale: [f64; 3],
+    offset: [f64; 3],
+    /// Points per piece.
+    piece: u64,
+}
+
+impl<'a> ChunkDecoding<'a> {
+    fn new(src: &'a LazSource, vlr: &'a laz::LazVlr, chunk_points: usize) -> Self {
+        ChunkDecoding {
+            path: src.path(),
+            bytes: &src.bytes,
+            vlr,
+            point_offset: src.layout.point_offset,
+            rl: vlr.items_size() as usize,
+            scale: src.layout.raw.scale,
+            offset: src.layout.raw.offset,
+            piece: chunk_points.clamp(1, 1 << 24) as u64,
+        }
+    }
+
+    /// A sequential decoder over the mapped file, which seeks to each chunk
+    /// by the chunk table (no copy of the input).
+    fn decoder(&self) -> std::result::Result<ChunkDecoder<'a>, String> {
+        let mut cur = Cursor::new(self.bytes);
+        cur.set_position(self.point_offset);
+        catch_unwind(AssertUnwindSafe(|| {
+            laz::LasZipDecompressor::new(cur, self.vlr.clone())
+        }))
+        .map_err(|_| "the LAZ decoder crashed on the chunk table".to_string())?
+        .map_err(|e| e.to_string())
+    }
+
+    /// Moves `dec` to the first point of `span`.
+    fn seek(
+        &self,
+        dec: &mut std::result::Result<ChunkDecoder<'a>, String>,
+        span: &ChunkSpan,
+    ) -> std::result::Result<(), String> {
+        let d = dec.as_mut().map_err(|e| e.clone())?;
+        catch_unwind(AssertUnwindSafe(|| d.seek(span.first)))
+            .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())?
+            .map_err(|e| e.to_string())
+    }
+
+    /// The point counts of a chunk's pieces.
+    fn pieces(&self, span: &ChunkSpan) -> impl Iterator<Item = usize> {
+        let (n, piece) = (span.entry.point_count, self.piece);
+        (0..n)
+            .step_by(piece as usize)
+            .map(move |a| (n - a).min(piece) as usize)
+    }
+
+    /// The next `n` points of the chunk being decoded: decompressed into the
+    /// thread's `raw` records, then converted into `pts`. Both buffers are
+    /// reused from piece to piece (a fresh buffer per piece costs a page
+    /// fault per 4 KiB, and its release an unmap that stalls the other
+    /// threads' faults).
+    fn decode(
+        &self,
+        dec: &mut std::result::Result<ChunkDecoder<'a>, String>,
+        n: usize,
+        raw: &mut Vec<u8>,
+        mut pts: Vec<DVec3>,
+    ) -> std::result::Result<Piece, String> {
+        let d = dec.as_mut().map_err(|e| e.clone())?;
+        raw.resize(n * self.rl, 0);
+        catch_unwind(AssertUnwindSafe(|| d.decompress_many(raw)))
+            .map_err(|_| "the LAZ decoder crashed (corrupt compressed data)".to_string())?
+            .map_err(|e| e.to_string())?;
+        pts.resize(n, DVec3::ZERO);
+        let probe = kernels::las_xyz(raw, self.rl, self.scale, self.offset, &mut pts);
+        Ok(Piece { pts, probe })
+    }
+
+    /// The error for chunk `c` (`span`) failing with `what`.
+    fn error(&self, span: &ChunkSpan, c: usize, what: &str) -> Error {
+        Error::bad_input(
+            self.path,
+            Some(Location::Byte(span.start)),
+            format!(
+                "LAZ decoding failed in chunk {c} (points {} to {}): {what}",
+                span.first,
+                span.first + span.entry.point_count
+            ),
+            "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
+        )
+    }
+}
+
+/// A decoded piece of a chunk: its points in world coordinates and what the
+/// conversion saw of them.
+struct Piece {
+    pts: Vec<DVec3>,
+    probe: kernels::Probe,
+}
+
+/// Pieces of `piece` points each of `threads` decoding threads may hold
+/// ready ahead of the sink: the pieces of the largest chunk and one more, so
+/// that a thread can decode its whole next chunk while the sink is busy with
+/// the other threads' chunks; at least 2, and together at most
+/// [`AHEAD_BYTES`] of points.
+fn pieces_ahead(spans: &[ChunkSpan], piece: u64, threads: usize) -> usize {
+    let largest = spans.iter().map(|s| s.entry.point_count).max().unwrap_or(0);
+    let want = largest.div_ceil(piece.max(1)) + 1;
+    let per_piece = piece.max(1) * std::mem::size_of::<DVec3>() as u64;
+    let cap = AHEAD_BYTES / threads.max(1) as u64 / per_piece;
+    want.min(cap).max(2) as usize
 }
 
 /// Emits the x, y, z (world coordinates) of the decompressed records `raw`,
@@ -543,9 +699,11 @@ fn push_records<F: FnMut(&[DVec3]) -> Result<()>>(
 /// The sequential laszip decoder over the mapped file.
 type ChunkDecoder<'a> = laz::LasZipDecompressor<'a, Cursor<&'a [u8]>>;
 
-/// Decoded pieces a decoding thread of [`LazSource::decode_chunks`] may hold
-/// ready ahead of the reader (at most the reader's chunk of points each).
-const CHUNKS_AHEAD: usize = 1;
+/// The most point memory the decoding threads of
+/// [`LazSource::decode_chunks`] hold ready ahead of the sink together
+/// ([`pieces_ahead`]): 8 MiB, against a default LAZ chunk of 50,000 points
+/// (1.2 MB of points).
+const AHEAD_BYTES: u64 = 8 << 20;
 
 /// Checks the layer sizes at the start of every layered chunk (point formats
 /// 6–10): `[first point, record_length bytes][u32 count][u32 size per layer]`
@@ -723,7 +881,12 @@ impl PointSource for LazSource {
         threads: usize,
         sink: &ParChunkSink<'_>,
     ) -> Result<ReadStats> {
-        self.read_with(threads, chunk_points, &mut |c: &[DVec3]| sink(c))
+        match &self.chunks {
+            Some((vlr, spans)) if threads > 1 => {
+                self.decode_chunks_unordered(vlr, spans, threads, chunk_points, sink)
+            }
+            _ => self.read_with(threads, chunk_points, &mut |c: &[DVec3]| sink(c)),
+        }
     }
 
     fn details(&self) -> SourceDetails {
