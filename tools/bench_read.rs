@@ -1,22 +1,32 @@
 //! Read-throughput benchmark for xsect's point sources (not a test).
 //!
 //! ```text
-//! cargo run --release --bin xsect-bench-read -- [--repeat N] [--threads N] [--chunk POINTS] [--serial-sum] FILE...
+//! cargo run --release --bin xsect-bench-read -- [--repeat N] [--threads N] [--chunk POINTS] [--sink sum|none|serial] FILE...
 //! ```
 //!
 //! For every file: the memory-read limit (summing the mapped file as u64
-//! words, one thread and all threads), then `PointSource::read_parallel` with
-//! one thread and with all threads (LAZ: sequential vs parallel chunk
-//! decoding). The sink sums the coordinates so the points are really
-//! produced: in four independent accumulators, held as twelve f64 lanes so
-//! that the adds vectorise (two per SSE2 instruction) and the sum runs at the
-//! adders' throughput. `--serial-sum` uses one accumulator (the sink of the
-//! first version of this benchmark), whose chain of dependent f64 additions
-//! alone costs about one add latency (3–4 cycles) per point and caps every
-//! reader at roughly 700–1000 Mpts/s per core.
-//! Each figure is the best of `--repeat` runs (default 3) after one
-//! warm-up pass that brings the file into the page cache. Rates in bytes/s
-//! use the file size, for the readers and the limit alike.
+//! words) and `PointSource::read_parallel`, each with one thread and with all
+//! threads (LAZ: sequential vs parallel chunk decoding). The four
+//! measurements alternate within every repeat (limit and reader at one
+//! thread, then at all threads, then again), so that a ratio between them
+//! compares runs a few seconds apart rather than the machine's state at the
+//! start and at the end of the benchmark. Each figure is the best of
+//! `--repeat` runs (default 3) after one warm-up pass that brings the file
+//! into the page cache. Rates in bytes/s use the file size, for the readers
+//! and the limit alike.
+//!
+//! What the sink does with each chunk of points (`--sink`):
+//! * `sum` (the default): sums the coordinates, read as one stream of f64
+//!   into twelve independent lanes, so the adds vectorise. Every point is
+//!   read once more after the reader wrote it: reader plus a light consumer.
+//! * `none`: hands the chunk to [`std::hint::black_box`] and nothing else,
+//!   so the compiler must still produce every point in memory but no time
+//!   goes to a consumer: the reader's own rate, comparable to the limit,
+//!   which has no consumer either.
+//! * `serial`: one running sum (the sink of the first version of this
+//!   benchmark), whose chain of dependent f64 additions alone costs about one
+//!   add latency (3–4 cycles) per point and caps every reader at roughly
+//!   700–1000 Mpts/s per core.
 //!
 //! The machine may be shared: besides wall-clock rates the table gives rates
 //! per CPU-second (user + system time of the process, from /proc/self/stat,
@@ -35,23 +45,29 @@ use std::time::Instant;
 use glam::DVec3;
 use xsect::source::{self, FileBytes};
 
-/// Sum of the points in four independent accumulators (see the module doc),
-/// kept as twelve f64 lanes so that the adds vectorise.
+/// Sum of the points in four independent accumulators (see the module doc):
+/// the chunk read as one stream of f64 (x0 y0 z0 x1 ...), twelve lanes at a
+/// time, so lane `k` always holds axis `k % 3` and the adds vectorise into
+/// full-width registers.
 fn sum_lanes(c: &[DVec3]) -> DVec3 {
-    let groups = c.chunks_exact(4);
+    const _: () = assert!(std::mem::size_of::<DVec3>() == 24);
+    // SAFETY: glam's `DVec3` is `repr(C)` { x, y, z: f64 } with no padding
+    // (size 24, checked above), so `c` is `3 * c.len()` contiguous,
+    // initialised f64 with f64's alignment.
+    let flat: &[f64] = unsafe { std::slice::from_raw_parts(c.as_ptr().cast::<f64>(), 3 * c.len()) };
+    let groups = flat.chunks_exact(12);
     let rest = groups.remainder();
     let mut a = [0f64; 12];
     for g in groups {
-        let f = [
-            g[0].x, g[0].y, g[0].z, g[1].x, g[1].y, g[1].z, g[2].x, g[2].y, g[2].z, g[3].x, g[3].y,
-            g[3].z,
-        ];
         for k in 0..12 {
-            a[k] += f[k];
+            a[k] += g[k];
         }
     }
-    let lane = |k: usize| DVec3::new(a[3 * k], a[3 * k + 1], a[3 * k + 2]);
-    (lane(0) + lane(1)) + (lane(2) + lane(3)) + rest.iter().copied().sum::<DVec3>()
+    let mut s = [0f64; 3];
+    for (k, v) in a.iter().chain(rest).enumerate() {
+        s[k % 3] += v;
+    }
+    DVec3::from_array(s)
 }
 
 fn mem_sum(bytes: &[u8], threads: usize) -> u64 {
@@ -91,18 +107,40 @@ fn cpu_seconds() -> f64 {
     (tick(11) + tick(12)) / 100.0
 }
 
-/// Best wall time and best CPU time of `repeat` runs.
-fn best<F: FnMut() -> u64>(repeat: usize, mut f: F) -> (f64, f64) {
-    let mut t_best = f64::INFINITY;
-    let mut c_best = f64::INFINITY;
-    for _ in 0..repeat.max(1) {
-        let c = cpu_seconds();
-        let t = Instant::now();
-        black_box(f());
-        t_best = t_best.min(t.elapsed().as_secs_f64());
-        c_best = c_best.min(cpu_seconds() - c);
+/// Wall time and CPU time of one run of `f`.
+fn timed<F: FnMut() -> u64>(mut f: F) -> (f64, f64) {
+    let c = cpu_seconds();
+    let t = Instant::now();
+    black_box(f());
+    (t.elapsed().as_secs_f64(), cpu_seconds() - c)
+}
+
+/// What the benchmark's sink does with a chunk (see the module doc).
+#[derive(Clone, Copy, PartialEq)]
+enum Sink {
+    Sum,
+    None,
+    Serial,
+}
+
+/// The best (smallest) wall and CPU times seen of one measurement.
+#[derive(Clone, Copy)]
+struct Best {
+    wall: f64,
+    cpu: f64,
+}
+
+impl Best {
+    fn new() -> Best {
+        Best {
+            wall: f64::INFINITY,
+            cpu: f64::INFINITY,
+        }
     }
-    (t_best, c_best)
+    fn add(&mut self, (wall, cpu): (f64, f64)) {
+        self.wall = self.wall.min(wall);
+        self.cpu = self.cpu.min(cpu);
+    }
 }
 
 fn peak_rss_mib() -> Option<u64> {
@@ -115,32 +153,49 @@ fn peak_rss_mib() -> Option<u64> {
         .map(|k| k / 1024)
 }
 
+const USAGE: &str =
+    "usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] [--sink sum|none|serial] FILE...";
+
 fn main() -> std::process::ExitCode {
     let mut repeat = 3usize;
     let mut chunk = 1usize << 14;
     let mut threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut serial_sum = false;
+    let mut sink = Sink::Sum;
     let mut files: Vec<PathBuf> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|v| v.parse().ok()).unwrap_or(3),
             "--chunk" => chunk = args.next().and_then(|v| v.parse().ok()).unwrap_or(chunk),
-            "--serial-sum" => serial_sum = true,
+            "--serial-sum" => sink = Sink::Serial,
+            "--sink" => {
+                sink = match args.next().as_deref() {
+                    Some("sum") => Sink::Sum,
+                    Some("none") => Sink::None,
+                    Some("serial") => Sink::Serial,
+                    _ => {
+                        eprintln!("{USAGE}");
+                        return std::process::ExitCode::from(2);
+                    }
+                }
+            }
             "--threads" => threads = args.next().and_then(|v| v.parse().ok()).unwrap_or(threads),
             "-h" | "--help" => {
-                println!(
-                    "usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] [--serial-sum] FILE..."
-                );
+                println!("{USAGE}");
                 return std::process::ExitCode::SUCCESS;
             }
             _ => files.push(PathBuf::from(a)),
         }
     }
     if files.is_empty() {
-        eprintln!("usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] [--serial-sum] FILE...");
+        eprintln!("{USAGE}");
         return std::process::ExitCode::from(2);
     }
+    let sink_name = match sink {
+        Sink::Sum => "sum",
+        Sink::None => "none",
+        Sink::Serial => "serial",
+    };
     println!(
         "{:<14} {:>4} {:>9} {:>3} {:>8} {:>8} {:>10} {:>7} {:>12} {:>10} {:>8}",
         "file",
@@ -181,44 +236,56 @@ fn main() -> std::process::ExitCode {
         if threads > 1 {
             thread_counts.push(threads);
         }
-        let mut rec = serde_json::json!({"file": name, "format": fmt, "file_size": bytes.len()});
-        let mut pts_rate_1 = 0.0;
-        for &t in &thread_counts {
-            let (t_mem, c_mem) = best(repeat, || mem_sum(&bytes, t));
-            let limit = size / t_mem;
+        let mut n_points = 0u64;
+        let mut read_once = |t: usize| -> u64 {
+            let acc = Mutex::new(DVec3::ZERO);
+            let stats = src.read_parallel(chunk, t, &|c: &[DVec3]| {
+                let s: DVec3 = match sink {
+                    Sink::Sum => sum_lanes(c),
+                    Sink::Serial => c.iter().copied().sum(),
+                    Sink::None => {
+                        black_box(c);
+                        return Ok(());
+                    }
+                };
+                *acc.lock().unwrap_or_else(|e| e.into_inner()) += s;
+                Ok(())
+            });
+            match stats {
+                Ok(s) => n_points = s.points,
+                Err(e) => {
+                    eprintln!("xsect-bench-read: {e}");
+                    std::process::exit(1);
+                }
+            }
+            black_box(acc.into_inner().unwrap_or_default());
+            n_points
+        };
+        read_once(1); // warm the reader (its buffers, the mapping's page tables)
+        let mut limits = vec![Best::new(); thread_counts.len()];
+        let mut reads = vec![Best::new(); thread_counts.len()];
+        for _ in 0..repeat.max(1) {
+            for (i, &t) in thread_counts.iter().enumerate() {
+                limits[i].add(timed(|| mem_sum(&bytes, t)));
+                reads[i].add(timed(|| read_once(t)));
+            }
+        }
+        let mut rec = serde_json::json!({
+            "file": name, "format": fmt, "file_size": bytes.len(),
+            "sink": sink_name, "repeat": repeat, "chunk_points": chunk,
+        });
+        let pts_rate_1 = n_points as f64 / reads[0].wall;
+        for (i, &t) in thread_counts.iter().enumerate() {
+            let (lim, rd) = (limits[i], reads[i]);
+            let limit = size / lim.wall;
             // Below 3 clock ticks the CPU time is too coarse to use.
-            let limit_cpu = if c_mem >= 0.03 {
-                size / c_mem
+            let limit_cpu = if lim.cpu >= 0.03 {
+                size / lim.cpu
             } else {
                 f64::NAN
             };
-            let mut n_points = 0u64;
-            let (t_read, c_read) = best(repeat, || {
-                let acc = Mutex::new(DVec3::ZERO);
-                let stats = src.read_parallel(chunk, t, &|c: &[DVec3]| {
-                    let s: DVec3 = if serial_sum {
-                        c.iter().copied().sum()
-                    } else {
-                        sum_lanes(c)
-                    };
-                    *acc.lock().unwrap_or_else(|e| e.into_inner()) += s;
-                    Ok(())
-                });
-                match stats {
-                    Ok(s) => n_points = s.points,
-                    Err(e) => {
-                        eprintln!("xsect-bench-read: {e}");
-                        std::process::exit(1);
-                    }
-                }
-                black_box(acc.into_inner().unwrap_or_default());
-                n_points
-            });
-            let pts_rate = n_points as f64 / t_read;
-            let byte_rate = size / t_read;
-            if t == 1 {
-                pts_rate_1 = pts_rate;
-            }
+            let pts_rate = n_points as f64 / rd.wall;
+            let byte_rate = size / rd.wall;
             println!(
                 "{:<14} {:>4} {:>9} {:>3} {:>8.1} {:>8.0} {:>10.0} {:>6.0}% {:>12.1} {:>10.0} {:>7.0}%",
                 name,
@@ -229,19 +296,19 @@ fn main() -> std::process::ExitCode {
                 byte_rate / 1e6,
                 limit / 1e6,
                 100.0 * byte_rate / limit,
-                n_points as f64 / c_read / 1e6,
+                n_points as f64 / rd.cpu / 1e6,
                 limit_cpu / 1e6,
-                100.0 * (size / c_read) / limit_cpu
+                100.0 * (size / rd.cpu) / limit_cpu
             );
             rec[format!("threads_{t}")] = serde_json::json!({
                 "points": n_points,
-                "seconds": t_read,
+                "seconds": rd.wall,
                 "points_per_s": pts_rate,
                 "bytes_per_s": byte_rate,
                 "memory_limit_bytes_per_s": limit,
                 "fraction_of_limit": byte_rate / limit,
-                "cpu_seconds": c_read,
-                "points_per_cpu_s": n_points as f64 / c_read,
+                "cpu_seconds": rd.cpu,
+                "points_per_cpu_s": n_points as f64 / rd.cpu,
                 "memory_limit_bytes_per_cpu_s": limit_cpu,
                 "speedup_vs_1_thread": pts_rate / pts_rate_1,
             });
