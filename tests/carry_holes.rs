@@ -177,6 +177,36 @@ fn an_occluded_hole_is_carried_and_flagged() {
         .collect();
     let orange = colours.iter().filter(|c| **c == "30").count() as u64;
     assert_eq!(orange, carried_slices, "{colours:?}");
+    // the SVG drawings and the HTML viewer mark them too
+    let o = Command::new(env!("CARGO_BIN_EXE_xsect"))
+        .arg("export")
+        .arg(dir.path().join("carry").join("curves.jsonl"))
+        .args(["--format", "svg,html"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut in_svg = 0u64;
+    for r in &recs {
+        let svg = std::fs::read_to_string(
+            dir.path()
+                .join("carry")
+                .join("svg")
+                .join(format!("slice_{:06}.svg", r["slice"].as_u64().unwrap())),
+        )
+        .unwrap();
+        let n = r["loops"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|l| l.get("carried").is_some())
+            .count();
+        assert_eq!(svg.matches(r#"class="hole carried""#).count(), n);
+        assert_eq!(svg.contains("carried hole"), n > 0, "the legend");
+        in_svg += n as u64;
+    }
+    assert_eq!(in_svg, carried_slices);
+    let html = std::fs::read_to_string(dir.path().join("carry").join("curves.html")).unwrap();
+    assert_eq!(html.matches("c:1,").count() as u64, carried_slices);
 
     // without the continuation those slices miss the hole
     let plain = run(&input, &dir.path().join("plain"), &["--no-carry-holes"]);

@@ -5,7 +5,8 @@
 //! of a loop projects exactly to a canvas `bezierCurveTo`. Drag rotates,
 //! shift-drag or right-drag pans, the wheel zooms, hovering a curve shows its
 //! slice index and range, and a selector plus a check box shows the points of
-//! one slice. Outer loops are red, holes blue, the hovered slice orange.
+//! one slice. Outer loops are red, holes blue, holes carried over from
+//! another slice purple, the hovered slice orange.
 //!
 //! Streaming: the page head is written at once, then one small
 //! `<script>XS.push({...})</script>` block per slice as it arrives (curves
@@ -146,7 +147,11 @@ impl CurveSink for HtmlSink {
             if li > 0 {
                 b.push(',');
             }
-            let _ = write!(b, "{{h:{},b:[", u8::from(l.hole));
+            let _ = write!(b, "{{h:{},", u8::from(l.hole));
+            if l.carried.is_some() {
+                b.push_str("c:1,");
+            }
+            b.push_str("b:[");
             for (i, p) in cubic_chain(&curve).iter().enumerate() {
                 let q = *p - offset;
                 if i > 0 {

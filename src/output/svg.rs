@@ -3,8 +3,9 @@
 //!
 //! Each drawing shows the slice's points (a bounded subsample, grey), the
 //! feature points (black dots), each loop's spline as exact cubic Bézier
-//! path segments (outer loops red, holes blue, open loops dashed), a scale
-//! bar, and the slice index and range `[t0, t1)` in the title.
+//! path segments (outer loops red, holes blue, holes carried over from
+//! another slice purple, open loops dashed), a scale bar, and the slice
+//! index and range `[t0, t1)` in the title.
 //!
 //! Each file is written whole (to a temporary name, then renamed), so a
 //! resumed run simply rewrites the slices after the checkpoint.
@@ -25,6 +26,9 @@ use crate::{Error, Result};
 pub const OUTER_COLOUR: &str = "#d62728";
 /// Stroke colour of holes.
 pub const HOLE_COLOUR: &str = "#1f77b4";
+/// Stroke colour of holes carried over from another slice (`carried` in the
+/// record: not measured, or not all round, in this one).
+pub const CARRIED_COLOUR: &str = "#9467bd";
 /// Fill colour of the slice's points.
 pub const POINT_COLOUR: &str = "#9a9a9a";
 
@@ -50,6 +54,17 @@ impl SvgSink {
     }
 }
 
+/// One loop as drawn: its spline as a cubic Bézier chain and its feature
+/// points, in plane coordinates.
+struct Drawn {
+    chain: Vec<DVec2>,
+    feats: Vec<DVec2>,
+    hole: bool,
+    closed: bool,
+    /// Carried over from another slice (`carried` in the record).
+    carried: bool,
+}
+
 /// Renders one slice as an SVG document (see the module doc).
 pub fn render_slice(
     record: &SliceRecord,
@@ -57,7 +72,7 @@ pub fn render_slice(
     unit: LengthUnit,
 ) -> Result<String> {
     let frame = record.plane.frame();
-    let mut loops: Vec<(Vec<DVec2>, Vec<DVec2>, bool, bool)> = Vec::new();
+    let mut loops: Vec<Drawn> = Vec::new();
     for (li, l) in record.loops.iter().enumerate() {
         let curve = Curve3::from_loop(l).map_err(|e| {
             Error::usage(
@@ -74,14 +89,20 @@ pub fn render_slice(
             .iter()
             .map(|p| frame.project(DVec3::from_array(*p)))
             .collect();
-        loops.push((chain, feats, l.hole, l.closed));
+        loops.push(Drawn {
+            chain,
+            feats,
+            hole: l.hole,
+            closed: l.closed,
+            carried: l.carried.is_some(),
+        });
     }
 
     let mut lo = DVec2::splat(f64::INFINITY);
     let mut hi = DVec2::splat(f64::NEG_INFINITY);
     let all = loops
         .iter()
-        .flat_map(|(c, f, _, _)| c.iter().chain(f.iter()))
+        .flat_map(|d| d.chain.iter().chain(d.feats.iter()))
         .chain(preview_points.iter())
         .filter(|p| p.is_finite());
     for p in all {
@@ -103,9 +124,10 @@ pub fn render_slice(
     let y = |p: DVec2| top + (hi.y - p.y) * scale;
 
     let holes = record.loops.iter().filter(|l| l.hole).count();
+    let carried = loops.iter().filter(|d| d.carried).count();
     let u = unit.short();
-    let title = format!(
-        "xsect slice {} \u{2014} t in [{}, {}) {u} \u{2014} {} points, {} loops ({} holes)",
+    let mut title = format!(
+        "xsect slice {} \u{2014} t in [{}, {}) {u} \u{2014} {} points, {} loops ({} holes",
         record.slice,
         num(record.range[0]),
         num(record.range[1]),
@@ -113,6 +135,10 @@ pub fn render_slice(
         record.loops.len(),
         holes
     );
+    if carried > 0 {
+        let _ = write!(title, ", {carried} carried from other slices");
+    }
+    title.push(')');
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -154,7 +180,7 @@ pub fn render_slice(
         }
         s.push_str("\"/>\n");
     }
-    for (_, feats, _, _) in &loops {
+    for Drawn { feats, .. } in &loops {
         if feats.is_empty() {
             continue;
         }
@@ -167,17 +193,21 @@ pub fn render_slice(
         }
         s.push_str("\"/>\n");
     }
-    for (i, (chain, _, hole, closed)) in loops.iter().enumerate() {
-        let colour = if *hole { HOLE_COLOUR } else { OUTER_COLOUR };
-        let dash = if *closed {
+    for (i, d) in loops.iter().enumerate() {
+        let chain = &d.chain;
+        let (class, colour) = match (d.hole, d.carried) {
+            (true, true) => ("hole carried", CARRIED_COLOUR),
+            (true, false) => ("hole", HOLE_COLOUR),
+            (false, _) => ("outer", OUTER_COLOUR),
+        };
+        let dash = if d.closed {
             ""
         } else {
             r#" stroke-dasharray="6 4""#
         };
         let _ = write!(
             s,
-            r#"<path class="{}" data-loop="{i}" fill="none" stroke="{colour}" stroke-width="1.6"{dash} d="M{:.2} {:.2}"#,
-            if *hole { "hole" } else { "outer" },
+            r#"<path class="{class}" data-loop="{i}" fill="none" stroke="{colour}" stroke-width="1.6"{dash} d="M{:.2} {:.2}"#,
             x(chain[0]),
             y(chain[0])
         );
@@ -237,6 +267,16 @@ pub fn render_slice(
         lx + 211.0,
         by + 4.0,
     );
+    if carried > 0 {
+        let cx = lx - 130.0;
+        let _ = writeln!(
+            s,
+            r#"<g font-size="12"><line x1="{cx}" y1="{by}" x2="{}" y2="{by}" stroke="{CARRIED_COLOUR}" stroke-width="2"/><text x="{}" y="{}">carried hole</text></g>"#,
+            cx + 20.0,
+            cx + 24.0,
+            by + 4.0,
+        );
+    }
     s.push_str("</svg>\n");
     Ok(s)
 }

@@ -8,7 +8,7 @@
   var ctx = canvas.getContext("2d");
   var O = window.XO || [0, 0, 0];
   var slices = window.XS || [];
-  var nCurves = 0, nHoles = 0;
+  var nCurves = 0, nHoles = 0, nCarried = 0;
   var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
   function grow(x, y, z) {
     if (x < lo[0]) lo[0] = x; if (y < lo[1]) lo[1] = y; if (z < lo[2]) lo[2] = z;
@@ -17,7 +17,7 @@
   // hover samples: 6 per Bezier segment, de Casteljau
   slices.forEach(function (s) {
     s.L.forEach(function (l) {
-      nCurves++; if (l.h) nHoles++;
+      nCurves++; if (l.h) nHoles++; if (l.c) nCarried++;
       var b = l.b, smp = [];
       for (var i = 0; i + 3 < b.length / 3; i += 3) {
         for (var k = 0; k < 6; k++) {
@@ -85,7 +85,7 @@
     });
     slices.forEach(function (s, si) {
       if (si === hover) return;
-      s.L.forEach(function (l) { drawLoop(l, l.h ? "#1f77b4" : "#d62728", 1.2); });
+      s.L.forEach(function (l) { drawLoop(l, l.c ? "#9467bd" : l.h ? "#1f77b4" : "#d62728", 1.2); });
     });
     if (hover >= 0) slices[hover].L.forEach(function (l) { drawLoop(l, "#ff9800", 3); });
     if (pointsOf >= 0 && slices[pointsOf]) {
@@ -185,7 +185,8 @@
   window.addEventListener("resize", function () { resize(); redraw(); });
   resize();
   draw();
-  status.textContent = slices.length + " slices, " + nCurves + " curves (" + nHoles + " holes)";
+  status.textContent = slices.length + " slices, " + nCurves + " curves (" + nHoles + " holes" +
+    (nCarried ? ", " + nCarried + " carried from other slices" : "") + ")";
   status.title = "drag: rotate, shift/right-drag: pan, wheel: zoom, hover: slice, click: select its points";
   document.body.setAttribute("data-xsect", "rendered " + nCurves + " curves");
 
