@@ -44,7 +44,7 @@ use crate::error::Location;
 use crate::source::emit::{merge_stats, ChunkStats};
 use crate::source::kernels;
 use crate::source::{
-    ChunkSink, Emitter, FileBytes, ParChunkSink, PointSource, ReadStats, SourceDetails, SourceInfo,
+    ChunkSink, FileBytes, ParChunkSink, PointSource, ReadStats, SourceDetails, SourceInfo,
 };
 use crate::{Error, Result};
 
@@ -290,6 +290,11 @@ impl LazSource {
         })
     }
 
+    /// Bytes of the file from the point data on (`ReadStats::bytes`).
+    fn point_bytes(&self) -> u64 {
+        self.bytes.len_u64() - self.layout.point_offset
+    }
+
     fn read_with(
         &self,
         threads: usize,
@@ -310,9 +315,8 @@ impl LazSource {
                 "the LAZ file is corrupt or incomplete: copy it again, or re-compress it with laszip/`pdal translate`",
             )
         };
-        let mut stats = ReadStats::default();
         if self.layout.point_count == 0 {
-            return Ok(stats);
+            return Ok(ReadStats::default());
         }
         let par = parallel && self.parallel_ok;
         let opts = ReaderOptions::default().with_laz_parallelism(if par {
@@ -330,9 +334,10 @@ impl LazSource {
             (chunk_points as u64).clamp(1, 1 << 20)
         };
         let mut pd = PointDataBuilder::new().for_header(reader.header()).build();
-        let scale = self.layout.raw.scale;
-        let offset = self.layout.raw.offset;
-        let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
+        let (scale, offset) = (self.layout.raw.scale, self.layout.raw.offset);
+        let piece = chunk_points.clamp(1, 1 << 24);
+        let mut st = ChunkStats::default();
+        let mut buf = Vec::new();
         let mut done = 0u64;
         // Our header parse is authoritative for the count (the `las` crate
         // may prefer the other of the legacy / 64-bit counts).
@@ -350,13 +355,14 @@ impl LazSource {
             }
             let rl = pd.record_len();
             let n = n.min(want);
-            push_records(
-                &mut em,
-                &pd.raw_bytes()[..n as usize * rl],
-                rl,
-                scale,
-                offset,
-            )?;
+            for block in pd.raw_bytes()[..n as usize * rl].chunks(piece * rl) {
+                buf.resize(block.len() / rl, DVec3::ZERO);
+                let probe = kernels::las_xyz(block, rl, scale, offset, &mut buf);
+                let kept = st.take_probed(&mut buf, &probe);
+                if kept > 0 {
+                    sink(&buf[..kept])?;
+                }
+            }
             done += n;
         }
         if done < self.layout.point_count {
@@ -370,9 +376,7 @@ impl LazSource {
                 "the file is incomplete: copy it again",
             ));
         }
-        stats = em.finish(true)?;
-        stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
-        Ok(stats)
+        Ok(st.finish(self.point_bytes()))
     }
 
     /// Decodes the chunks in file order for [`PointSource::read`]: on the
@@ -462,7 +466,7 @@ impl LazSource {
                 Ok(())
             })?;
         }
-        Ok(st.finish(self.bytes.len_u64() - self.layout.point_offset))
+        Ok(st.finish(self.point_bytes()))
     }
 
     /// Decodes the chunks for [`PointSource::read_parallel`], whose sink
@@ -547,7 +551,7 @@ impl LazSource {
             return Err(e);
         }
         let mut stats = merge_stats(&parts);
-        stats.bytes = self.bytes.len_u64() - self.layout.point_offset;
+        stats.bytes = self.point_bytes();
         Ok(stats)
     }
 }
@@ -661,39 +665,16 @@ struct Piece {
     probe: kernels::Probe,
 }
 
-/// Pieces of `piece` points each of `threads` decoding threads may hold
+/// Pieces of `piece` (≥ 1) points each of `threads` (≥ 1) decoding threads may hold
 /// ready ahead of the sink: the pieces of the largest chunk and one more, so
 /// that a thread can decode its whole next chunk while the sink is busy with
 /// the other threads' chunks; at least 2, and together at most
 /// [`AHEAD_BYTES`] of points.
 fn pieces_ahead(spans: &[ChunkSpan], piece: u64, threads: usize) -> usize {
     let largest = spans.iter().map(|s| s.entry.point_count).max().unwrap_or(0);
-    let want = largest.div_ceil(piece.max(1)) + 1;
-    let per_piece = piece.max(1) * std::mem::size_of::<DVec3>() as u64;
-    let cap = AHEAD_BYTES / threads.max(1) as u64 / per_piece;
+    let want = largest.div_ceil(piece) + 1;
+    let cap = AHEAD_BYTES / threads as u64 / (piece * std::mem::size_of::<DVec3>() as u64);
     want.min(cap).max(2) as usize
-}
-
-/// Emits the x, y, z (world coordinates) of the decompressed records `raw`,
-/// `rl` bytes each.
-fn push_records<F: FnMut(&[DVec3]) -> Result<()>>(
-    em: &mut Emitter<F>,
-    raw: &[u8],
-    rl: usize,
-    scale: [f64; 3],
-    offset: [f64; 3],
-) -> Result<()> {
-    for r in raw.chunks_exact(rl) {
-        let x = i32::from_le_bytes([r[0], r[1], r[2], r[3]]);
-        let y = i32::from_le_bytes([r[4], r[5], r[6], r[7]]);
-        let z = i32::from_le_bytes([r[8], r[9], r[10], r[11]]);
-        em.push(DVec3::new(
-            f64::from(x) * scale[0] + offset[0],
-            f64::from(y) * scale[1] + offset[1],
-            f64::from(z) * scale[2] + offset[2],
-        ))?;
-    }
-    Ok(())
 }
 
 /// The sequential laszip decoder over the mapped file.
