@@ -70,6 +70,17 @@ pub struct LoopRecord {
     pub carried: Option<CarriedFrom>,
 }
 
+/// What a loop is, as the drawing writers colour it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopKind {
+    /// An outer boundary.
+    Outer,
+    /// A hole measured in its slice.
+    Hole,
+    /// A hole carried over from another slice ([`LoopRecord::carried`]).
+    CarriedHole,
+}
+
 /// Where a carried loop comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CarriedFrom {
@@ -80,6 +91,15 @@ pub struct CarriedFrom {
 }
 
 impl LoopRecord {
+    /// Outer boundary, measured hole or carried hole.
+    pub fn kind(&self) -> LoopKind {
+        match (self.hole, self.carried.is_some()) {
+            (false, _) => LoopKind::Outer,
+            (true, false) => LoopKind::Hole,
+            (true, true) => LoopKind::CarriedHole,
+        }
+    }
+
     /// Lifts a plane loop into world coordinates through `frame`.
     pub fn from_loop(l: &Loop2, frame: &SliceFrame) -> Self {
         LoopRecord {

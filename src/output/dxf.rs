@@ -26,7 +26,7 @@ use super::cad::{cad_form, real, Curve3};
 use super::spool::{decode_state, rename_into_place, with_suffix, Spool};
 use super::units::LengthUnit;
 use super::{CurveSink, OutputOptions, SinkState};
-use crate::record::SliceRecord;
+use crate::record::{LoopKind, SliceRecord};
 use crate::{Error, Result};
 
 /// First handle given to entities; the fixed table/block handles are below it.
@@ -590,10 +590,10 @@ impl CurveSink for DxfSink {
                 )
             })?;
             let (c, closed) = cad_form(&curve);
-            let colour = match (l.hole, l.carried.is_some()) {
-                (true, true) => CARRIED_COLOUR,
-                (true, false) => HOLE_COLOUR,
-                (false, _) => OUTER_COLOUR,
+            let colour = match l.kind() {
+                LoopKind::Outer => OUTER_COLOUR,
+                LoopKind::Hole => HOLE_COLOUR,
+                LoopKind::CarriedHole => CARRIED_COLOUR,
             };
             self.spline(&c, closed, normal, &layer, colour);
             if self.features && l.feature_points.len() >= 2 {

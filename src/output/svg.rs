@@ -19,7 +19,7 @@ use super::cad::{cubic_chain, Curve3};
 use super::spool::rename_into_place;
 use super::units::LengthUnit;
 use super::{CurveSink, SinkState};
-use crate::record::SliceRecord;
+use crate::record::{LoopKind, SliceRecord};
 use crate::{Error, Result};
 
 /// Stroke colour of outer loops.
@@ -59,10 +59,8 @@ impl SvgSink {
 struct Drawn {
     chain: Vec<DVec2>,
     feats: Vec<DVec2>,
-    hole: bool,
+    kind: LoopKind,
     closed: bool,
-    /// Carried over from another slice (`carried` in the record).
-    carried: bool,
 }
 
 /// Renders one slice as an SVG document (see the module doc).
@@ -92,9 +90,8 @@ pub fn render_slice(
         loops.push(Drawn {
             chain,
             feats,
-            hole: l.hole,
+            kind: l.kind(),
             closed: l.closed,
-            carried: l.carried.is_some(),
         });
     }
 
@@ -124,7 +121,10 @@ pub fn render_slice(
     let y = |p: DVec2| top + (hi.y - p.y) * scale;
 
     let holes = record.loops.iter().filter(|l| l.hole).count();
-    let carried = loops.iter().filter(|d| d.carried).count();
+    let carried = loops
+        .iter()
+        .filter(|d| d.kind == LoopKind::CarriedHole)
+        .count();
     let u = unit.short();
     let mut title = format!(
         "xsect slice {} \u{2014} t in [{}, {}) {u} \u{2014} {} points, {} loops ({} holes",
@@ -195,10 +195,10 @@ pub fn render_slice(
     }
     for (i, d) in loops.iter().enumerate() {
         let chain = &d.chain;
-        let (class, colour) = match (d.hole, d.carried) {
-            (true, true) => ("hole carried", CARRIED_COLOUR),
-            (true, false) => ("hole", HOLE_COLOUR),
-            (false, _) => ("outer", OUTER_COLOUR),
+        let (class, colour) = match d.kind {
+            LoopKind::Outer => ("outer", OUTER_COLOUR),
+            LoopKind::Hole => ("hole", HOLE_COLOUR),
+            LoopKind::CarriedHole => ("hole carried", CARRIED_COLOUR),
         };
         let dash = if d.closed {
             ""
