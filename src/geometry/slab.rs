@@ -222,7 +222,7 @@ fn drop_beyond_faces(
     let mut is_area = vec![0u8; cells.key.len()];
     let mut area = |ci: usize| {
         if is_area[ci] == 0 {
-            let (row, col) = (cells.key[ci] >> 32, cells.key[ci] & 0xffff_ffff);
+            let (row, col) = cells.row_col(ci);
             let inner = row > 0
                 && col > 0
                 && (row - 1..=row + 1).all(|r| (col - 1..=col + 1).all(|c| occupied(r, c)));
@@ -263,7 +263,7 @@ fn drop_beyond_faces(
         }
         // the faces within `within`: the lowest below and the highest
         // above the mid-plane
-        let (row, col) = (cells.key[ci] >> 32, cells.key[ci] & 0xffff_ffff);
+        let (row, col) = cells.row_col(ci);
         let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
         for r in row.saturating_sub(reach)..=row + reach {
             let from = r << 32 | col.saturating_sub(reach);
@@ -387,6 +387,11 @@ impl Cells {
 
     /// Column and row of the cell holding `p` (clamped to the grid's
     /// quadrant and to 32 bits).
+    /// The row and column of cell `ci` (its key is `row << 32 | col`).
+    fn row_col(&self, ci: usize) -> (u64, u64) {
+        (self.key[ci] >> 32, self.key[ci] & 0xffff_ffff)
+    }
+
     fn cell_xy(&self, p: DVec2) -> (u64, u64) {
         let q = (p - self.origin) / self.cell;
         let f = |v: f64| (v.max(0.0) as u64).min(u32::MAX as u64);

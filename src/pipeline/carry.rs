@@ -43,6 +43,7 @@ use std::collections::HashMap;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::grid::bounds;
 use crate::geometry::hull::{contains, outline_distance, segment_distance, signed_area};
 use crate::record::{CarriedFrom, LoopRecord, SliceRecord};
 use crate::slicing::SliceFrame;
@@ -126,12 +127,7 @@ impl Occupancy {
     /// a scanned face fills the cells it covers. `None` for no points or a
     /// bad cell.
     pub fn of(points: &[DVec2], cell: f64) -> Option<Self> {
-        let mut lo = DVec2::splat(f64::INFINITY);
-        let mut hi = DVec2::splat(f64::NEG_INFINITY);
-        for p in points {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
-        }
+        let (lo, hi) = bounds(points);
         if points.is_empty()
             || !cell.is_finite()
             || cell <= 0.0
@@ -179,7 +175,7 @@ impl Occupancy {
     /// from its outline, the fraction that hold a point; `None` when no
     /// cell is that far inside. A cell outside the grid is empty.
     pub fn fill_inside(&self, poly: &[DVec2], margin: f64) -> Option<f64> {
-        let (mut lo, mut hi) = bbox(poly);
+        let (mut lo, mut hi) = bounds(poly);
         lo += DVec2::splat(margin);
         hi -= DVec2::splat(margin);
         if !(lo.x < hi.x && lo.y < hi.y) {
@@ -216,13 +212,6 @@ impl Occupancy {
         }
         (inside > 0).then(|| full as f64 / inside as f64)
     }
-}
-
-fn bbox(poly: &[DVec2]) -> (DVec2, DVec2) {
-    poly.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    )
 }
 
 /// The x where the closed polygon's edges cross the line at height `y`
@@ -467,7 +456,7 @@ impl PlaneLoop {
             .filter(|&i| edge_measured[i])
             .map(|i| poly[i].distance(poly[(i + 1) % n]))
             .sum();
-        let (lo, hi) = bbox(&poly);
+        let (lo, hi) = bounds(&poly);
         PlaneLoop {
             poly,
             measured,
@@ -684,7 +673,7 @@ impl HoleCarry {
             self.tracks.clear();
             return (Vec::new(), Vec::new());
         }
-        let p = self.params.clone();
+        let p = &self.params;
         let frame = rec.plane.frame();
         let normal = frame.normal;
         let h = frame.origin.dot(normal);
@@ -707,7 +696,7 @@ impl HoleCarry {
             let area = signed_area(tpoly).abs();
             let radius = (area / std::f64::consts::PI).sqrt();
             let tol = (p.tol_eps * eps).max(p.tol_radius * radius);
-            let (tlo, thi) = bbox(tpoly);
+            let (tlo, thi) = bounds(tpoly);
             // the slice's hole that is this track's, if any
             let mut best: Option<(usize, f64)> = None;
             let pad = DVec2::splat(tol);

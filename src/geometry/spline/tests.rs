@@ -1,7 +1,7 @@
 //! Unit and property tests of the closed spline interpolation and evaluation.
 
 use super::*;
-use crate::geometry::hull::segment_distance;
+use crate::geometry::hull::{outline_distance, segment_distance};
 use glam::DVec2;
 use proptest::prelude::*;
 use std::f64::consts::TAU;
@@ -126,9 +126,7 @@ fn rectangle_of_four_corners_is_the_exact_rectangle() {
         check_invariants(&pts, &corners, &ci);
         let s = &ci.spline;
         for p in s.sample(4000) {
-            let d = (0..4)
-                .map(|i| segment_distance(p, pts[i], pts[(i + 1) % 4]))
-                .fold(f64::INFINITY, f64::min);
+            let d = outline_distance(&pts, p);
             assert!(d <= 1e-15, "{p} is {d} off the rectangle");
         }
         // Uniform sampling covers every edge (the parametrization is linear on a side).
