@@ -350,30 +350,23 @@ fn laz_chunks_decode_to_the_same_points_on_any_thread_count() {
     for (a, b) in las_p.iter().zip(&ordered) {
         assert_eq!(glam::DVec3::from(a.xyz), *b);
     }
-    let calls = Mutex::new(0);
-    let err = src
-        .read(4096, &mut |_c: &[glam::DVec3]| {
+    // a sink that fails on its third chunk
+    let path = laz.as_path();
+    let failing = || {
+        let calls = Mutex::new(0);
+        move |_c: &[glam::DVec3]| {
             let mut n = calls.lock().unwrap();
             *n += 1;
             if *n == 3 {
-                return Err(xsect::Error::bad_input(&laz, None, "stop", "test"));
+                return Err(xsect::Error::bad_input(path, None, "stop", "test"));
             }
             Ok(())
-        })
-        .unwrap_err();
+        }
+    };
+    let err = src.read(4096, &mut failing()).unwrap_err();
     assert!(err.to_string().contains("stop"), "{err}");
     for threads in [1, 2, 3] {
-        let calls = Mutex::new(0);
-        let err = src
-            .read_parallel(4096, threads, &|_c: &[glam::DVec3]| {
-                let mut n = calls.lock().unwrap();
-                *n += 1;
-                if *n == 3 {
-                    return Err(xsect::Error::bad_input(&laz, None, "stop", "test"));
-                }
-                Ok(())
-            })
-            .unwrap_err();
+        let err = src.read_parallel(4096, threads, &failing()).unwrap_err();
         assert!(err.to_string().contains("stop"), "{err}");
     }
 }

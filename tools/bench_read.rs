@@ -43,6 +43,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use glam::DVec3;
+use xsect::pipeline::memory::{peak_rss, process_cpu_seconds};
 use xsect::source::{self, FileBytes};
 
 /// Sum of the points in four independent accumulators (see the module doc):
@@ -91,36 +92,33 @@ fn mem_sum(bytes: &[u8], threads: usize) -> u64 {
     })
 }
 
-/// CPU seconds (user + system) this process has used, from /proc/self/stat.
-fn cpu_seconds() -> f64 {
-    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
-        return f64::NAN;
-    };
-    // Fields after the `(comm)`: state is field 3; utime 14, stime 15.
-    let after = s.rsplit_once(')').map_or("", |x| x.1);
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let tick = |i: usize| {
-        f.get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(f64::NAN)
-    };
-    (tick(11) + tick(12)) / 100.0
-}
-
 /// Wall time and CPU time of one run of `f`.
 fn timed<F: FnMut() -> u64>(mut f: F) -> (f64, f64) {
-    let c = cpu_seconds();
+    let c = process_cpu_seconds();
     let t = Instant::now();
     black_box(f());
-    (t.elapsed().as_secs_f64(), cpu_seconds() - c)
+    (t.elapsed().as_secs_f64(), process_cpu_seconds() - c)
 }
 
 /// What the benchmark's sink does with a chunk (see the module doc).
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 enum Sink {
     Sum,
     None,
     Serial,
+}
+
+impl Sink {
+    const ALL: [Sink; 3] = [Sink::Sum, Sink::None, Sink::Serial];
+
+    /// The name `--sink` takes and the JSON records.
+    fn name(self) -> &'static str {
+        match self {
+            Sink::Sum => "sum",
+            Sink::None => "none",
+            Sink::Serial => "serial",
+        }
+    }
 }
 
 /// The best (smallest) wall and CPU times seen of one measurement.
@@ -143,16 +141,6 @@ impl Best {
     }
 }
 
-fn peak_rss_mib() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let l = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    l.split_whitespace()
-        .nth(1)?
-        .parse::<u64>()
-        .ok()
-        .map(|k| k / 1024)
-}
-
 const USAGE: &str =
     "usage: xsect-bench-read [--repeat N] [--threads N] [--chunk POINTS] [--sink sum|none|serial] FILE...";
 
@@ -169,11 +157,13 @@ fn main() -> std::process::ExitCode {
             "--chunk" => chunk = args.next().and_then(|v| v.parse().ok()).unwrap_or(chunk),
             "--serial-sum" => sink = Sink::Serial,
             "--sink" => {
-                sink = match args.next().as_deref() {
-                    Some("sum") => Sink::Sum,
-                    Some("none") => Sink::None,
-                    Some("serial") => Sink::Serial,
-                    _ => {
+                let v = args.next();
+                match Sink::ALL
+                    .into_iter()
+                    .find(|s| Some(s.name()) == v.as_deref())
+                {
+                    Some(s) => sink = s,
+                    None => {
                         eprintln!("{USAGE}");
                         return std::process::ExitCode::from(2);
                     }
@@ -191,11 +181,6 @@ fn main() -> std::process::ExitCode {
         eprintln!("{USAGE}");
         return std::process::ExitCode::from(2);
     }
-    let sink_name = match sink {
-        Sink::Sum => "sum",
-        Sink::None => "none",
-        Sink::Serial => "serial",
-    };
     println!(
         "{:<14} {:>4} {:>9} {:>3} {:>8} {:>8} {:>10} {:>7} {:>12} {:>10} {:>8}",
         "file",
@@ -236,8 +221,8 @@ fn main() -> std::process::ExitCode {
         if threads > 1 {
             thread_counts.push(threads);
         }
-        let mut n_points = 0u64;
-        let mut read_once = |t: usize| -> u64 {
+        // reads every point on `t` threads; returns how many
+        let read_once = |t: usize| -> u64 {
             let acc = Mutex::new(DVec3::ZERO);
             let stats = src.read_parallel(chunk, t, &|c: &[DVec3]| {
                 let s: DVec3 = match sink {
@@ -251,17 +236,17 @@ fn main() -> std::process::ExitCode {
                 *acc.lock().unwrap_or_else(|e| e.into_inner()) += s;
                 Ok(())
             });
+            black_box(acc.into_inner().unwrap_or_default());
             match stats {
-                Ok(s) => n_points = s.points,
+                Ok(s) => s.points,
                 Err(e) => {
                     eprintln!("xsect-bench-read: {e}");
                     std::process::exit(1);
                 }
             }
-            black_box(acc.into_inner().unwrap_or_default());
-            n_points
         };
-        read_once(1); // warm the reader (its buffers, the mapping's page tables)
+        // warms the reader (its buffers, the mapping's page tables)
+        let n_points = read_once(1);
         let mut limits = vec![Best::new(); thread_counts.len()];
         let mut reads = vec![Best::new(); thread_counts.len()];
         for _ in 0..repeat.max(1) {
@@ -272,7 +257,7 @@ fn main() -> std::process::ExitCode {
         }
         let mut rec = serde_json::json!({
             "file": name, "format": fmt, "file_size": bytes.len(),
-            "sink": sink_name, "repeat": repeat, "chunk_points": chunk,
+            "sink": sink.name(), "repeat": repeat, "chunk_points": chunk,
         });
         let pts_rate_1 = n_points as f64 / reads[0].wall;
         for (i, &t) in thread_counts.iter().enumerate() {
@@ -318,8 +303,8 @@ fn main() -> std::process::ExitCode {
     for l in json_lines {
         println!("{l}");
     }
-    if let Some(m) = peak_rss_mib() {
-        println!("peak RSS: {m} MiB");
+    if let Some(b) = peak_rss() {
+        println!("peak RSS: {} MiB", b >> 20);
     }
     std::process::ExitCode::SUCCESS
 }

@@ -134,7 +134,18 @@ pub fn current_rss() -> Option<u64> {
 /// CPU seconds (user + system) the calling thread has used, from
 /// `/proc/thread-self/stat` (clock ticks, assumed 100 per second); 0 when unknown.
 pub fn thread_cpu_seconds() -> f64 {
-    let Ok(text) = std::fs::read_to_string("/proc/thread-self/stat") else {
+    stat_cpu_seconds("/proc/thread-self/stat")
+}
+
+/// CPU seconds (user + system) the whole process (every thread) has used,
+/// from `/proc/self/stat`, like [`thread_cpu_seconds`]; 0 when unknown.
+pub fn process_cpu_seconds() -> f64 {
+    stat_cpu_seconds("/proc/self/stat")
+}
+
+/// utime + stime of a `/proc/.../stat` file, in seconds (0 when unreadable).
+fn stat_cpu_seconds(path: &str) -> f64 {
+    let Ok(text) = std::fs::read_to_string(path) else {
         return 0.0;
     };
     // fields after the command name "(...)": state is field 3, utime 14, stime 15
