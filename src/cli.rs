@@ -2,7 +2,7 @@
 //!
 //! Exit codes (documented in README.md):
 //! * 0 — done;
-//! * 1 — error (bad input, I/O, refused resume, …);
+//! * 1 — error (bad input, I/O, refused resume, a foreign or locked OUTDIR, …);
 //! * 2 — usage error (bad flags; clap's own code);
 //! * 3 — the run finished but some slices failed (see `summary.json`).
 

@@ -66,6 +66,46 @@ pub enum Error {
         /// What the user can do about it.
         hint: String,
     },
+    /// The output directory cannot be used: it holds files with xsect's
+    /// output names that xsect did not write, or another xsect process is
+    /// writing into it (`pipeline::outdir`).
+    #[error("{what}\n  hint: {hint}")]
+    Outdir {
+        /// What is wrong.
+        what: String,
+        /// What the user can do about it.
+        hint: String,
+    },
+    /// The operating system refused something the run needs (a thread).
+    #[error("{what}\n  hint: {hint}")]
+    System {
+        /// What was refused, and why.
+        what: String,
+        /// What the user can do about it.
+        hint: String,
+    },
+}
+
+/// Starts a scoped thread (`what` names it in the message: "a reader
+/// thread"), turning the operating system's refusal (too many threads, no
+/// memory for a stack) into an [`Error::System`] instead of a panic.
+pub fn spawn_scoped<'scope, 'env, F, T>(
+    scope: &'scope std::thread::Scope<'scope, 'env>,
+    what: &str,
+    f: F,
+) -> Result<std::thread::ScopedJoinHandle<'scope, T>>
+where
+    F: FnOnce() -> T + Send + 'scope,
+    T: Send + 'scope,
+{
+    std::thread::Builder::new()
+        .spawn_scoped(scope, f)
+        .map_err(|e| Error::System {
+            what: format!("cannot start {what}: {e}"),
+            hint:
+                "use fewer --threads, or raise the limit on processes/threads (ulimit -u) or memory"
+                    .into(),
+        })
 }
 
 /// Shorthand for results with [`Error`].

@@ -8,6 +8,8 @@ use crate::cli::Outcome;
 use crate::error::Location;
 use crate::output::cad::Curve3;
 use crate::output::{create, CurveSink, OutputFormat, OutputOptions};
+use crate::pipeline::journal::{journal_path, Journal};
+use crate::pipeline::outdir::{self, OutdirLock, Ownership};
 use crate::record::SliceRecord;
 use crate::{Error, Result};
 
@@ -45,16 +47,35 @@ pub fn main(args: &ExportArgs) -> Result<Outcome> {
     } else {
         dir
     };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let options = OutputOptions {
         units: args.units.clone(),
         feature_polylines: args.feature_polylines,
     };
+    // options first: nothing is created for a command that cannot run
+    crate::output::units::LengthUnit::parse(&options.units)?;
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    // held until the files are written: no run or export writes here meanwhile
+    let _lock = OutdirLock::acquire(&dir, "export")?;
+    claim(&dir, &args.formats)?;
     let written = export(&args.curves, &dir, &args.formats, &options)?;
     for (path, slices) in written {
         eprintln!("xsect export: {} ({slices} slices)", path.display());
     }
     Ok(Outcome::Done)
+}
+
+/// Makes sure the files `formats` write into `dir` are xsect's to
+/// overwrite (absent, empty, or listed by the manifest or a run journal
+/// there; `pipeline::outdir`), then records them in the manifest.
+pub fn claim(dir: &Path, formats: &[OutputFormat]) -> Result<()> {
+    let names = outdir::export_names(formats);
+    let journal = Journal::load(&journal_path(dir)).ok().flatten();
+    let ownership = Ownership::load(dir, journal.as_ref())?;
+    let found = outdir::scan(dir, &names)?;
+    ownership.owned_found(dir, found, None)?;
+    let mut all = ownership.names().clone();
+    all.extend(names);
+    Ownership::record(dir, &all)
 }
 
 /// Parses one curves.jsonl line. Records of other tools that follow the

@@ -313,7 +313,7 @@ impl<'a> Binner<'a> {
                 .into_iter()
                 .enumerate()
                 .map(|(p, mut view)| {
-                    s.spawn(move || -> Result<f64> {
+                    crate::error::spawn_scoped(s, "a binning thread", move || -> Result<f64> {
                         let cpu0 = super::memory::thread_cpu_seconds();
                         for (pts, hs) in view.iter_mut() {
                             populate(pts);
@@ -363,7 +363,7 @@ impl<'a> Binner<'a> {
                 .collect();
             handles
                 .into_iter()
-                .map(|h| super::join_pass_thread(h, "a binning thread"))
+                .map(|h| h.and_then(|h| super::join_pass_thread(h, "a binning thread")))
                 .collect()
         });
         if self.cancel.load(Ordering::Relaxed) {

@@ -22,6 +22,8 @@
 //!   occluder hid in some slices, carried over from the slices that saw them).
 //! * [`cache`]: the raw decoded-point file, so LAZ / text inputs are decoded once.
 //! * [`progress`], [`summary`]: what the user sees.
+//! * [`outdir`]: which files in OUTDIR xsect wrote (only those are ever
+//!   deleted or overwritten) and the lock that keeps a second command out.
 //!
 //! Every channel between stages is a bounded `crossbeam-channel`.
 
@@ -31,6 +33,7 @@ pub mod carry;
 pub mod histogram;
 pub mod journal;
 pub mod memory;
+pub mod outdir;
 pub mod progress;
 pub mod run;
 pub mod spill;

@@ -17,6 +17,7 @@ use super::journal::{journal_path, Fingerprint, JobParams, Journal, Plan, Totals
 use super::memory::{
     default_budget, human_bytes, parse_size, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
 };
+use super::outdir::{self, Found, OutdirLock, Ownership};
 use super::progress::{Progress, ProgressMode};
 use super::spill::Spill;
 use super::stats::CloudStats;
@@ -77,7 +78,7 @@ pub struct RunArgs {
     /// Slice only A..B along the axis (points outside are dropped and counted).
     #[arg(long, allow_hyphen_values = true)]
     pub range: Option<AxisRange>,
-    /// Worker threads [default: the number of cores].
+    /// Worker threads [default: the number of cores; at most 4 × the cores, with a warning].
     #[arg(long)]
     pub threads: Option<usize>,
     /// Memory budget, e.g. 256MiB, 2G [default: a quarter of RAM].
@@ -128,6 +129,15 @@ fn begin_pass(src: &dyn PointSource, name: &str, progress: &Progress) {
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
     let job = Job::from_args(args);
+    if let Some(asked) = args.threads.filter(|&t| t > job.threads) {
+        if !args.quiet {
+            eprintln!(
+                "xsect: warning: --threads {asked} is more than this machine can run usefully; using {} ({MAX_THREADS_PER_CORE} × its {} cores)",
+                job.threads,
+                cores()
+            );
+        }
+    }
     super::memory::configure_allocator(job.cloud_fits_hint());
     let progress = Progress::new(args.progress, args.quiet);
     let processor = GeometryProcessor {
@@ -176,6 +186,33 @@ pub struct Job {
     pub worker_bytes_per_point: u64,
 }
 
+/// How a run starts, decided before anything in OUTDIR changes.
+enum Start {
+    /// A new run; `delete`: the files of an earlier xsect run or export that
+    /// it removes once its plan stands.
+    Fresh {
+        journal: Journal,
+        delete: Vec<Found>,
+    },
+    /// Continue this journal.
+    Resume(Journal),
+}
+
+/// Counts the newline bytes of `path` (streamed).
+fn count_lines(path: &Path) -> Result<u64> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut buf = vec![0u8; 1 << 16];
+    let mut n = 0u64;
+    loop {
+        let k = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        if k == 0 {
+            return Ok(n);
+        }
+        n += buf[..k].iter().filter(|&&b| b == b'\n').count() as u64;
+    }
+}
+
 /// What a finished job reports.
 #[derive(Debug, Clone)]
 pub struct RunReport {
@@ -196,8 +233,22 @@ impl RunReport {
     }
 }
 
-fn cores() -> usize {
+/// The cores this process may run on (`std::thread::available_parallelism`:
+/// CPU affinity and cgroup quotas included; 2 when unknown).
+pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(2, |n| n.get())
+}
+
+/// `--threads` is capped at this many worker threads per core
+/// ([`max_threads`]). The workers are CPU-bound, so threads beyond the cores
+/// only add memory (a stack and a slice in flight each) and switching; a
+/// little oversubscription is allowed for machines whose reported core count
+/// is lower than what they run (quotas, tests), not thousands of threads.
+pub const MAX_THREADS_PER_CORE: usize = 4;
+
+/// The most worker threads a run starts: [`MAX_THREADS_PER_CORE`] × [`cores`].
+pub fn max_threads() -> usize {
+    cores().saturating_mul(MAX_THREADS_PER_CORE).max(1)
 }
 
 /// Timing of one stage, summed over its threads: wall time busy (not
@@ -284,7 +335,7 @@ impl Job {
             slices: a.slices,
             adaptive: a.adaptive,
             range: a.range,
-            threads: a.threads.unwrap_or_else(cores).max(1),
+            threads: a.threads.unwrap_or_else(cores).clamp(1, max_threads()),
             memory: a.memory.unwrap_or_else(default_budget),
             resume: a.resume,
             force: a.force,
@@ -353,6 +404,26 @@ impl Job {
         self.state_dir().join("tmp")
     }
 
+    /// Refuses an input inside OUTDIR's state directory (whose temporary
+    /// files xsect deletes).
+    fn check_input_outside_state_dir(&self) -> Result<()> {
+        let (Ok(input), Ok(state)) = (self.input.canonicalize(), self.state_dir().canonicalize())
+        else {
+            return Ok(());
+        };
+        if input.starts_with(&state) {
+            return Err(Error::usage(
+                format!(
+                    "the input {} lies inside xsect's state directory {}",
+                    self.input.display(),
+                    state.display()
+                ),
+                "move the input elsewhere; xsect deletes its temporary files there",
+            ));
+        }
+        Ok(())
+    }
+
     /// Creates OUTDIR and its state directory, with errors that say what to do.
     fn prepare_outdir(&self) -> Result<()> {
         if self.outdir.exists() && !self.outdir.is_dir() {
@@ -389,13 +460,16 @@ impl Job {
             .collect()
     }
 
-    /// Decides between a fresh run and a resumed one; returns the journal to continue.
+    /// Decides between a fresh run and a resumed one, touching nothing:
+    /// refuses an OUTDIR holding files with xsect's names that xsect did not
+    /// write (whatever the flags), and lists the files of an earlier xsect
+    /// run or export that a fresh run deletes once its plan stands.
     fn open_journal(
         &self,
         fp: &Fingerprint,
         params: &JobParams,
         progress: &Progress,
-    ) -> Result<Journal> {
+    ) -> Result<Start> {
         let jpath = journal_path(&self.outdir);
         let fresh = Journal {
             version: VERSION,
@@ -408,21 +482,23 @@ impl Job {
             carry_state: Vec::new(),
             finished: false,
         };
+        // an unreadable journal is an error even without --resume: never
+        // clobber silently; --force discards it (its outputs then count as
+        // xsect's only when the manifest lists them)
+        let existing = match Journal::load(&jpath) {
+            Ok(j) => j,
+            Err(_) if self.force => None,
+            Err(e) => return Err(e),
+        };
+        let ownership = Ownership::load(&self.outdir, existing.as_ref())?;
+        let found = outdir::scan(&self.outdir, &outdir::all_names())?;
+        let owned = ownership.owned_found(&self.outdir, found, Some(&self.input))?;
         if self.force {
-            for p in self.output_paths() {
-                if p.is_dir() {
-                    let _ = std::fs::remove_dir_all(&p);
-                } else if p.exists() {
-                    std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
-                }
-            }
-            let _ = std::fs::remove_file(self.outdir.join("summary.json"));
-            let _ = std::fs::remove_dir_all(self.tmp_dir());
-            fresh.save(&jpath)?;
-            return Ok(fresh);
+            return Ok(Start::Fresh {
+                journal: fresh,
+                delete: owned,
+            });
         }
-        // an unreadable journal is an error even without --resume: never clobber silently
-        let existing = Journal::load(&jpath)?;
         match existing {
             Some(j) if !self.resume => {
                 let total = j.plan.as_ref().map_or(0, |p| p.counts.len());
@@ -450,34 +526,110 @@ impl Job {
                         hint: "resume with the same input and parameters, or use --force to start over".into(),
                     });
                 }
-                Ok(j)
+                Ok(Start::Resume(j))
             }
             None => {
+                let used: Vec<&Found> = owned.iter().filter(|f| f.holds_data()).collect();
+                if let Some(first) = used.first() {
+                    return Err(Error::Resume {
+                        what: format!(
+                            "{} holds outputs of an earlier xsect command ({}{}) but no journal to continue",
+                            self.outdir.display(),
+                            first.path.display(),
+                            if used.len() > 1 {
+                                format!(" and {} more", used.len() - 1)
+                            } else {
+                                String::new()
+                            }
+                        ),
+                        hint: "use --force to replace them, or choose another -o OUTDIR".into(),
+                    });
+                }
                 if self.resume {
                     progress.message(&format!(
                         "xsect: no checkpoint in {}; starting a new run",
                         self.outdir.display()
                     ));
                 }
-                for p in self.output_paths() {
-                    let used = std::fs::metadata(&p)
-                        .map(|m| m.len() > 0 || m.is_dir())
-                        .unwrap_or(false);
-                    if used && !self.resume {
-                        return Err(Error::Resume {
-                            what: format!(
-                                "{} exists but {} holds no xsect journal for it",
-                                p.display(),
-                                self.outdir.display()
-                            ),
-                            hint: "use --force to overwrite it, or choose another -o OUTDIR".into(),
-                        });
-                    }
-                }
-                fresh.save(&jpath)?;
-                Ok(fresh)
+                Ok(Start::Fresh {
+                    journal: fresh,
+                    delete: owned,
+                })
             }
         }
+    }
+
+    /// Checks that a finished run's outputs are still what it wrote: every
+    /// file present, `curves.jsonl` at its recorded length with one line per
+    /// slice, one drawing per slice in `svg/`.
+    fn verify_finished(&self, j: &Journal) -> Result<()> {
+        let slices = j.plan.as_ref().map_or(0, |p| p.counts.len() as u64);
+        let recorded = |k: usize| {
+            (j.sinks.len() == self.formats.len())
+                .then(|| j.sinks.get(k).map(|s| s.bytes))
+                .flatten()
+        };
+        let mut problems = Vec::new();
+        for (k, f) in self.formats.iter().enumerate() {
+            let path = self.outdir.join(f.file_name());
+            if *f == OutputFormat::Svg {
+                let mut missing = 0u64;
+                let mut first = None;
+                for i in 0..slices {
+                    let p = path.join(output::svg::slice_file_name(i));
+                    if !p.is_file() {
+                        missing += 1;
+                        first.get_or_insert(p);
+                    }
+                }
+                if let Some(p) = first {
+                    problems.push(format!(
+                        "{missing} of the {slices} drawings in {} are missing (e.g. {})",
+                        path.display(),
+                        p.display()
+                    ));
+                }
+                continue;
+            }
+            let len = match std::fs::metadata(&path) {
+                Ok(m) if m.is_file() => m.len(),
+                _ => {
+                    problems.push(format!("{} is missing", path.display()));
+                    continue;
+                }
+            };
+            match (f, recorded(k)) {
+                (OutputFormat::Jsonl, Some(b)) if len != b => problems.push(format!(
+                    "{} is {len} bytes long, the run wrote {b}",
+                    path.display()
+                )),
+                (OutputFormat::Jsonl, _) => {
+                    let lines = count_lines(&path)?;
+                    if lines != slices {
+                        problems.push(format!(
+                            "{} holds {lines} lines, the run wrote {slices} records",
+                            path.display()
+                        ));
+                    }
+                }
+                (OutputFormat::Step | OutputFormat::Html, Some(b)) if len <= b => {
+                    problems.push(format!("{} is truncated ({len} bytes)", path.display()))
+                }
+                _ if len == 0 => problems.push(format!("{} is empty", path.display())),
+                _ => {}
+            }
+        }
+        if problems.is_empty() {
+            return Ok(());
+        }
+        Err(Error::Resume {
+            what: format!(
+                "the run in {} is finished, but its outputs were deleted or changed since: {}",
+                self.outdir.display(),
+                problems.join("; ")
+            ),
+            hint: "rerun with --force to make them again (it deletes only the files xsect wrote), or restore them".into(),
+        })
     }
 
     /// Runs the job with `processor` for the per-slice work.
@@ -490,13 +642,28 @@ impl Job {
                 "use --formats jsonl[,…]",
             ));
         }
+        // every option is validated before OUTDIR is touched
+        crate::output::units::LengthUnit::parse(&self.output.units)?;
+        if self.threads == 0 {
+            return Err(Error::usage(
+                "--threads 0: at least one worker thread is needed",
+                "use --threads 1 or more (or leave it out: one per core)",
+            ));
+        }
         let source = open_input(&self.input)?;
         self.prepare_outdir()?;
+        // held until this function returns: nobody else writes here meanwhile
+        let _lock = OutdirLock::acquire(&self.outdir, "run")?;
+        self.check_input_outside_state_dir()?;
         let fp = Fingerprint::of(&self.input)?;
         let params = self.params();
-        let mut journal = self.open_journal(&fp, &params, progress)?;
+        let (mut journal, delete) = match self.open_journal(&fp, &params, progress)? {
+            Start::Fresh { journal, delete } => (journal, Some(delete)),
+            Start::Resume(j) => (j, None),
+        };
         let jpath = journal_path(&self.outdir);
         if journal.finished {
+            self.verify_finished(&journal)?;
             progress.message(&format!(
                 "xsect: the run in {} is already finished; nothing to do",
                 self.outdir.display()
@@ -508,6 +675,10 @@ impl Job {
                 Vec::new(),
                 sampler.stop(),
             );
+            if !self.outdir.join("summary.json").is_file() {
+                // a crash between the last checkpoint and the summary
+                summary.write(&self.outdir)?;
+            }
             return Ok(RunReport {
                 summary,
                 bin: BinStats::default(),
@@ -530,7 +701,9 @@ impl Job {
                     &mut part_counts,
                 )?;
                 journal.plan = Some(p.clone());
-                journal.save(&jpath)?;
+                if delete.is_none() {
+                    journal.save(&jpath)?;
+                }
                 p
             }
         };
@@ -582,6 +755,23 @@ impl Job {
                 ),
                 format!("use thinner slices (e.g. --thickness {suggest:.4}) or a larger --memory"),
             ));
+        }
+
+        // the plan stands and every option is checked: only now does OUTDIR
+        // change. The names are recorded before any file is created.
+        let mut names = outdir::run_names(&self.formats);
+        match &delete {
+            Some(old) => outdir::remove(&self.outdir, old)?,
+            None => names.extend(
+                Ownership::load(&self.outdir, Some(&journal))?
+                    .names()
+                    .iter()
+                    .cloned(),
+            ),
+        }
+        Ownership::record(&self.outdir, &names)?;
+        if delete.is_some() {
+            journal.save(&jpath)?;
         }
 
         // sinks: fresh, or reopened at their checkpoints
@@ -740,7 +930,7 @@ impl Job {
         let results: Vec<Result<(crate::source::ReadStats, Histogram)>> = std::thread::scope(|s| {
             let hs: Vec<_> = (0..parts)
                 .map(|p| {
-                    s.spawn(move || {
+                    crate::error::spawn_scoped(s, "a counting thread", move || {
                         let mut h = Histogram::new(tiling, clamp);
                         let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
                             h.add(tiling, normal, c);
@@ -752,7 +942,7 @@ impl Job {
                 })
                 .collect();
             hs.into_iter()
-                .map(|h| super::join_pass_thread(h, "a counting thread"))
+                .map(|h| h.and_then(|h| super::join_pass_thread(h, "a counting thread")))
                 .collect()
         });
         progress.end_pass();
@@ -1078,80 +1268,91 @@ impl Job {
         };
         let parallel = part_counts.is_some();
         std::thread::scope(|s| {
+            // a thread that cannot start cancels the run (the closure it
+            // was given is dropped, closing its channels, so the others end)
+            fn started<H>(failure: &Failure, h: Result<H>) -> Option<H> {
+                h.map_err(|e| failure.set(e)).ok()
+            }
             // reader (not with parallel binning: the binner's threads read)
-            let reader = s.spawn(|| {
-                let chunk_tx = chunk_tx;
-                if parallel {
-                    return;
-                }
-                let cpu0 = thread_cpu_seconds();
-                let mut t = Instant::now();
-                let r = source.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
-                    let mut v = recycle_rx.try_recv().unwrap_or_default();
-                    v.clear();
-                    v.extend_from_slice(c);
-                    progress.advance(c.len() as u64);
-                    read_clock.add(t.elapsed());
-                    chunk_tx.send(v).map_err(|_| stopped())?;
-                    t = Instant::now();
-                    Ok(())
-                });
-                read_clock.add_cpu(thread_cpu_seconds() - cpu0);
-                if let Err(e) = r {
-                    if !failure.cancel.load(Ordering::SeqCst) {
-                        failure.set(e);
+            let reader = started(
+                &failure,
+                crate::error::spawn_scoped(s, "the reader thread", || {
+                    let chunk_tx = chunk_tx;
+                    if parallel {
+                        return;
                     }
-                }
-            });
+                    let cpu0 = thread_cpu_seconds();
+                    let mut t = Instant::now();
+                    let r = source.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
+                        let mut v = recycle_rx.try_recv().unwrap_or_default();
+                        v.clear();
+                        v.extend_from_slice(c);
+                        progress.advance(c.len() as u64);
+                        read_clock.add(t.elapsed());
+                        chunk_tx.send(v).map_err(|_| stopped())?;
+                        t = Instant::now();
+                        Ok(())
+                    });
+                    read_clock.add_cpu(thread_cpu_seconds() - cpu0);
+                    if let Err(e) = r {
+                        if !failure.cancel.load(Ordering::SeqCst) {
+                            failure.set(e);
+                        }
+                    }
+                }),
+            );
             // binner
-            let binner = s.spawn(|| {
-                let work_tx = work_tx;
-                let cpu0 = thread_cpu_seconds();
-                let _cpu = CpuOnDrop(&bin_clock, cpu0);
-                let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
-                if let Some(parts) = part_counts.as_deref() {
-                    let t = Instant::now();
-                    let advance = |n: usize| progress.advance(n as u64);
-                    let r = b.bin_parts(source, parts, CHUNK_POINTS, &advance);
-                    bin_clock.add(t.elapsed());
-                    match r {
-                        Ok(Ok(cpu)) => bin_clock.add_cpu(cpu),
-                        Ok(Err(_stopped)) => return None,
-                        Err(e) => {
-                            failure.set(e);
-                            return None;
+            let binner = started(
+                &failure,
+                crate::error::spawn_scoped(s, "the binning thread", || {
+                    let work_tx = work_tx;
+                    let cpu0 = thread_cpu_seconds();
+                    let _cpu = CpuOnDrop(&bin_clock, cpu0);
+                    let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
+                    if let Some(parts) = part_counts.as_deref() {
+                        let t = Instant::now();
+                        let advance = |n: usize| progress.advance(n as u64);
+                        let r = b.bin_parts(source, parts, CHUNK_POINTS, &advance);
+                        bin_clock.add(t.elapsed());
+                        match r {
+                            Ok(Ok(cpu)) => bin_clock.add_cpu(cpu),
+                            Ok(Err(_stopped)) => return None,
+                            Err(e) => {
+                                failure.set(e);
+                                return None;
+                            }
                         }
                     }
-                }
-                for chunk in chunk_rx.iter() {
-                    let t = Instant::now();
-                    let r = b.push(&chunk);
-                    bin_clock.add(t.elapsed());
-                    match r {
-                        Ok(Ok(())) => {}
-                        Ok(Err(_stopped)) => return None,
+                    for chunk in chunk_rx.iter() {
+                        let t = Instant::now();
+                        let r = b.push(&chunk);
+                        bin_clock.add(t.elapsed());
+                        match r {
+                            Ok(Ok(())) => {}
+                            Ok(Err(_stopped)) => return None,
+                            Err(e) => {
+                                failure.set(e);
+                                return None;
+                            }
+                        }
+                        let _ = recycle_tx.try_send(chunk);
+                    }
+                    drop(chunk_rx);
+                    if failure.cancel.load(Ordering::SeqCst) {
+                        return None;
+                    }
+                    match b.finish() {
+                        Ok((st, spill)) => {
+                            let _ = spill.remove();
+                            Some(st)
+                        }
                         Err(e) => {
                             failure.set(e);
-                            return None;
+                            None
                         }
                     }
-                    let _ = recycle_tx.try_send(chunk);
-                }
-                drop(chunk_rx);
-                if failure.cancel.load(Ordering::SeqCst) {
-                    return None;
-                }
-                match b.finish() {
-                    Ok((st, spill)) => {
-                        let _ = spill.remove();
-                        Some(st)
-                    }
-                    Err(e) => {
-                        failure.set(e);
-                        None
-                    }
-                }
-            });
+                }),
+            );
             // workers
             let mut hs = Vec::new();
             for _ in 0..threads {
@@ -1159,11 +1360,15 @@ impl Job {
                 let tx = result_tx.clone();
                 let ctx = &ctx;
                 let clock = &work_clock;
-                hs.push(s.spawn(move || {
+                let h = crate::error::spawn_scoped(s, "a worker thread", move || {
                     let cpu0 = thread_cpu_seconds();
                     clock.add(run_worker(ctx, rx, tx));
                     clock.add_cpu(thread_cpu_seconds() - cpu0);
-                }));
+                });
+                match started(&failure, h) {
+                    Some(h) => hs.push(h),
+                    None => break,
+                }
             }
             drop(work_rx);
             drop(result_tx);
@@ -1180,8 +1385,10 @@ impl Job {
             }
             write_clock.add_cpu(thread_cpu_seconds() - cpu0);
             drop(result_rx);
-            let _ = reader.join();
-            if let Ok(Some(st)) = binner.join() {
+            if let Some(r) = reader {
+                let _ = r.join();
+            }
+            if let Some(Ok(Some(st))) = binner.map(|b| b.join()) {
                 bin_stats = st;
             }
             for h in hs {

@@ -433,7 +433,9 @@ impl LazSource {
                     rxs.push(rx);
                     backs.push(back_tx);
                     let job = &job;
-                    scope.spawn(move || {
+                    // a thread that cannot start is an error (the scope
+                    // joins the ones started, whose channels close)
+                    crate::error::spawn_scoped(scope, "a LAZ decoding thread", move || {
                         let mut dec = job.decoder();
                         let mut raw = Vec::new();
                         for span in spans.iter().skip(t).step_by(threads) {
@@ -450,7 +452,7 @@ impl LazSource {
                                 }
                             }
                         }
-                    });
+                    })?;
                 }
                 for (c, span) in spans.iter().enumerate() {
                     for _ in job.pieces(span) {
@@ -517,11 +519,13 @@ impl LazSource {
         };
         let results: Vec<std::result::Result<ReadStats, (usize, Error)>> =
             std::thread::scope(|scope| {
-                let handles: Vec<_> = (0..threads).map(|_| scope.spawn(work)).collect();
+                let handles: Vec<_> = (0..threads)
+                    .map(|_| crate::error::spawn_scoped(scope, "a LAZ decoding thread", work))
+                    .collect();
                 handles
                     .into_iter()
                     .map(|h| {
-                        h.join().unwrap_or_else(|_| {
+                        h.map_err(|e| (usize::MAX, e))?.join().unwrap_or_else(|_| {
                             Err((
                                 usize::MAX,
                                 Error::bad_input(

@@ -154,13 +154,15 @@ impl PointSource for LasSource {
             let handles: Vec<_> = ranges
                 .iter()
                 .map(|&(first, count)| {
-                    s.spawn(move || self.read_range(first, count, chunk_points, &mut |c| sink(c)))
+                    crate::error::spawn_scoped(s, "a LAS reader thread", move || {
+                        self.read_range(first, count, chunk_points, &mut |c| sink(c))
+                    })
                 })
                 .collect();
             handles
                 .into_iter()
                 .map(|h| {
-                    h.join().unwrap_or_else(|_| {
+                    h?.join().unwrap_or_else(|_| {
                         Err(crate::Error::bad_input(
                             self.path(),
                             None,

@@ -282,7 +282,7 @@ pub fn read_parallel(
         let hs: Vec<_> = ranges
             .iter()
             .map(|&(first, count)| {
-                s.spawn(move || {
+                crate::error::spawn_scoped(s, "a PLY reader thread", move || {
                     read_vertices(
                         path,
                         bytes,
@@ -299,7 +299,7 @@ pub fn read_parallel(
             .collect();
         hs.into_iter()
             .map(|j| {
-                j.join().unwrap_or_else(|_| {
+                j?.join().unwrap_or_else(|_| {
                     Err(Error::bad_input(
                         path,
                         None,

@@ -1,0 +1,521 @@
+//! Who owns what in an output directory, and who is writing into it.
+//!
+//! **Ownership.** xsect only ever deletes or overwrites files it wrote
+//! itself. Every command that writes into an OUTDIR (`xsect run`,
+//! `xsect export`) first records the names it is about to write in
+//! `OUTDIR/.xsect/outputs` (the *manifest*, replaced atomically, written
+//! before any of those files is created); a run's journal
+//! (`.xsect/journal.bin`) names its formats too, and both count. Before
+//! anything is touched, OUTDIR is scanned for files with one of xsect's
+//! output names ([`all_names`]: `curves.jsonl`, `curves.dxf` and its
+//! `.part`/`.tmp` spools, …, `svg/slice_NNNNNN.svg`, `summary.json`):
+//! * a non-empty one that neither the manifest nor the journal lists was
+//!   written by someone else: the command is refused, whatever the flags
+//!   (`--force` and `--resume` included), naming the files;
+//! * files with other names (the user's notes, the input itself, other
+//!   files in `svg/`) are never looked at, never deleted and never block;
+//! * `--force` (or a new run) deletes exactly the listed files that exist
+//!   — and only after every option is validated and the new run's plan is
+//!   computed ([`Ownership::owned_found`], [`remove`]).
+//!
+//! A tampered manifest cannot widen this: only files that have one of
+//! xsect's output names are ever candidates for deletion.
+//!
+//! **Locking.** [`OutdirLock`] holds an exclusive `flock(2)` on
+//! `OUTDIR/.xsect/lock` for the whole command, with the holder's PID written
+//! into the file. A second `run` or `export` into the same OUTDIR is refused
+//! at once with that PID. The kernel drops the lock when its process dies,
+//! so the lock file a killed run leaves behind is simply taken over.
+
+use std::collections::BTreeSet;
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use super::journal::Journal;
+use crate::output::spool::with_suffix;
+use crate::output::OutputFormat;
+use crate::{Error, Result};
+
+/// xsect's own state directory inside OUTDIR (journal, manifest, lock, temporary files).
+pub const STATE_DIR: &str = ".xsect";
+/// The manifest of the files xsect wrote, inside [`STATE_DIR`].
+pub const MANIFEST_FILE: &str = "outputs";
+/// The lock file, inside [`STATE_DIR`].
+pub const LOCK_FILE: &str = "lock";
+/// The manifest's first line.
+pub const MANIFEST_HEADER: &str = "xsect.outputs/1";
+/// The manifest entry standing for the per-slice SVG drawings
+/// (`svg/slice_NNNNNN.svg` and their `svg/.slice_NNNNNN.svg.tmp` temporaries).
+pub const SVG_SLICES: &str = "svg/slice_*.svg";
+/// The summary a run writes, and its temporary name.
+pub const SUMMARY_NAMES: [&str; 2] = ["summary.json", ".summary.json.tmp"];
+/// At most this many file names are listed in a refusal message.
+const LISTED: usize = 8;
+
+/// The names (relative to OUTDIR) the writer of `format` may create:
+/// its file plus the spools and temporaries it keeps beside it.
+pub fn format_names(format: OutputFormat) -> Vec<String> {
+    let main = Path::new(format.file_name());
+    let with = |s: &str| with_suffix(main, s).display().to_string();
+    match format {
+        OutputFormat::Svg => vec![SVG_SLICES.to_string()],
+        OutputFormat::Dxf => vec![format.file_name().into(), with(".part"), with(".tmp")],
+        OutputFormat::Iges => vec![
+            format.file_name().into(),
+            with(".d.part"),
+            with(".p.part"),
+            with(".tmp"),
+        ],
+        OutputFormat::Jsonl | OutputFormat::Step | OutputFormat::Html => {
+            vec![format.file_name().into()]
+        }
+    }
+}
+
+/// The names `xsect export` with `formats` may create in its directory.
+pub fn export_names(formats: &[OutputFormat]) -> BTreeSet<String> {
+    formats.iter().flat_map(|f| format_names(*f)).collect()
+}
+
+/// The names `xsect run` with `formats` may create in OUTDIR (the formats'
+/// files and the summary).
+pub fn run_names(formats: &[OutputFormat]) -> BTreeSet<String> {
+    let mut s = export_names(formats);
+    s.extend(SUMMARY_NAMES.iter().map(|n| n.to_string()));
+    s
+}
+
+/// Every name xsect may write into an OUTDIR (outside its state directory).
+pub fn all_names() -> BTreeSet<String> {
+    run_names(&OutputFormat::ALL)
+}
+
+/// True for `slice_<digits>.svg` and `.slice_<digits>.svg.tmp`: the names
+/// the SVG writer gives the files inside `svg/`.
+pub fn is_svg_slice_name(name: &str) -> bool {
+    let core = name
+        .strip_prefix('.')
+        .and_then(|n| n.strip_suffix(".tmp"))
+        .unwrap_or(name);
+    core.strip_prefix("slice_")
+        .and_then(|n| n.strip_suffix(".svg"))
+        .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// A file inside OUTDIR that has one of xsect's output names.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Found {
+    /// The entry of [`all_names`] it matches (e.g. `curves.dxf`, [`SVG_SLICES`]).
+    pub entry: String,
+    /// Its path.
+    pub path: PathBuf,
+    /// Its length in bytes (0 for something that is not a regular file).
+    pub len: u64,
+    /// True when it is a directory (never deleted).
+    pub is_dir: bool,
+}
+
+impl Found {
+    /// True when the file holds data (a directory counts as holding data):
+    /// an empty file with an output name has nothing to lose.
+    pub fn holds_data(&self) -> bool {
+        self.is_dir || self.len > 0
+    }
+}
+
+/// Scans `outdir` for files with one of the names in `names` (entries of
+/// [`all_names`]); everything else is ignored.
+pub fn scan(outdir: &Path, names: &BTreeSet<String>) -> Result<Vec<Found>> {
+    let mut found = Vec::new();
+    for name in names {
+        if name == SVG_SLICES {
+            let dir = outdir.join("svg");
+            let entries = match std::fs::read_dir(&dir) {
+                Ok(e) => e,
+                // absent, or not a directory: no drawings to protect
+                Err(_) => continue,
+            };
+            for e in entries {
+                let e = e.map_err(|err| Error::io(&dir, err))?;
+                let file_name = e.file_name();
+                let Some(n) = file_name.to_str() else {
+                    continue;
+                };
+                if !is_svg_slice_name(n) {
+                    continue;
+                }
+                let path = e.path();
+                let meta = std::fs::metadata(&path).ok();
+                found.push(Found {
+                    entry: name.clone(),
+                    len: meta.as_ref().map_or(0, |m| m.len()),
+                    is_dir: meta.as_ref().is_some_and(|m| m.is_dir()),
+                    path,
+                });
+            }
+        } else {
+            let path = outdir.join(name);
+            // follows symbolic links: a link to /dev/full is an empty file
+            if let Ok(m) = std::fs::metadata(&path) {
+                found.push(Found {
+                    entry: name.clone(),
+                    len: if m.is_file() { m.len() } else { 0 },
+                    is_dir: m.is_dir(),
+                    path,
+                });
+            } else if std::fs::symlink_metadata(&path).is_ok() {
+                // a dangling link: nothing behind it to lose
+                found.push(Found {
+                    entry: name.clone(),
+                    len: 0,
+                    is_dir: false,
+                    path,
+                });
+            }
+        }
+    }
+    Ok(found)
+}
+
+/// The names xsect wrote into an OUTDIR: the manifest's entries plus the
+/// formats of the run journal there (an OUTDIR from before the manifest
+/// existed has only the journal).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Ownership {
+    names: BTreeSet<String>,
+}
+
+/// `OUTDIR/.xsect/outputs`.
+pub fn manifest_path(outdir: &Path) -> PathBuf {
+    outdir.join(STATE_DIR).join(MANIFEST_FILE)
+}
+
+impl Ownership {
+    /// Reads the manifest of `outdir` (none: nothing listed) and adds the
+    /// names of `journal`'s formats, if given.
+    pub fn load(outdir: &Path, journal: Option<&Journal>) -> Result<Self> {
+        let path = manifest_path(outdir);
+        let mut names = BTreeSet::new();
+        match std::fs::read_to_string(&path) {
+            Ok(text) => {
+                let mut lines = text.lines();
+                if lines.next() != Some(MANIFEST_HEADER) {
+                    return Err(Error::Outdir {
+                        what: format!(
+                            "{}: not a manifest of xsect's outputs (its first line is not {MANIFEST_HEADER})",
+                            path.display()
+                        ),
+                        hint: format!(
+                            "xsect cannot tell which files in {} it wrote: delete {} and the outputs yourself, or choose another -o OUTDIR",
+                            outdir.display(),
+                            path.display()
+                        ),
+                    });
+                }
+                // entries that are not xsect's names are ignored: the
+                // manifest can never make xsect delete another file
+                let all = all_names();
+                names.extend(lines.filter(|l| all.contains(*l)).map(str::to_string));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Error::io(&path, e)),
+        }
+        if let Some(j) = journal {
+            names.extend(run_names(&j.params.formats));
+        }
+        Ok(Ownership { names })
+    }
+
+    /// True when the entry `name` (of [`all_names`]) is listed.
+    pub fn owns(&self, name: &str) -> bool {
+        self.names.contains(name)
+    }
+
+    /// The listed names.
+    pub fn names(&self) -> &BTreeSet<String> {
+        &self.names
+    }
+
+    /// Checks `found` (from [`scan`]): refuses the directory when any file
+    /// that holds data is not listed, and returns the listed ones (what
+    /// `--force` deletes). `input` is never among them: an input with one
+    /// of the output names is a usage error.
+    pub fn owned_found(
+        &self,
+        outdir: &Path,
+        found: Vec<Found>,
+        input: Option<&Path>,
+    ) -> Result<Vec<Found>> {
+        let (owned, foreign): (Vec<Found>, Vec<Found>) =
+            found.into_iter().partition(|f| self.owns(&f.entry));
+        let foreign: Vec<&Found> = foreign.iter().filter(|f| f.holds_data()).collect();
+        if !foreign.is_empty() {
+            let mut list: Vec<String> = foreign
+                .iter()
+                .take(LISTED)
+                .map(|f| f.path.display().to_string())
+                .collect();
+            if foreign.len() > LISTED {
+                list.push(format!("and {} more", foreign.len() - LISTED));
+            }
+            return Err(Error::Outdir {
+                what: format!(
+                    "{} holds files with xsect's output names that xsect did not write (no xsect journal or manifest lists them): {}",
+                    outdir.display(),
+                    list.join(", ")
+                ),
+                hint: "xsect never overwrites or deletes files it did not write, --force and --resume included: move those files away (or delete them yourself), or choose another -o OUTDIR".into(),
+            });
+        }
+        let input = input.and_then(|p| p.canonicalize().ok());
+        if let Some(inp) = input {
+            for f in &owned {
+                if f.path.canonicalize().is_ok_and(|p| p == inp) {
+                    return Err(Error::usage(
+                        format!(
+                            "the input {} has the name of one of xsect's outputs in {}",
+                            f.path.display(),
+                            outdir.display()
+                        ),
+                        "move the input elsewhere or choose another -o OUTDIR",
+                    ));
+                }
+            }
+        }
+        Ok(owned.into_iter().filter(|f| !f.is_dir).collect())
+    }
+
+    /// Replaces the manifest of `outdir` with `names` (atomically: a
+    /// temporary file, fsync, rename). Call it before creating the files.
+    pub fn record(outdir: &Path, names: &BTreeSet<String>) -> Result<()> {
+        let path = manifest_path(outdir);
+        let tmp = with_suffix(&path, ".tmp");
+        let mut text = String::from(MANIFEST_HEADER);
+        text.push('\n');
+        for n in names {
+            text.push_str(n);
+            text.push('\n');
+        }
+        let mut f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        f.write_all(text.as_bytes())
+            .and_then(|_| f.sync_all())
+            .map_err(|e| Error::io(&tmp, e))?;
+        drop(f);
+        std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
+        if let Ok(d) = File::open(outdir.join(STATE_DIR)) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+/// Deletes the files of `found` (from [`Ownership::owned_found`]), then
+/// `OUTDIR/svg/` if that left it empty.
+pub fn remove(outdir: &Path, found: &[Found]) -> Result<()> {
+    for f in found {
+        match std::fs::remove_file(&f.path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Error::io(&f.path, e)),
+        }
+    }
+    if found.iter().any(|f| f.entry == SVG_SLICES) {
+        // fails, as it should, when the user keeps other files there
+        let _ = std::fs::remove_dir(outdir.join("svg"));
+    }
+    Ok(())
+}
+
+/// An exclusive lock on an OUTDIR, held until dropped (see the module doc).
+#[derive(Debug)]
+pub struct OutdirLock {
+    _file: File,
+    path: PathBuf,
+}
+
+/// `flock(LOCK_EX | LOCK_NB)` on `file`: `Ok(false)` when another open
+/// file description holds it. (std's `File::try_lock` is the same call, but
+/// newer than the crate's minimum Rust version.)
+fn try_flock(file: &File) -> std::io::Result<bool> {
+    use std::os::fd::AsRawFd;
+    // SAFETY: flock takes a file descriptor that `file` keeps open for the
+    // duration of the call; it touches no memory.
+    let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+    if r == 0 {
+        return Ok(true);
+    }
+    let e = std::io::Error::last_os_error();
+    if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+        Ok(false)
+    } else {
+        Err(e)
+    }
+}
+
+/// `OUTDIR/.xsect/lock`.
+pub fn lock_path(outdir: &Path) -> PathBuf {
+    outdir.join(STATE_DIR).join(LOCK_FILE)
+}
+
+impl OutdirLock {
+    /// Takes the lock of `outdir` (creating `OUTDIR/.xsect/` if needed) for
+    /// `command` (`run`, `export`), or refuses at once, naming the PID of
+    /// the process that holds it. A lock file left by a process that died
+    /// is not locked and is taken over.
+    pub fn acquire(outdir: &Path, command: &str) -> Result<Self> {
+        let dir = outdir.join(STATE_DIR);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let path = lock_path(outdir);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| Error::io(&path, e))?;
+        match try_flock(&file) {
+            Ok(true) => {}
+            Ok(false) => {
+                let mut text = String::new();
+                let _ = (&file).take(256).read_to_string(&mut text);
+                let holder = text.split_whitespace().collect::<Vec<_>>();
+                let who = match holder.as_slice() {
+                    [pid, cmd, ..] => format!("xsect {cmd} (PID {pid})"),
+                    [pid] => format!("xsect (PID {pid})"),
+                    [] => "another xsect process (PID not yet written)".to_string(),
+                };
+                return Err(Error::Outdir {
+                    what: format!(
+                        "{} is in use: {who} is writing into it (it holds the lock {})",
+                        outdir.display(),
+                        path.display()
+                    ),
+                    hint: "wait until it finishes (or stop it), or choose another -o OUTDIR; two commands writing into one directory would corrupt each other's files".into(),
+                });
+            }
+            Err(e)
+                if matches!(
+                    e.raw_os_error(),
+                    Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP)
+                ) =>
+            {
+                eprintln!(
+                    "xsect: warning: the file system of {} does not support locking; make sure no other xsect writes into it meanwhile",
+                    outdir.display()
+                );
+            }
+            Err(e) => return Err(Error::io(&path, e)),
+        }
+        // the holder's PID, for the message of whoever comes second
+        let stamp = format!("{} {command}\n", std::process::id());
+        file.set_len(0)
+            .and_then(|_| file.seek(SeekFrom::Start(0)))
+            .and_then(|_| file.write_all(stamp.as_bytes()))
+            .and_then(|_| file.flush())
+            .map_err(|e| Error::io(&path, e))?;
+        Ok(OutdirLock { _file: file, path })
+    }
+
+    /// The lock file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn svg_slice_names() {
+        assert!(is_svg_slice_name("slice_000012.svg"));
+        assert!(is_svg_slice_name(".slice_000012.svg.tmp"));
+        assert!(is_svg_slice_name("slice_1234567.svg"));
+        assert!(!is_svg_slice_name("slice_.svg"));
+        assert!(!is_svg_slice_name("slice_12a.svg"));
+        assert!(!is_svg_slice_name("notes.svg"));
+        assert!(!is_svg_slice_name(".slice_000012.svg"));
+    }
+
+    #[test]
+    fn names_cover_every_writer_file() {
+        let all = all_names();
+        for n in [
+            "curves.jsonl",
+            "curves.dxf",
+            "curves.dxf.part",
+            "curves.igs.d.part",
+            "curves.step",
+            "curves.html",
+            "summary.json",
+            SVG_SLICES,
+        ] {
+            assert!(all.contains(n), "{n}");
+        }
+    }
+
+    #[test]
+    fn foreign_files_refuse_and_others_are_ignored() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path();
+        std::fs::create_dir_all(out.join("svg")).unwrap();
+        std::fs::write(out.join("curves.dxf"), b"0\nSECTION\n").unwrap();
+        std::fs::write(out.join("svg/slice_000001.svg"), b"<svg/>").unwrap();
+        std::fs::write(out.join("svg/mine.svg"), b"<svg/>").unwrap();
+        std::fs::write(out.join("notes.txt"), b"keep").unwrap();
+        std::fs::write(out.join("curves.step"), b"").unwrap(); // empty: nothing to lose
+        let found = scan(out, &all_names()).unwrap();
+        let e = Ownership::default()
+            .owned_found(out, found.clone(), None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("curves.dxf") && e.contains("slice_000001.svg"),
+            "{e}"
+        );
+        assert!(!e.contains("mine.svg") && !e.contains("notes.txt"), "{e}");
+        // once listed, they are what --force deletes
+        std::fs::create_dir_all(out.join(STATE_DIR)).unwrap();
+        Ownership::record(out, &run_names(&[OutputFormat::Dxf, OutputFormat::Svg])).unwrap();
+        let own = Ownership::load(out, None).unwrap();
+        let owned = own.owned_found(out, found, None).unwrap();
+        remove(out, &owned).unwrap();
+        assert!(!out.join("curves.dxf").exists());
+        assert!(!out.join("svg/slice_000001.svg").exists());
+        assert!(out.join("svg/mine.svg").exists());
+        assert!(out.join("notes.txt").exists());
+        assert!(out.join("curves.step").exists());
+    }
+
+    #[test]
+    fn a_tampered_manifest_cannot_name_other_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path();
+        std::fs::create_dir_all(out.join(STATE_DIR)).unwrap();
+        std::fs::write(
+            manifest_path(out),
+            format!("{MANIFEST_HEADER}\n../../etc/passwd\nnotes.txt\ncurves.jsonl\n"),
+        )
+        .unwrap();
+        let own = Ownership::load(out, None).unwrap();
+        assert_eq!(own.names().len(), 1);
+        assert!(own.owns("curves.jsonl"));
+    }
+
+    #[test]
+    fn the_lock_is_exclusive_and_names_the_holder() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = OutdirLock::acquire(dir.path(), "run").unwrap();
+        let e = OutdirLock::acquire(dir.path(), "export")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("PID {}", std::process::id())) && e.contains("xsect run"),
+            "{e}"
+        );
+        drop(first);
+        let again = OutdirLock::acquire(dir.path(), "run").unwrap();
+        assert!(again.path().ends_with(".xsect/lock"));
+    }
+}
