@@ -4,7 +4,10 @@
 //! * 0 — done;
 //! * 1 — error (bad input, I/O, refused resume, a foreign or locked OUTDIR, …);
 //! * 2 — usage error (bad flags; clap's own code);
-//! * 3 — the run finished but some slices failed (see `summary.json`).
+//! * 3 — the run finished but some slices failed (see `summary.json`);
+//! * 130 / 143 — `xsect run` stopped by SIGINT / SIGTERM at a checkpoint
+//!   (128 + the signal; the message gives the command that resumes;
+//!   `pipeline::signals`).
 
 use std::process::ExitCode;
 
@@ -57,9 +60,16 @@ pub fn main() -> ExitCode {
         Ok(Outcome::Done) => ExitCode::SUCCESS,
         Ok(Outcome::FailedSlices) => ExitCode::from(EXIT_FAILED_SLICES),
         Err(e) => {
-            eprintln!("xsect: error: {e}");
+            if matches!(e, crate::Error::Interrupted { .. }) {
+                eprintln!("xsect: {e}");
+            } else {
+                eprintln!("xsect: error: {e}");
+            }
             match e {
                 crate::Error::Usage { .. } => ExitCode::from(2),
+                crate::Error::Interrupted { signal, .. } => {
+                    ExitCode::from(crate::pipeline::signals::exit_code(signal))
+                }
                 _ => ExitCode::from(1),
             }
         }

@@ -76,6 +76,17 @@ pub enum Error {
         /// What the user can do about it.
         hint: String,
     },
+    /// The run was stopped by SIGINT / SIGTERM at a checkpoint
+    /// (`pipeline::signals`); the CLI exits with 128 + `signal`.
+    #[error("{what}\n  hint: {hint}")]
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+        /// What was stopped, and what is saved.
+        what: String,
+        /// How to continue (the exact command).
+        hint: String,
+    },
     /// The operating system refused something the run needs (a thread).
     #[error("{what}\n  hint: {hint}")]
     System {

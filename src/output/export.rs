@@ -92,6 +92,48 @@ pub fn parse_record(line: &str) -> serde_json::Result<SliceRecord> {
     serde_json::from_value(value)
 }
 
+/// How far apart, on average, the slice indices of a curves.jsonl's records
+/// may lie: the indices seen so far span at most this many slices per
+/// record read. Some writers declare something per index in the span (the
+/// DXF layer table has a layer for every slice between the lowest and the
+/// highest), so without a bound a record saying `"slice": 1000000000000`
+/// would make them write without end; with it, what they hold and write is
+/// proportional to the file. A run writes consecutive indices (one record
+/// per slice), a subset of its records (every 10th slice, …) stays far
+/// below the bound.
+pub const MAX_SLICE_SPREAD_PER_RECORD: u64 = 1000;
+
+/// The running bounds of the slice indices of a curves.jsonl being read
+/// ([`MAX_SLICE_SPREAD_PER_RECORD`]).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SliceSpan {
+    lo: u64,
+    hi: u64,
+    records: u64,
+}
+
+impl SliceSpan {
+    /// Takes the next record's slice index; an error message (naming the
+    /// field) when the indices now span too many slices for the records read.
+    pub fn add(&mut self, slice: u64) -> std::result::Result<(), String> {
+        let (lo, hi) = if self.records == 0 {
+            (slice, slice)
+        } else {
+            (self.lo.min(slice), self.hi.max(slice))
+        };
+        let records = self.records + 1;
+        let span = (hi - lo).saturating_add(1);
+        let allowed = records.saturating_mul(MAX_SLICE_SPREAD_PER_RECORD);
+        if span > allowed {
+            return Err(format!(
+                "field \"slice\": index {slice} is too far from the others: the {records} records read so far would span slices {lo}..={hi} ({span} slices; at most {MAX_SLICE_SPREAD_PER_RECORD} per record are accepted)"
+            ));
+        }
+        *self = SliceSpan { lo, hi, records };
+        Ok(())
+    }
+}
+
 /// Streams every record of `curves` into a writer per format in `dir`.
 /// Returns each writer's main path and the number of slices written.
 pub fn export(
@@ -124,6 +166,7 @@ pub fn export(
     let mut line = String::new();
     let mut line_no = 0u64;
     let mut slices = 0u64;
+    let mut span = SliceSpan::default();
     loop {
         line.clear();
         let n = reader
@@ -145,6 +188,14 @@ pub fn export(
             )
         };
         let record = parse_record(&line).map_err(bad)?;
+        span.add(record.slice).map_err(|what| {
+            Error::bad_input(
+                curves,
+                Some(Location::Line(line_no)),
+                what,
+                "a curves.jsonl holds one record per slice, in slice order (indices 0, 1, 2, …), as `xsect run` writes it; fix the record's \"slice\" or rerun `xsect run`",
+            )
+        })?;
         for (li, l) in record.loops.iter().enumerate() {
             Curve3::from_loop(l).map_err(|e| {
                 Error::bad_input(

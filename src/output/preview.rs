@@ -178,8 +178,24 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
                     "check the file",
                 ));
             }
+            if let Some(what) = bounds.overflow() {
+                return Err(Error::bad_input(
+                    &args.input,
+                    None,
+                    what,
+                    "the file holds points with absurd coordinates (e.g. ±1e308): remove them, or give --thickness to preview a slab without them",
+                ));
+            }
             let (lo, hi) = extent_along(&bounds, n);
             let w = (hi - lo) / 100.0;
+            if !w.is_finite() {
+                return Err(Error::bad_input(
+                    &args.input,
+                    None,
+                    format!("the cloud's extent along the axis, {lo:e} to {hi:e}, is not finite, so no default thickness exists"),
+                    "give --thickness, or remove the points with absurd coordinates",
+                ));
+            }
             if w.is_nan() || w <= 0.0 {
                 return Err(Error::usage(
                     "the cloud is flat along this axis, so no default thickness exists",
@@ -206,6 +222,14 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
         }
         Ok(())
     })?;
+    if let Some(what) = crate::pipeline::plane_extent_overflow(&pts) {
+        return Err(Error::bad_input(
+            &args.input,
+            None,
+            format!("the slab t in [{t0}, {t1}): {what}"),
+            "remove the points with absurd coordinates, or preview a slab without them",
+        ));
+    }
     let outline = extract_outline_slab(&pts, &heights, &ExtractParams::default());
     let record = SliceRecord::from_outline(
         args.slice.unwrap_or(0),

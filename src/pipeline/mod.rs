@@ -24,6 +24,7 @@
 //! * [`progress`], [`summary`]: what the user sees.
 //! * [`outdir`]: which files in OUTDIR xsect wrote (only those are ever
 //!   deleted or overwritten) and the lock that keeps a second command out.
+//! * [`signals`]: SIGINT / SIGTERM stop the run at the next checkpoint.
 //!
 //! Every channel between stages is a bounded `crossbeam-channel`.
 
@@ -36,6 +37,7 @@ pub mod memory;
 pub mod outdir;
 pub mod progress;
 pub mod run;
+pub mod signals;
 pub mod spill;
 pub mod stats;
 pub mod summary;
@@ -116,8 +118,37 @@ pub struct GeometryProcessor {
     pub params: ExtractParams,
 }
 
+/// When `points` span more than f64 arithmetic can handle (their extent
+/// along u or v, or the sum of both, is not finite): a sentence saying so.
+/// The geometry needs finite distances between the points of a slice.
+pub fn plane_extent_overflow(points: &[DVec2]) -> Option<String> {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for p in points {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let e = hi - lo;
+    if points.is_empty() || (e.x + e.y).is_finite() {
+        return None;
+    }
+    Some(format!(
+        "the points span u from {:e} to {:e}, v from {:e} to {:e}: distances between them overflow (are larger than the largest double, {:.1e}); the input's coordinates are out of range",
+        lo.x,
+        hi.x,
+        lo.y,
+        hi.y,
+        f64::MAX
+    ))
+}
+
 impl SliceProcessor for GeometryProcessor {
     fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord> {
+        if let Some(what) = plane_extent_overflow(&slice.points) {
+            return Err(crate::Error::usage(
+                what,
+                "remove the points with absurd coordinates from the input",
+            ));
+        }
         let outline = extract_outline_slab(&slice.points, &slice.heights, &self.params);
         Ok(SliceRecord::from_outline(
             slice.index,
@@ -126,5 +157,29 @@ impl SliceProcessor for GeometryProcessor {
             slice.points.len() as u64,
             &outline,
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_slice_whose_extent_overflows_fails_instead_of_reaching_the_geometry() {
+        let ok = [DVec2::new(-8e307, 0.0), DVec2::new(8e307, 1.0)];
+        assert_eq!(plane_extent_overflow(&ok), None);
+        assert_eq!(plane_extent_overflow(&[]), None);
+        let bad = [DVec2::new(-1e308, 0.0), DVec2::new(1e308, 1.0)];
+        let what = plane_extent_overflow(&bad).unwrap();
+        assert!(what.contains("overflow"), "{what}");
+        let slice = FinishedSlice {
+            index: 0,
+            frame: SliceFrame::new(glam::DVec3::Z, 0.0),
+            range: [-1.0, 1.0],
+            points: bad.to_vec(),
+            heights: vec![0.0; 2],
+        };
+        let e = GeometryProcessor::default().process(&slice).unwrap_err();
+        assert!(e.to_string().contains("out of range"), "{e}");
     }
 }

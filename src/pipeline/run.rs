@@ -128,6 +128,8 @@ fn begin_pass(src: &dyn PointSource, name: &str, progress: &Progress) {
 
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
+    // SIGINT / SIGTERM stop the run at the next checkpoint (exit 130 / 143)
+    super::signals::install();
     let job = Job::from_args(args);
     if let Some(asked) = args.threads.filter(|&t| t > job.threads) {
         if !args.quiet {
@@ -886,6 +888,7 @@ impl Job {
         begin_pass(src, name, progress);
         let mut tee = tee;
         let st = src.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
+            super::signals::check()?;
             if let Some(w) = tee.as_deref_mut() {
                 w.write(c)?;
             }
@@ -907,6 +910,7 @@ impl Job {
     ) -> Result<crate::source::ReadStats> {
         begin_pass(src, name, progress);
         let st = src.read_parallel(CHUNK_POINTS, self.threads, &|c: &[DVec3]| {
+            super::signals::check()?;
             f(c)?;
             progress.advance(c.len() as u64);
             Ok(())
@@ -933,6 +937,7 @@ impl Job {
                     crate::error::spawn_scoped(s, "a counting thread", move || {
                         let mut h = Histogram::new(tiling, clamp);
                         let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
+                            super::signals::check()?;
                             h.add(tiling, normal, c);
                             progress.advance(c.len() as u64);
                             Ok(())
@@ -1013,6 +1018,14 @@ impl Job {
                 })?,
         };
         let bounds = stats.as_ref().map(|s| s.bounds).or(info.bounds);
+        if let Some(what) = bounds.as_ref().and_then(|b| b.overflow()) {
+            return Err(Error::bad_input(
+                &self.input,
+                None,
+                what,
+                "the file holds points with absurd coordinates (e.g. ±1e308): remove them, or fix the file's scale/offset",
+            ));
+        }
         let (lo, hi) = match (self.range, bounds) {
             (Some(r), _) => (r.lo, r.hi),
             (None, Some(b)) if !b.is_empty() => {
@@ -1267,6 +1280,7 @@ impl Job {
                 .then(|| 1.0 / self.extract.eps_factor.max(1e-9)),
         };
         let parallel = part_counts.is_some();
+        let pass_done = AtomicBool::new(false);
         std::thread::scope(|s| {
             // a thread that cannot start cancels the run (the closure it
             // was given is dropped, closing its channels, so the others end)
@@ -1324,6 +1338,9 @@ impl Job {
                         }
                     }
                     for chunk in chunk_rx.iter() {
+                        if failure.cancel.load(Ordering::SeqCst) {
+                            return None;
+                        }
                         let t = Instant::now();
                         let r = b.push(&chunk);
                         bin_clock.add(t.elapsed());
@@ -1372,9 +1389,29 @@ impl Job {
             }
             drop(work_rx);
             drop(result_tx);
+            // SIGINT / SIGTERM: cancel every stage; the writer stops taking
+            // records and checkpoints what it wrote (below)
+            let watcher = started(
+                &failure,
+                crate::error::spawn_scoped(s, "the signal watcher thread", || {
+                    while !pass_done.load(Ordering::SeqCst) {
+                        if let Some(sig) = super::signals::pending() {
+                            failure.set(super::signals::interrupted(sig, true, None));
+                            return;
+                        }
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                }),
+            );
             // writer, on this thread
             let cpu0 = thread_cpu_seconds();
             for r in result_rx.iter() {
+                if let Some(sig) = super::signals::pending() {
+                    // first, before the stages this break stops report
+                    // their own "stopped"
+                    failure.set(super::signals::interrupted(sig, true, None));
+                    break;
+                }
                 let t = Instant::now();
                 let res = writer.accept(r);
                 write_clock.add(t.elapsed());
@@ -1385,6 +1422,16 @@ impl Job {
             }
             write_clock.add_cpu(thread_cpu_seconds() - cpu0);
             drop(result_rx);
+            pass_done.store(true, Ordering::SeqCst);
+            if let Some(w) = watcher {
+                let _ = w.join();
+            }
+            // the writer stopped for a signal the watcher had not seen yet
+            if let Some(sig) = super::signals::pending() {
+                if writer.written() < total {
+                    failure.set(super::signals::interrupted(sig, true, None));
+                }
+            }
             if let Some(r) = reader {
                 let _ = r.join();
             }
@@ -1415,7 +1462,11 @@ impl Job {
         }
         if let Some(e) = failure.take() {
             // keep what is written resumable
-            let _ = writer.abandon();
+            let saved = writer.abandon();
+            if let Error::Interrupted { signal, .. } = e {
+                let written = saved.ok().map(|j| (j.written, total));
+                return Err(super::signals::interrupted(signal, true, written));
+            }
             return Err(e);
         }
         let journal = writer.finish()?;

@@ -224,6 +224,7 @@ pub fn adapt(
     progress.begin_pass("adaptive", info.point_count, 0.0);
     let fine = fine.locator();
     src.read(crate::pipeline::CHUNK_POINTS, &mut |c: &[DVec3]| {
+        crate::pipeline::signals::check()?;
         for p in c {
             let t = p.dot(normal);
             if let Some(j) = fine.slab(t, clamp) {

@@ -14,8 +14,14 @@ use crate::{Error, Result};
 /// Where a source's bytes live.
 #[derive(Debug)]
 enum Backing {
-    /// A read-only mapping of the whole file.
-    Mapped(Mmap),
+    /// A read-only mapping of the whole file, watched for SIGBUS (the
+    /// watch is declared first: it is dropped before the mapping is unmapped).
+    Mapped {
+        /// Registration with the SIGBUS handler.
+        _watch: super::sigbus::Watch,
+        /// The mapping.
+        map: Mmap,
+    },
     /// An in-memory copy.
     Owned(Vec<u8>),
     /// A zero-length file (cannot be mapped on every platform).
@@ -52,14 +58,15 @@ impl FileBytes {
         }
         // SAFETY: the mapping is read-only; xsect never writes through it. If
         // another process truncates the file while it is mapped, reads of the
-        // lost pages fault (SIGBUS): documented as "do not modify inputs while
-        // xsect runs".
+        // lost pages fault (SIGBUS): `sigbus` turns that into an error
+        // message naming the file and exit code 1.
         let map = unsafe { Mmap::map(&file) }.map_err(|e| Error::io(path, e))?;
+        let watch = super::sigbus::register(map.as_ptr(), map.len(), path, meta.len());
         #[cfg(unix)]
         {
             let _ = map.advise(memmap2::Advice::Sequential);
         }
-        Ok(FileBytes(Arc::new(Backing::Mapped(map))))
+        Ok(FileBytes(Arc::new(Backing::Mapped { _watch: watch, map })))
     }
 
     /// Wraps an in-memory buffer (for tests and fuzzing).
@@ -77,7 +84,7 @@ impl Deref for FileBytes {
     type Target = [u8];
     fn deref(&self) -> &[u8] {
         match &*self.0 {
-            Backing::Mapped(m) => m,
+            Backing::Mapped { map, .. } => map,
             Backing::Owned(v) => v,
             Backing::Empty => &[],
         }

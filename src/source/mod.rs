@@ -55,6 +55,37 @@ impl Bounds {
         }
     }
 
+    /// When the box is too large for f64 arithmetic: a sentence saying which
+    /// coordinates overflow. The extent along each axis, and their sum (which
+    /// bounds the extent along any direction, e.g. a slice plane's axes),
+    /// must be finite; `None` for an empty box or one that is fine.
+    pub fn overflow(&self) -> Option<String> {
+        if self.is_empty() {
+            return None;
+        }
+        let ext: Vec<f64> = (0..3).map(|i| self.max[i] - self.min[i]).collect();
+        let bad = (0..3).find(|&i| !ext[i].is_finite());
+        if bad.is_none() && ext.iter().sum::<f64>().is_finite() {
+            return None;
+        }
+        let axes = ["x", "y", "z"];
+        let range = |i: usize| format!("{} from {:e} to {:e}", axes[i], self.min[i], self.max[i]);
+        Some(match bad {
+            Some(i) => format!(
+                "the coordinates' extent is not finite: {}, a span larger than the largest double ({:.1e}), so arithmetic on them overflows",
+                range(i),
+                f64::MAX
+            ),
+            None => format!(
+                "the coordinates' extent overflows along oblique directions: {}, {}, {} (their spans add up to more than the largest double, {:.1e})",
+                range(0),
+                range(1),
+                range(2),
+                f64::MAX
+            ),
+        })
+    }
+
     /// The length of the box's diagonal (0 for an empty box).
     pub fn diagonal(&self) -> f64 {
         if self.is_empty() {
@@ -277,6 +308,7 @@ pub mod info;
 mod kernels;
 pub mod las;
 pub mod ply;
+pub mod sigbus;
 pub mod spacing;
 pub mod xyz;
 
