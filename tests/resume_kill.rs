@@ -5,6 +5,8 @@
 //! cloud (with a small --memory so the spill path is exercised too).
 //! `XSECT_KILL_ROUNDS` and `XSECT_KILL_SEED` change the rounds and the seed.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -16,21 +18,7 @@ fn cloud(n: usize) -> Vec<DVec3> {
     // a tube with a few features and a bore (r = 22) that an occluder hides
     // in part for z in 62..70 and wholly for z in 70..85 (so the hole
     // continuation's state crosses checkpoints), in shuffled order
-    let mut s = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        s
-    };
-    (0..n)
-        .map(|_| {
-            let a = (next() % 1_000_000) as f64 / 1_000_000.0 * std::f64::consts::TAU;
-            let z = (next() % 1_000_000) as f64 / 10_000.0; // 0..100
-            let r = if z > 40.0 && z < 60.0 { 30.0 } else { 40.0 };
-            DVec3::new(r * a.cos(), r * a.sin(), z)
-        })
-        .collect::<Vec<_>>()
+    common::waisted_tube(n)
         .into_iter()
         .enumerate()
         .filter_map(|(i, p)| {

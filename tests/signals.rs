@@ -4,31 +4,14 @@
 //! byte-identical to an uninterrupted run (the `.part` spools of DXF/STEP
 //! included). Runs the built `xsect` binary.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use glam::DVec3;
+use common::waisted_tube;
 use xsect::pipeline::cache::write_raw_points;
-
-/// A shuffled tube with a narrower waist (the resume_kill cloud's shape).
-fn cloud(n: usize) -> Vec<DVec3> {
-    let mut s = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        s
-    };
-    (0..n)
-        .map(|_| {
-            let a = (next() % 1_000_000) as f64 / 1_000_000.0 * std::f64::consts::TAU;
-            let z = (next() % 1_000_000) as f64 / 10_000.0; // 0..100
-            let r = if z > 40.0 && z < 60.0 { 30.0 } else { 40.0 };
-            DVec3::new(r * a.cos(), r * a.sin(), z)
-        })
-        .collect()
-}
 
 const FORMATS: &str = "jsonl,dxf,step";
 const FILES: [&str; 3] = ["curves.jsonl", "curves.dxf", "curves.step"];
@@ -92,7 +75,7 @@ fn interrupt(input: &Path, out: &Path, sig: i32, after: usize) -> Option<(i32, S
 fn check_signal(sig: i32, code: i32) {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("tube.pts");
-    write_raw_points(&input, &cloud(200_000)).unwrap();
+    write_raw_points(&input, &waisted_tube(200_000)).unwrap();
     let reference = dir.path().join("ref");
     let o = xsect(&input, &reference).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -167,7 +150,7 @@ fn sigterm_in_pass_1_names_the_command_that_starts_again() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("big.pts");
     // big enough that pass 1 outlasts the 100 ms before the signal
-    write_raw_points(&input, &cloud(3_000_000)).unwrap();
+    write_raw_points(&input, &waisted_tube(3_000_000)).unwrap();
     let out = dir.path().join("o");
     for attempt in 0..5 {
         let child = xsect(&input, &out).spawn().unwrap();

@@ -284,3 +284,24 @@ pub fn extracted_scene(
         })
         .collect()
 }
+
+/// A tube (r = 40) with a narrower waist (r = 30 for z in 40..60), 100
+/// high, in shuffled order: the cloud of the kill and signal tests, large
+/// enough at a few 100k points that a run spans many checkpoints.
+pub fn waisted_tube(n: usize) -> Vec<DVec3> {
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s
+    };
+    (0..n)
+        .map(|_| {
+            let a = (next() % 1_000_000) as f64 / 1_000_000.0 * TAU;
+            let z = (next() % 1_000_000) as f64 / 10_000.0; // 0..100
+            let r = if z > 40.0 && z < 60.0 { 30.0 } else { 40.0 };
+            DVec3::new(r * a.cos(), r * a.sin(), z)
+        })
+        .collect()
+}
