@@ -1,7 +1,8 @@
 //! The checkpoint journal behind `--resume` (bincode 2, in `OUTDIR/.xsect/journal.bin`).
 //!
 //! It holds the input's fingerprint (size, mtime, a hash of its first and
-//! last 64 KiB), the job's parameters, the slicing plan (direction, slab
+//! last 64 KiB, and an xxh3 hash of the whole file computed after pass 1 and
+//! checked on `--resume` before any output is touched), the job's parameters, the slicing plan (direction, slab
 //! edges, per-slice counts: a resumed run skips passes 0 and 1), how many
 //! slices have been written, each sink's [`SinkState`], the hole
 //! continuation's state and running totals.
@@ -16,8 +17,9 @@ use std::path::{Path, PathBuf};
 use crate::output::{OutputFormat, SinkState};
 use crate::{Error, Result};
 
-/// Journal format version.
-pub const VERSION: u32 = 2;
+/// Journal format version (3: the whole-input content hash, and where the
+/// plan's extent came from; journals of version 2 are refused with a hint).
+pub const VERSION: u32 = 3;
 /// Bytes hashed at each end of the input for the fingerprint.
 pub const HASH_BYTES: u64 = 64 * 1024;
 
@@ -30,6 +32,105 @@ pub struct Fingerprint {
     pub mtime_ns: u64,
     /// FNV-1a 64 of the first and last [`HASH_BYTES`] bytes.
     pub head_hash: u64,
+    /// [`content_hash`] of the whole file, once pass 1 has read it (`None`
+    /// before: computing it costs a read of the whole file).
+    pub content_hash: Option<u64>,
+}
+
+/// Bytes per block of [`content_hash`]: small enough that a block hashed
+/// just behind pass 1's reader is still in the CPU's cache.
+pub const CONTENT_BLOCK: usize = 1 << 20;
+
+/// Hashes share `part` of `parts` of a file's [`CONTENT_BLOCK`]-byte blocks
+/// (contiguous runs of blocks, like the parts of the records a pass 1
+/// thread reads), a little at a time ([`ShareHasher::advance`]) so that the
+/// bytes are hashed while the reader has them in cache.
+#[derive(Debug)]
+pub struct ShareHasher<'a> {
+    bytes: &'a [u8],
+    /// Block indices of this share.
+    blocks: std::ops::Range<usize>,
+    /// The next block to hash.
+    next: usize,
+    digests: Vec<u64>,
+}
+
+impl<'a> ShareHasher<'a> {
+    /// The hasher of share `part` of `parts` of `bytes`.
+    pub fn new(bytes: &'a [u8], part: usize, parts: usize) -> Self {
+        let n = bytes.len().div_ceil(CONTENT_BLOCK);
+        let parts = parts.max(1);
+        let blocks = n * part / parts..n * (part + 1) / parts;
+        ShareHasher {
+            bytes,
+            next: blocks.start,
+            digests: Vec::with_capacity(blocks.len()),
+            blocks,
+        }
+    }
+
+    /// Hashes the share's blocks up to `fraction` (0 to 1) of it.
+    pub fn advance(&mut self, fraction: f64) {
+        let len = self.blocks.len() as f64;
+        let upto = self.blocks.start + (len * fraction.clamp(0.0, 1.0)) as usize;
+        while self.next < upto.min(self.blocks.end) {
+            let a = self.next * CONTENT_BLOCK;
+            let b = (a + CONTENT_BLOCK).min(self.bytes.len());
+            self.digests
+                .push(xxhash_rust::xxh3::xxh3_64(&self.bytes[a..b]));
+            self.next += 1;
+        }
+    }
+
+    /// Hashes the rest of the share; its block digests, in order.
+    pub fn finish(mut self) -> Vec<u64> {
+        self.advance(1.0);
+        self.digests
+    }
+}
+
+/// The content hash of a file of `len` bytes from its block digests, in
+/// order (the shares' [`ShareHasher::finish`] concatenated): xxh3-64 of the
+/// size and the digests, little-endian.
+pub fn combine_digests(len: u64, digests: impl IntoIterator<Item = u64>) -> u64 {
+    let mut all = len.to_le_bytes().to_vec();
+    for d in digests {
+        all.extend_from_slice(&d.to_le_bytes());
+    }
+    xxhash_rust::xxh3::xxh3_64(&all)
+}
+
+/// The xxh3-64 hash of the whole of `bytes` ([`combine_digests`] of its
+/// [`CONTENT_BLOCK`]s), computed on up to `threads` threads; the result does
+/// not depend on `threads`.
+pub fn content_hash_of(bytes: &[u8], threads: usize) -> u64 {
+    let threads = threads.clamp(1, bytes.len().div_ceil(CONTENT_BLOCK).max(1));
+    if threads == 1 {
+        return combine_digests(bytes.len() as u64, ShareHasher::new(bytes, 0, 1).finish());
+    }
+    let share = move |p: usize| ShareHasher::new(bytes, p, threads).finish();
+    let shares: Vec<Vec<u64>> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..threads)
+            .map(|p| crate::error::spawn_scoped(s, "a hashing thread", move || share(p)))
+            .collect();
+        // a share whose thread did not start (or died) is hashed here
+        hs.into_iter()
+            .enumerate()
+            .map(|(p, h)| {
+                h.ok()
+                    .and_then(|h| h.join().ok())
+                    .unwrap_or_else(|| share(p))
+            })
+            .collect()
+    });
+    combine_digests(bytes.len() as u64, shares.into_iter().flatten())
+}
+
+/// [`content_hash_of`] the file at `path` (read through a memory mapping,
+/// watched for SIGBUS like the readers' own).
+pub fn content_hash(path: &Path, threads: usize) -> Result<u64> {
+    let bytes = crate::source::FileBytes::map(path)?;
+    Ok(content_hash_of(&bytes, threads))
 }
 
 fn fnv1a(h: &mut u64, bytes: &[u8]) {
@@ -66,6 +167,7 @@ impl Fingerprint {
             size,
             mtime_ns,
             head_hash: h,
+            content_hash: None,
         })
     }
 
@@ -173,6 +275,10 @@ pub struct Plan {
     pub skipped_nonfinite: u64,
     /// How the thickness was chosen (printed and summarised).
     pub thickness_note: String,
+    /// Where the tiled extent came from: `"header"`, `"scanned"` or `"range"`.
+    pub extent_from: String,
+    /// Warnings about the input found while planning (summarised).
+    pub warnings: Vec<String>,
 }
 
 /// Running totals over the written slices.
@@ -252,15 +358,28 @@ impl Journal {
             what: format!("{}: {what}", path.display()),
             hint: "the checkpoint is unusable; rerun with --force to start over".into(),
         };
+        // the version leads: an older layout is named, not misdecoded
+        let version = bincode::decode_from_slice::<u32, _>(&bytes, bincode::config::standard())
+            .map_err(|e| bad(format!("cannot decode the journal: {e}")))?
+            .0;
+        if version != VERSION {
+            return Err(Error::Resume {
+                what: format!(
+                    "{}: the checkpoint was written by {} version of xsect (journal version {version}; this one reads version {VERSION}{})",
+                    path.display(),
+                    if version < VERSION { "an older" } else { "another" },
+                    if version < VERSION {
+                        ", which also records a hash of the whole input"
+                    } else {
+                        ""
+                    }
+                ),
+                hint: "that run cannot be resumed by this xsect: rerun with --force to start over (it deletes only the files xsect wrote), or finish it with the xsect that began it".into(),
+            });
+        }
         let (j, _): (Journal, usize) =
             bincode::decode_from_slice(&bytes, bincode::config::standard())
                 .map_err(|e| bad(format!("cannot decode the journal: {e}")))?;
-        if j.version != VERSION {
-            return Err(bad(format!(
-                "journal version {} is not the supported {VERSION}",
-                j.version
-            )));
-        }
         Ok(Some(j))
     }
 
@@ -327,6 +446,8 @@ mod tests {
                 outside: 0,
                 skipped_nonfinite: 2,
                 thickness_note: "given".into(),
+                extent_from: "header".into(),
+                warnings: Vec::new(),
             }),
             written: 1,
             sinks: vec![SinkState {
@@ -343,6 +464,35 @@ mod tests {
         assert_eq!(Journal::load(&p).unwrap(), Some(j.clone()));
         assert!(!dir.path().join("journal.bin.tmp").exists());
 
+        // the whole-file hash does not depend on the thread count, and sees
+        // a change in the middle that the head/tail hash does not
+        let big: Vec<u8> = (0..9_000_000u32)
+            .map(|i| (i.wrapping_mul(2654435761) >> 24) as u8)
+            .collect();
+        let h1 = content_hash_of(&big, 1);
+        assert_eq!(h1, content_hash_of(&big, 3));
+        let mut changed = big.clone();
+        changed[4_500_000] ^= 1;
+        assert_ne!(h1, content_hash_of(&changed, 2));
+        assert_ne!(h1, content_hash_of(&big[..8_999_999], 1));
+        // pass 1's threads hash their shares a little at a time: same hash
+        for parts in [1, 2, 3, 7] {
+            let mut digests = Vec::new();
+            for p in 0..parts {
+                let mut sh = ShareHasher::new(&big, p, parts);
+                for k in 0..13 {
+                    sh.advance(k as f64 / 11.0);
+                }
+                digests.extend(sh.finish());
+            }
+            assert_eq!(
+                combine_digests(big.len() as u64, digests),
+                h1,
+                "{parts} parts"
+            );
+        }
+        assert_eq!(content_hash_of(&[], 2), combine_digests(0, []));
+
         // a change in the tail of the file changes the hash
         let mut bytes = std::fs::read(&input).unwrap();
         bytes[199_999] = 8;
@@ -354,6 +504,17 @@ mod tests {
         q.thickness = Some(0.5);
         let c = q.changes(&params());
         assert_eq!(c, vec!["--thickness changed: 1 → 0.5".to_string()]);
+
+        // a journal of another version is refused by name, not misread
+        let mut old = bincode::encode_to_vec(2u32, bincode::config::standard()).unwrap();
+        old.extend_from_slice(&[0u8; 64]);
+        std::fs::write(&p, &old).unwrap();
+        let e = Journal::load(&p).err().unwrap().to_string();
+        assert!(
+            e.contains("older version of xsect") && e.contains("journal version 2"),
+            "{e}"
+        );
+        assert!(e.contains("--force"), "{e}");
 
         std::fs::write(&p, b"garbage").unwrap();
         let e = Journal::load(&p).err().unwrap().to_string();

@@ -13,7 +13,10 @@ use super::binning::{BinPlan, BinStats, Binner};
 use super::cache::{open_input, RawPointFile, RawPointWriter};
 use super::carry::{CarryParams, HoleCarry};
 use super::histogram::Histogram;
-use super::journal::{journal_path, Fingerprint, JobParams, Journal, Plan, Totals, VERSION};
+use super::journal::{
+    combine_digests, content_hash, journal_path, Fingerprint, JobParams, Journal, Plan,
+    ShareHasher, Totals, VERSION,
+};
 use super::memory::{
     default_budget, human_bytes, parse_size, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
 };
@@ -528,6 +531,20 @@ impl Job {
                         hint: "resume with the same input and parameters, or use --force to start over".into(),
                     });
                 }
+                // the whole input, read before any output is touched: a
+                // change that kept the size, the mtime and both ends shows here
+                if let Some(was) = j.fingerprint.content_hash {
+                    if content_hash(&self.input, self.threads)? != was {
+                        return Err(Error::Resume {
+                            what: format!(
+                                "cannot resume the run in {}: the input {} changed in content since that run read it (the hash of the whole file differs, though its size and modification time are the same)",
+                                self.outdir.display(),
+                                self.input.display()
+                            ),
+                            hint: "resume with the input that run read, or use --force to start over with this one".into(),
+                        });
+                    }
+                }
                 Ok(Start::Resume(j))
             }
             None => {
@@ -695,13 +712,26 @@ impl Job {
         let plan = match journal.plan.clone() {
             Some(p) => p,
             None => {
+                let mut content = None;
                 let p = self.make_plan(
                     source.as_ref(),
                     &mut reread,
                     progress,
                     &mut stages,
                     &mut part_counts,
+                    &mut content,
                 )?;
+                // the whole input's hash: from pass 1's threads, or (LAZ,
+                // text, one thread) read now, its pages fresh from pass 1
+                journal.fingerprint.content_hash = Some(match content {
+                    Some(h) => h,
+                    None => {
+                        let t = Instant::now();
+                        let h = content_hash(&self.input, self.threads)?;
+                        stages.push(("input hash".into(), t.elapsed().as_secs_f64()));
+                        h
+                    }
+                });
                 journal.plan = Some(p.clone());
                 if delete.is_none() {
                     journal.save(&jpath)?;
@@ -853,6 +883,8 @@ impl Job {
                 .collect(),
             normal: plan.map_or([0.0; 3], |p| p.normal),
             thickness: plan.map_or(String::new(), |p| p.thickness_note.clone()),
+            plan_extent: plan.map_or(String::new(), |p| p.extent_from.clone()),
+            warnings: plan.map_or(Vec::new(), |p| p.warnings.clone()),
             points: j.totals.points,
             points_outside_range: plan.map_or(0, |p| p.outside),
             points_nonfinite: plan.map_or(0, |p| p.skipped_nonfinite),
@@ -927,22 +959,38 @@ impl Job {
         tiling: &Tiling,
         normal: DVec3,
         clamp: bool,
+        hash: bool,
         progress: &Progress,
-    ) -> Result<(crate::source::ReadStats, Vec<Histogram>)> {
+    ) -> Result<(crate::source::ReadStats, Vec<Histogram>, Option<u64>)> {
         begin_pass(src, "pass 1 count", progress);
         let parts = self.threads;
-        let results: Vec<Result<(crate::source::ReadStats, Histogram)>> = std::thread::scope(|s| {
+        // with `hash`, each thread also hashes its share of the mapped file
+        // a little behind its reader (`ShareHasher`), while the bytes are in
+        // cache: the resume fingerprint's content hash at almost no cost
+        let bytes = if hash { src.mapped_bytes() } else { None };
+        let per_part = src
+            .info()
+            .point_count
+            .map(|n| (n / parts as u64).max(1) as f64);
+        type Counted = (crate::source::ReadStats, Histogram, Option<Vec<u64>>);
+        let results: Vec<Result<Counted>> = std::thread::scope(|s| {
             let hs: Vec<_> = (0..parts)
                 .map(|p| {
                     crate::error::spawn_scoped(s, "a counting thread", move || {
                         let mut h = Histogram::new(tiling, clamp);
+                        let mut hasher = bytes.map(|b| ShareHasher::new(b, p, parts));
+                        let mut seen = 0u64;
                         let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
                             super::signals::check()?;
                             h.add(tiling, normal, c);
                             progress.advance(c.len() as u64);
+                            seen += c.len() as u64;
+                            if let (Some(hs), Some(n)) = (hasher.as_mut(), per_part) {
+                                hs.advance(seen as f64 / n);
+                            }
                             Ok(())
                         })?;
-                        Ok((st, h))
+                        Ok((st, h, hasher.map(ShareHasher::finish)))
                     })
                 })
                 .collect();
@@ -953,12 +1001,15 @@ impl Job {
         progress.end_pass();
         let mut stats = Vec::with_capacity(parts);
         let mut hists = Vec::with_capacity(parts);
+        let mut digests = Vec::new();
         for r in results {
-            let (st, h) = r?;
+            let (st, h, d) = r?;
             stats.push(st);
             hists.push(h);
+            digests.extend(d.unwrap_or_default());
         }
-        Ok((crate::source::merge_stats(&stats), hists))
+        let content = bytes.map(|b| combine_digests(b.len() as u64, digests));
+        Ok((crate::source::merge_stats(&stats), hists, content))
     }
 
     /// Passes 0 and 1: direction, tiling and per-slice counts.
@@ -972,6 +1023,7 @@ impl Job {
         progress: &Progress,
         stages: &mut Vec<(String, f64)>,
         part_counts: &mut Option<Vec<Vec<u64>>>,
+        content: &mut Option<u64>,
     ) -> Result<Plan> {
         let info = source.info().clone();
         let decode_once = matches!(info.format, Format::Laz | Format::Xyz)
@@ -1065,87 +1117,111 @@ impl Job {
             }
             Ok(t)
         };
-        let (tiling, note) = if let Some(t) = self.thickness {
-            (uniform(lo, hi, t)?, format!("thickness {t} (given)"))
-        } else if let Some(n) = self.slices {
-            let t = Tiling::with_count(lo, hi, n).map_err(usage)?;
-            let th = (hi - lo) / n as f64;
-            (t, format!("thickness {th} ({n} slices given)"))
-        } else {
-            // the estimator and factor of `xsect info`'s suggested thickness
-            let sample = match stats.as_ref() {
-                Some(s) => s.sample(),
-                None => source.sample(super::stats::SAMPLE_POINTS, 0x5eed)?,
-            };
-            let est = crate::source::spacing::estimate(&sample);
-            let span = (hi - lo).max(f64::MIN_POSITIVE);
-            let (th, why) = match est {
-                Some(e) => {
-                    let th = e.suggested_thickness().max(span / MAX_DEFAULT_SLICES);
-                    (
-                        th,
-                        format!(
-                            "default: {} × estimated point spacing {:.4} as `xsect info` suggests, at most {MAX_DEFAULT_SLICES} slices",
-                            crate::source::spacing::THICKNESS_FACTOR,
-                            e.spacing
-                        ),
-                    )
-                }
-                None => (
-                    span / 100.0,
-                    "default: 100 slices (spacing unknown)".to_string(),
-                ),
-            };
-            let th = th.max(span * 1e-12).max(f64::MIN_POSITIVE);
-            (
-                uniform(lo, hi, th)?,
-                format!("thickness {th:.6} ({why}; set --thickness or --slices to choose)"),
-            )
+        let mut sample = None;
+        let mut tiling_over = |lo: f64, hi: f64| -> Result<(Tiling, String)> {
+            Ok(if let Some(t) = self.thickness {
+                (uniform(lo, hi, t)?, format!("thickness {t} (given)"))
+            } else if let Some(n) = self.slices {
+                let t = Tiling::with_count(lo, hi, n).map_err(usage)?;
+                let th = (hi - lo) / n as f64;
+                (t, format!("thickness {th} ({n} slices given)"))
+            } else {
+                // the estimator and factor of `xsect info`'s suggested thickness
+                // drawn once, also when the plan is made again
+                let sample = match &mut sample {
+                    Some(s) => s,
+                    empty => empty.insert(match stats.as_ref() {
+                        Some(s) => s.sample(),
+                        None => source.sample(super::stats::SAMPLE_POINTS, 0x5eed)?,
+                    }),
+                };
+                let est = crate::source::spacing::estimate(sample);
+                let span = (hi - lo).max(f64::MIN_POSITIVE);
+                let (th, why) = match est {
+                    Some(e) => {
+                        let th = e.suggested_thickness().max(span / MAX_DEFAULT_SLICES);
+                        (
+                            th,
+                            format!(
+                                "default: {} × estimated point spacing {:.4} as `xsect info` suggests, at most {MAX_DEFAULT_SLICES} slices",
+                                crate::source::spacing::THICKNESS_FACTOR,
+                                e.spacing
+                            ),
+                        )
+                    }
+                    None => (
+                        span / 100.0,
+                        "default: 100 slices (spacing unknown)".to_string(),
+                    ),
+                };
+                let th = th.max(span * 1e-12).max(f64::MIN_POSITIVE);
+                (
+                    uniform(lo, hi, th)?,
+                    format!("thickness {th:.6} ({why}; set --thickness or --slices to choose)"),
+                )
+            })
         };
+        let (mut tiling, mut note) = tiling_over(lo, hi)?;
         // pass 1: the histogram
         let t = Instant::now();
         let clamp = self.range.is_none();
-        let mut h = Histogram::new(&tiling, clamp);
-        let st = {
-            let src: &dyn PointSource = match reread.as_ref() {
-                Some(r) => r,
-                None => source,
-            };
-            match tee.as_mut() {
-                // the decoded points are written in order: one thread
-                Some(w) => self.read_pass(src, "pass 1 count", Some(w), progress, &mut |c| {
-                    h.add(&tiling, normal, c)
-                })?,
-                // one histogram per part, kept for the parallel binning
-                None if self.threads > 1 && src.can_read_parts() => {
-                    let (st, parts) = self.count_parts(src, &tiling, normal, clamp, progress)?;
-                    for part in &parts {
-                        h.merge(part);
-                    }
-                    *part_counts = Some(parts.into_iter().map(|p| p.counts).collect());
-                    st
-                }
-                // each chunk counted on its own, merged under a lock
-                None => {
-                    let shared = std::sync::Mutex::new(&mut h);
-                    self.read_pass_parallel(src, "pass 1 count", progress, &|c: &[DVec3]| {
-                        let mut local = Histogram::new(&tiling, clamp);
-                        local.add(&tiling, normal, c);
-                        shared
-                            .lock()
-                            .unwrap_or_else(|e| e.into_inner())
-                            .merge(&local);
-                        Ok(())
-                    })?
-                }
-            }
-        };
-        if !need_stats {
-            skipped = st.skipped_nonfinite;
-        }
+        let (mut st, mut h) = self.count_pass(
+            source,
+            reread,
+            tee.as_mut(),
+            &tiling,
+            normal,
+            clamp,
+            progress,
+            part_counts,
+            content,
+        )?;
         if let Some(w) = tee.take() {
             w.finish()?;
             *reread = Some(RawPointFile::open(&cache_path)?);
+        }
+        // The header's bounds planned the slabs: when the points reach beyond
+        // them (more than the header's rounding), the plan is made again from
+        // the extent pass 1 measured, and counted again.
+        let mut extent_from = match (self.range.is_some(), stats.is_some()) {
+            (true, _) => "range",
+            (false, true) => "scanned",
+            (false, false) => "header",
+        };
+        let mut warnings = Vec::new();
+        if extent_from == "header" && h.total() > 0 {
+            let scale = info.scale.unwrap_or([0.0; 3]);
+            let tol: f64 = (0..3)
+                .map(|i| normal[i].abs() * (scale[i].abs() * 0.5 + 1e-9))
+                .sum::<f64>()
+                + 1e-12 * lo.abs().max(hi.abs());
+            let [min, max] = h.extent;
+            if min < lo - tol || max > hi + tol {
+                let w = format!(
+                    "points lie outside the header's bounds: along the slicing axis they span [{min}, {max}], the header says [{lo}, {hi}]; the slices are planned from the scanned extent instead"
+                );
+                progress.message(&format!(
+                    "xsect: warning: {}: {w} (one more counting pass)",
+                    self.input.display()
+                ));
+                warnings.push(w);
+                extent_from = "scanned";
+                (tiling, note) = tiling_over(min, max)?;
+                (st, h) = self.count_pass(
+                    source,
+                    reread,
+                    None,
+                    &tiling,
+                    normal,
+                    clamp,
+                    progress,
+                    part_counts,
+                    content,
+                )?;
+            }
+        }
+        if !need_stats {
+            skipped = st.skipped_nonfinite;
         }
         stages.push(("pass 1 count".into(), t.elapsed().as_secs_f64()));
         if h.total() == 0 {
@@ -1217,7 +1293,69 @@ impl Job {
             outside,
             skipped_nonfinite: skipped,
             thickness_note: note,
+            extent_from: extent_from.to_string(),
+            warnings,
         })
+    }
+
+    /// Pass 1 over `source` (or the decoded cache `reread` once it exists):
+    /// the histogram over `tiling`, on one thread when the decoded points
+    /// are teed into the cache, else on every thread (`part_counts` gets each
+    /// part's counts when the source reads by parts).
+    #[allow(clippy::too_many_arguments)]
+    fn count_pass(
+        &self,
+        source: &dyn PointSource,
+        reread: &Option<RawPointFile>,
+        tee: Option<&mut RawPointWriter>,
+        tiling: &Tiling,
+        normal: DVec3,
+        clamp: bool,
+        progress: &Progress,
+        part_counts: &mut Option<Vec<Vec<u64>>>,
+        content: &mut Option<u64>,
+    ) -> Result<(crate::source::ReadStats, Histogram)> {
+        let mut h = Histogram::new(tiling, clamp);
+        let src: &dyn PointSource = match reread.as_ref() {
+            Some(r) => r,
+            None => source,
+        };
+        *part_counts = None;
+        let st = match tee {
+            // the decoded points are written in order: one thread
+            Some(w) => self.read_pass(src, "pass 1 count", Some(w), progress, &mut |c| {
+                h.add(tiling, normal, c)
+            })?,
+            // one histogram per part, kept for the parallel binning
+            None if self.threads > 1 && src.can_read_parts() => {
+                // the input itself (not the decoded cache), hashed once
+                let hash = reread.is_none() && content.is_none();
+                let (st, parts, hashed) =
+                    self.count_parts(src, tiling, normal, clamp, hash, progress)?;
+                if hashed.is_some() {
+                    *content = hashed;
+                }
+                for part in &parts {
+                    h.merge(part);
+                }
+                *part_counts = Some(parts.into_iter().map(|p| p.counts).collect());
+                st
+            }
+            // each chunk counted on its own, merged under a lock
+            None => {
+                let shared = std::sync::Mutex::new(&mut h);
+                self.read_pass_parallel(src, "pass 1 count", progress, &|c: &[DVec3]| {
+                    let mut local = Histogram::new(tiling, clamp);
+                    local.add(tiling, normal, c);
+                    shared
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .merge(&local);
+                    Ok(())
+                })?
+            }
+        };
+        Ok((st, h))
     }
 
     /// Pass 2: reader → binner → workers → writer, all bounded channels.

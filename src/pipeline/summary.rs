@@ -25,6 +25,13 @@ pub struct Summary {
     pub normal: [f64; 3],
     /// How the thickness was chosen.
     pub thickness: String,
+    /// Where the extent the slabs tile came from: `"header"` (the file's
+    /// header bounds, confirmed by pass 1), `"scanned"` (a pass over the
+    /// points: the header has no bounds, or pass 1 found points outside them)
+    /// or `"range"` (`--range`).
+    pub plan_extent: String,
+    /// Warnings about the input (e.g. points outside the header's bounds).
+    pub warnings: Vec<String>,
     /// Points in slices (all runs of a resumed job).
     pub points: u64,
     /// Points outside `--range`.
@@ -104,6 +111,9 @@ impl Summary {
                 "xsect: {} points outside --range, {} non-finite points skipped",
                 self.points_outside_range, self.points_nonfinite
             ));
+        }
+        for w in &self.warnings {
+            v.push(format!("xsect: warning: {w}"));
         }
         if self.failed_slices > 0 {
             v.push(format!(

@@ -76,10 +76,13 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Result<Detected> {
         ));
     }
     let mesh_hint = "xsect reads point clouds; export the mesh's vertices (or a dense sampling of its surface) as PLY, e.g. with MeshLab or CloudCompare";
-    if line_trim == b"OFF" || line_trim.starts_with(b"OFF ") || line_trim == b"COFF" {
+    // meshes are recognised by their first keyword wherever it stands: after
+    // a byte-order mark, blank lines, `#` comments or indentation
+    let keyword = first_keyword(strip_bom(bytes));
+    if keyword.is_some_and(is_off_keyword) {
         return Err(unsupported(path, "OFF mesh", mesh_hint));
     }
-    if is_binary_stl(bytes) || (line_trim.starts_with(b"solid") && looks_like_ascii_stl(bytes)) {
+    if is_binary_stl(bytes) || (keyword == Some(b"solid") && looks_like_ascii_stl(bytes)) {
         return Err(unsupported(path, "STL mesh", mesh_hint));
     }
     if looks_like_text(bytes) {
@@ -119,6 +122,34 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Result<Detected> {
     ))
 }
 
+/// `bytes` without a leading UTF-8 byte-order mark.
+pub(crate) fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
+/// The non-blank lines of the first 64 KiB, trimmed, `#` comments left out.
+fn content_lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+    bytes[..bytes.len().min(65536)]
+        .split(|&b| b == b'\n' || b == b'\r')
+        .map(trim_ascii)
+        .filter(|l| !l.is_empty() && !l.starts_with(b"#"))
+}
+
+/// The first whitespace-separated word of the first content line.
+fn first_keyword(bytes: &[u8]) -> Option<&[u8]> {
+    content_lines(bytes)
+        .next()
+        .and_then(|l| l.split(|b| b.is_ascii_whitespace()).next())
+}
+
+/// `OFF` and its variants (`COFF`, `NOFF`, `STCNOFF`, `4OFF`, `nOFF`, …).
+fn is_off_keyword(word: &[u8]) -> bool {
+    word.len() <= 9
+        && word
+            .strip_suffix(b"OFF")
+            .is_some_and(|pre| pre.iter().all(|b| b"STCN4n".contains(b)))
+}
+
 fn trim_ascii(s: &[u8]) -> &[u8] {
     let start = s
         .iter()
@@ -156,12 +187,12 @@ fn looks_like_text(bytes: &[u8]) -> bool {
             == 0
 }
 
-/// An OBJ file: early lines start with `v `, `f `, `vn `, `o `, `g `, `mtllib`.
+/// An OBJ file: one of the first 50 content lines (indented or not, after
+/// any comments) starts with the word `v`, `vn`, `vt`, `mtllib` or `usemtl`.
 fn looks_like_obj(bytes: &[u8]) -> bool {
-    let head = &bytes[..bytes.len().min(8192)];
-    head.split(|&b| b == b'\n').take(50).any(|l| {
-        let l = trim_ascii(l);
-        l.starts_with(b"v ") || l.starts_with(b"vn ") || l.starts_with(b"mtllib")
+    content_lines(strip_bom(bytes)).take(50).any(|l| {
+        let word = l.split(|b| b.is_ascii_whitespace()).next().unwrap_or(b"");
+        matches!(word, b"v" | b"vn" | b"vt" | b"mtllib" | b"usemtl")
     })
 }
 

@@ -259,6 +259,14 @@ pub trait PointSource: Send + Sync {
         Ok(reservoir.finish())
     }
 
+    /// The whole file's bytes, when the source reads them from a memory
+    /// mapping it holds (uncompressed LAS, PLY): pass 1 hashes them as it
+    /// reads (`pipeline::journal::ShareHasher`) instead of mapping the file
+    /// again for the resume fingerprint.
+    fn mapped_bytes(&self) -> Option<&[u8]> {
+        None
+    }
+
     /// Warnings, structured CRS and layout facts for `xsect info`.
     fn details(&self) -> SourceDetails {
         SourceDetails::default()

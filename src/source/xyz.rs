@@ -4,6 +4,9 @@
 //! skipped. The first non-blank line may be a header (column names, or the
 //! point count of a `.pts` file): it is skipped when it does not start with
 //! three numbers. Any later line that does not is an error naming the line.
+//! A UTF-8 byte-order mark at the start is skipped. Numbers written with
+//! decimal commas (`1,5 2,25 3,0`, `1,5;2,25;3,0`) are refused with a hint,
+//! not read as six columns: a comma is a column separator here.
 
 use std::path::Path;
 
@@ -35,6 +38,43 @@ fn parse_xyz(line: &[u8]) -> Option<DVec3> {
     Some(DVec3::from_array(v))
 }
 
+/// True when `line` reads as numbers written with decimal commas: split at
+/// whitespace and semicolons only it has at least three fields, each of the
+/// first three is a number once its (single) comma, between two digits,
+/// becomes a point, and at least one of them has such a comma. (`1,2,3` and
+/// `1.5, 2.5, 3.5` are plain comma-separated columns and do not match.)
+fn decimal_commas(line: &[u8]) -> bool {
+    if !line.iter().any(|&c| c == b';' || c.is_ascii_whitespace()) {
+        return false;
+    }
+    let mut fields = line
+        .split(|&c| c == b';' || c.is_ascii_whitespace())
+        .filter(|f| !f.is_empty());
+    let mut with_comma = 0;
+    for _ in 0..3 {
+        let Some(f) = fields.next() else {
+            return false;
+        };
+        let mut commas = f.iter().enumerate().filter(|(_, &c)| c == b',');
+        let mut field = f.to_vec();
+        if let Some((k, _)) = commas.next() {
+            let digit = |i: Option<usize>| i.and_then(|i| f.get(i)).is_some_and(u8::is_ascii_digit);
+            if commas.next().is_some() || !digit(k.checked_sub(1)) || !digit(Some(k + 1)) {
+                return false;
+            }
+            field[k] = b'.';
+            with_comma += 1;
+        }
+        let number = std::str::from_utf8(&field)
+            .ok()
+            .and_then(|s| s.parse::<f64>().ok());
+        if number.is_none() {
+            return false;
+        }
+    }
+    with_comma > 0
+}
+
 fn is_comment(line: &[u8]) -> bool {
     line.starts_with(b"#") || line.starts_with(b"//")
 }
@@ -63,6 +103,7 @@ fn lines(bytes: &[u8]) -> impl Iterator<Item = (u64, &[u8])> {
 
 /// True when one of the first few data lines starts with three numbers.
 pub fn has_numeric_data(bytes: &[u8]) -> bool {
+    let bytes = super::detect::strip_bom(bytes);
     let head = &bytes[..bytes.len().min(65536)];
     lines(head)
         .map(|(_, l)| trim(l))
@@ -104,6 +145,8 @@ impl XyzSource {
 
     /// Parses `bytes` line by line, handing each point to `f`.
     fn scan(&self, bytes: &[u8], f: &mut dyn FnMut(DVec3) -> Result<()>) -> Result<()> {
+        // a byte-order mark is no part of the first line (line numbers stay)
+        let bytes = super::detect::strip_bom(bytes);
         let mut seen_data = false;
         for (no, raw) in lines(bytes) {
             let l = trim(raw);
@@ -111,6 +154,15 @@ impl XyzSource {
                 continue;
             }
             match parse_xyz(l) {
+                Some(_) if l.contains(&b',') && decimal_commas(l) => {
+                    let shown = String::from_utf8_lossy(&l[..l.len().min(60)]).to_string();
+                    return Err(Error::bad_input(
+                        self.path(),
+                        Some(Location::Line(no)),
+                        format!("the line `{shown}` looks like numbers with decimal commas (`1,5` for 1.5); xsect reads a comma as a column separator, so it would read other coordinates"),
+                        "write the numbers with decimal points, e.g. `sed -E 's/([0-9]),([0-9])/\\1.\\2/g' in.xyz > fixed.xyz`, or export the cloud again with `.` as the decimal separator",
+                    ));
+                }
                 Some(p) => {
                     seen_data = true;
                     f(p)?;

@@ -76,6 +76,45 @@ struct ChunkSpan {
     entry: laz::laszip::ChunkTableEntry,
 }
 
+/// The header's bounds widened by half a scale step (and a relative 1e-12)
+/// for its rounding: every decoded point must lie inside. `None` when the
+/// header sets no usable bounds (all six zero, non-finite or min > max):
+/// then nothing is checked here (the run plans from the scanned extent).
+fn header_box(raw: &super::raw::RawHeader) -> Option<(DVec3, DVec3)> {
+    let (min, max) = (DVec3::from_array(raw.min), DVec3::from_array(raw.max));
+    if !min.is_finite() || !max.is_finite() || min.cmpgt(max).any() {
+        return None;
+    }
+    if min == DVec3::ZERO && max == DVec3::ZERO {
+        return None;
+    }
+    let tol = DVec3::from_array(raw.scale).abs() * 0.5
+        + DVec3::splat(1e-9)
+        + min.abs().max(max.abs()) * 1e-12;
+    Some((min - tol, max + tol))
+}
+
+/// When a decoded piece (`pts`, whose extent `probe` measured) holds a
+/// point outside `bounds`: a sentence naming the first such point.
+fn outside_bounds(
+    bounds: Option<(DVec3, DVec3)>,
+    probe: &kernels::Probe,
+    pts: &[DVec3],
+    raw: &super::raw::RawHeader,
+) -> Option<String> {
+    let (lo, hi) = bounds?;
+    if !probe.lo.cmplt(lo).any() && !probe.hi.cmpgt(hi).any() {
+        return None;
+    }
+    let p = pts
+        .iter()
+        .find(|p| p.cmplt(lo).any() || p.cmpgt(hi).any())?;
+    Some(format!(
+        "a point decodes to ({}, {}, {}), outside the header's bounds ({}, {}, {}) to ({}, {}, {}): the compressed data is corrupt",
+        p.x, p.y, p.z, raw.min[0], raw.min[1], raw.min[2], raw.max[0], raw.max[1], raw.max[2]
+    ))
+}
+
 fn le_u16(b: &[u8], o: usize) -> u16 {
     u16::from_le_bytes([b[o], b[o + 1]])
 }
@@ -252,10 +291,26 @@ impl LazSource {
                         ));
                     }
                     if compressor == 3 {
+                        // the points each chunk must hold: `chunk_size` each
+                        // and the rest in the last, or the table's counts
+                        let mut left = layout.point_count;
+                        let counts: Vec<u64> = entries
+                            .iter()
+                            .map(|e| {
+                                let n = if chunk_size > 0 {
+                                    chunk_size.min(left)
+                                } else {
+                                    e.point_count.min(left)
+                                };
+                                left -= n;
+                                n
+                            })
+                            .collect();
                         check_layered_chunks(
                             &bytes,
                             s + 8,
                             entries,
+                            &counts,
                             d,
                             n_items,
                             layout.record_length,
@@ -335,6 +390,7 @@ impl LazSource {
         };
         let mut pd = PointDataBuilder::new().for_header(reader.header()).build();
         let (scale, offset) = (self.layout.raw.scale, self.layout.raw.offset);
+        let bounds = header_box(&self.layout.raw);
         let piece = chunk_points.clamp(1, 1 << 24);
         let mut st = ChunkStats::default();
         let mut buf = Vec::new();
@@ -358,6 +414,11 @@ impl LazSource {
             for block in pd.raw_bytes()[..n as usize * rl].chunks(piece * rl) {
                 buf.resize(block.len() / rl, DVec3::ZERO);
                 let probe = kernels::las_xyz(block, rl, scale, offset, &mut buf);
+                if let Some(what) = outside_bounds(bounds, &probe, &buf, &self.layout.raw) {
+                    return Err(laz_err(format!(
+                        "LAZ decoding failed after {done} points: {what}"
+                    )));
+                }
                 let kept = st.take_probed(&mut buf, &probe);
                 if kept > 0 {
                     sink(&buf[..kept])?;
@@ -577,6 +638,10 @@ struct ChunkDecoding<'a> {
     offset: [f64; 3],
     /// Points per piece.
     piece: u64,
+    /// The header, for its bounds in messages.
+    raw: &'a super::raw::RawHeader,
+    /// Where decoded points must lie ([`header_box`]).
+    bounds: Option<(DVec3, DVec3)>,
 }
 
 impl<'a> ChunkDecoding<'a> {
@@ -590,6 +655,8 @@ impl<'a> ChunkDecoding<'a> {
             scale: src.layout.raw.scale,
             offset: src.layout.raw.offset,
             piece: chunk_points.clamp(1, 1 << 24) as u64,
+            raw: &src.layout.raw,
+            bounds: header_box(&src.layout.raw),
         }
     }
 
@@ -644,6 +711,9 @@ impl<'a> ChunkDecoding<'a> {
             .map_err(|e| e.to_string())?;
         pts.resize(n, DVec3::ZERO);
         let probe = kernels::las_xyz(raw, self.rl, self.scale, self.offset, &mut pts);
+        if let Some(what) = outside_bounds(self.bounds, &probe, &pts, self.raw) {
+            return Err(what);
+        }
         Ok(Piece { pts, probe })
     }
 
@@ -692,11 +762,15 @@ const AHEAD_BYTES: u64 = 8 << 20;
 
 /// Checks the layer sizes at the start of every layered chunk (point formats
 /// 6–10): `[first point, record_length bytes][u32 count][u32 size per layer]`
-/// must fit in the chunk, so no layer size can drive an allocation.
+/// must fit in the chunk, so no layer size can drive an allocation; and the
+/// chunk's own point count must be `counts[i]`, what the header's point count
+/// and the chunk table leave for it (a header declaring more points than the
+/// chunks hold would otherwise decode garbage points past a chunk's end).
 fn check_layered_chunks(
     bytes: &[u8],
     first_chunk: u64,
     entries: &[laz::laszip::ChunkTableEntry],
+    counts: &[u64],
     vlr: &[u8],
     n_items: usize,
     record_length: u64,
@@ -729,7 +803,23 @@ fn check_layered_chunks(
                 ),
             ));
         }
-        let mut p = (at + record_length + 4) as usize;
+        let mut p = (at + record_length) as usize;
+        let holds = u64::from(u32::from_le_bytes([
+            bytes[p],
+            bytes[p + 1],
+            bytes[p + 2],
+            bytes[p + 3],
+        ]));
+        let want = counts.get(i).copied().unwrap_or(0);
+        if holds != want {
+            return Err((
+                at,
+                format!(
+                    "LAZ chunk {i} holds {holds} points, but the header's point count and the chunk table give it {want}"
+                ),
+            ));
+        }
+        p += 4;
         let mut sum = 0u64;
         for _ in 0..layers {
             sum += u64::from(u32::from_le_bytes([

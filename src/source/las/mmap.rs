@@ -123,6 +123,10 @@ impl PointSource for LasSource {
         self.read_range(0, self.layout.point_count, chunk_points, sink)
     }
 
+    fn mapped_bytes(&self) -> Option<&[u8]> {
+        Some(&self.bytes)
+    }
+
     fn can_read_parts(&self) -> bool {
         true
     }

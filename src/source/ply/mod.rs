@@ -178,6 +178,10 @@ impl PointSource for PlySource {
         }
     }
 
+    fn mapped_bytes(&self) -> Option<&[u8]> {
+        Some(&self.bytes)
+    }
+
     fn can_read_parts(&self) -> bool {
         self.header.encoding != Encoding::Ascii && self.vertex.stride.is_some()
     }
