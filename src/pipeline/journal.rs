@@ -126,11 +126,51 @@ pub fn content_hash_of(bytes: &[u8], threads: usize) -> u64 {
     combine_digests(bytes.len() as u64, shares.into_iter().flatten())
 }
 
-/// [`content_hash_of`] the file at `path` (read through a memory mapping,
-/// watched for SIGBUS like the readers' own).
+/// [`content_hash_of`] the file at `path`, read a [`CONTENT_BLOCK`] at a
+/// time into one buffer per thread (not mapped: the pages a mapping touched
+/// would count in the process's resident set, up to the whole input, and a
+/// run's peak RSS must stay under its budget plus a fixed overhead).
 pub fn content_hash(path: &Path, threads: usize) -> Result<u64> {
-    let bytes = crate::source::FileBytes::map(path)?;
-    Ok(content_hash_of(&bytes, threads))
+    use std::os::unix::fs::FileExt;
+    let err = |e| Error::io(path, e);
+    let file = File::open(path).map_err(err)?;
+    let len = file.metadata().map_err(err)?.len();
+    let n = usize::try_from(len)
+        .unwrap_or(usize::MAX)
+        .div_ceil(CONTENT_BLOCK);
+    let threads = threads.clamp(1, n.max(1));
+    let file = &file;
+    let share = move |p: usize| -> std::io::Result<Vec<u64>> {
+        let mut buf = vec![0u8; CONTENT_BLOCK];
+        let blocks = n * p / threads..n * (p + 1) / threads;
+        let mut out = Vec::with_capacity(blocks.len());
+        for b in blocks {
+            let at = (b * CONTENT_BLOCK) as u64;
+            let m = (len - at).min(CONTENT_BLOCK as u64) as usize;
+            file.read_exact_at(&mut buf[..m], at)?;
+            out.push(xxhash_rust::xxh3::xxh3_64(&buf[..m]));
+        }
+        Ok(out)
+    };
+    let shares: Vec<std::io::Result<Vec<u64>>> = std::thread::scope(|s| {
+        let hs: Vec<_> = (0..threads)
+            .map(|p| crate::error::spawn_scoped(s, "a hashing thread", move || share(p)))
+            .collect();
+        // a share whose thread did not start (or died) is hashed here
+        hs.into_iter()
+            .enumerate()
+            .map(|(p, h)| {
+                h.ok()
+                    .and_then(|h| h.join().ok())
+                    .unwrap_or_else(|| share(p))
+            })
+            .collect()
+    });
+    let mut digests = Vec::with_capacity(n);
+    for sh in shares {
+        digests.extend(sh.map_err(err)?);
+    }
+    Ok(combine_digests(len, digests))
 }
 
 fn fnv1a(h: &mut u64, bytes: &[u8]) {
@@ -492,6 +532,14 @@ mod tests {
             );
         }
         assert_eq!(content_hash_of(&[], 2), combine_digests(0, []));
+        // read from the file block by block: the same hash
+        let big_file = dir.path().join("big.bin");
+        std::fs::write(&big_file, &big).unwrap();
+        for threads in [1, 2, 5] {
+            assert_eq!(content_hash(&big_file, threads).unwrap(), h1);
+        }
+        std::fs::write(&big_file, []).unwrap();
+        assert_eq!(content_hash(&big_file, 2).unwrap(), combine_digests(0, []));
 
         // a change in the tail of the file changes the hash
         let mut bytes = std::fs::read(&input).unwrap();
