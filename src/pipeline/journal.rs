@@ -108,12 +108,18 @@ pub fn content_hash_of(bytes: &[u8], threads: usize) -> u64 {
     if threads == 1 {
         return combine_digests(bytes.len() as u64, ShareHasher::new(bytes, 0, 1).finish());
     }
-    let share = move |p: usize| ShareHasher::new(bytes, p, threads).finish();
-    let shares: Vec<Vec<u64>> = std::thread::scope(|s| {
+    let shares = on_threads(threads, |p| ShareHasher::new(bytes, p, threads).finish());
+    combine_digests(bytes.len() as u64, shares.into_iter().flatten())
+}
+
+/// `share(p)` for `p` in `0..threads`, each on its own thread, in order; a
+/// share whose thread did not start (or died) is computed here.
+fn on_threads<T: Send>(threads: usize, share: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let share = &share;
+    std::thread::scope(|s| {
         let hs: Vec<_> = (0..threads)
             .map(|p| crate::error::spawn_scoped(s, "a hashing thread", move || share(p)))
             .collect();
-        // a share whose thread did not start (or died) is hashed here
         hs.into_iter()
             .enumerate()
             .map(|(p, h)| {
@@ -122,8 +128,7 @@ pub fn content_hash_of(bytes: &[u8], threads: usize) -> u64 {
                     .unwrap_or_else(|| share(p))
             })
             .collect()
-    });
-    combine_digests(bytes.len() as u64, shares.into_iter().flatten())
+    })
 }
 
 /// [`content_hash_of`] the file at `path`, read a [`CONTENT_BLOCK`] at a
@@ -140,7 +145,7 @@ pub fn content_hash(path: &Path, threads: usize) -> Result<u64> {
         .div_ceil(CONTENT_BLOCK);
     let threads = threads.clamp(1, n.max(1));
     let file = &file;
-    let share = move |p: usize| -> std::io::Result<Vec<u64>> {
+    let share = |p: usize| -> std::io::Result<Vec<u64>> {
         let mut buf = vec![0u8; CONTENT_BLOCK];
         let blocks = n * p / threads..n * (p + 1) / threads;
         let mut out = Vec::with_capacity(blocks.len());
@@ -152,20 +157,7 @@ pub fn content_hash(path: &Path, threads: usize) -> Result<u64> {
         }
         Ok(out)
     };
-    let shares: Vec<std::io::Result<Vec<u64>>> = std::thread::scope(|s| {
-        let hs: Vec<_> = (0..threads)
-            .map(|p| crate::error::spawn_scoped(s, "a hashing thread", move || share(p)))
-            .collect();
-        // a share whose thread did not start (or died) is hashed here
-        hs.into_iter()
-            .enumerate()
-            .map(|(p, h)| {
-                h.ok()
-                    .and_then(|h| h.join().ok())
-                    .unwrap_or_else(|| share(p))
-            })
-            .collect()
-    });
+    let shares = on_threads(threads, share);
     let mut digests = Vec::with_capacity(n);
     for sh in shares {
         digests.extend(sh.map_err(err)?);
