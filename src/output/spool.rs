@@ -141,6 +141,24 @@ pub fn rename_into_place(tmp: &Path, path: &Path) -> Result<()> {
     std::fs::rename(tmp, path).map_err(|e| Error::io(path, e))
 }
 
+/// Replaces `path` with `bytes` durably: written to `tmp`, fsynced,
+/// renamed over `path`, and the directory fsynced (a directory that cannot
+/// be opened for the sync is not an error), so a crash leaves either the
+/// old file or the new one.
+pub fn replace_durably(path: &Path, tmp: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::File::create(tmp).map_err(|e| Error::io(tmp, e))?;
+    f.write_all(bytes)
+        .and_then(|_| f.sync_all())
+        .map_err(|e| Error::io(tmp, e))?;
+    drop(f);
+    rename_into_place(tmp, path)?;
+    if let Some(d) = path.parent().and_then(|d| std::fs::File::open(d).ok()) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
 /// `path` with `suffix` appended to the file name (`curves.dxf` → `curves.dxf.part`).
 pub fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
     let mut s = path.as_os_str().to_os_string();

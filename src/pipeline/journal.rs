@@ -11,7 +11,7 @@
 //! synced, so the journal never points past bytes that are on disk.
 
 use std::fs::File;
-use std::io::{Read, Seek, SeekFrom, Write};
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use crate::output::{OutputFormat, SinkState};
@@ -423,20 +423,7 @@ impl Journal {
                 hint: "this is a bug; please report it".into(),
             }
         })?;
-        let tmp = path.with_extension("bin.tmp");
-        let mut f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        f.write_all(&bytes)
-            .and_then(|_| f.sync_all())
-            .map_err(|e| Error::io(&tmp, e))?;
-        drop(f);
-        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
-        if let Some(dir) = path.parent() {
-            // make the rename durable; failure to open a dir for sync is not fatal
-            if let Ok(d) = File::open(dir) {
-                let _ = d.sync_all();
-            }
-        }
-        Ok(())
+        crate::output::spool::replace_durably(path, &path.with_extension("bin.tmp"), &bytes)
     }
 }
 

@@ -297,16 +297,7 @@ impl Ownership {
             text.push_str(n);
             text.push('\n');
         }
-        let mut f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        f.write_all(text.as_bytes())
-            .and_then(|_| f.sync_all())
-            .map_err(|e| Error::io(&tmp, e))?;
-        drop(f);
-        std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
-        if let Ok(d) = File::open(outdir.join(STATE_DIR)) {
-            let _ = d.sync_all();
-        }
-        Ok(())
+        crate::output::spool::replace_durably(&path, &tmp, text.as_bytes())
     }
 }
 
