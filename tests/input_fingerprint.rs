@@ -4,9 +4,16 @@
 //! size, modification time and first and last 64 KiB kept — before any
 //! output is touched, naming the file and suggesting `--force`.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// Every file under `dir`, the state directory included (but its lock), with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    common::snapshot(dir, |p| p.file_name().is_some_and(|n| n == "lock"))
+}
 
 fn run(input: &Path, out: &Path, threads: &str, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_xsect"))
@@ -23,23 +30,6 @@ fn run(input: &Path, out: &Path, threads: &str, args: &[&str]) -> Output {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Every file under `dir`, the state directory included, with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.file_name().is_some_and(|n| n != "lock") {
-                m.insert(p.clone(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    m
 }
 
 /// Runs, resumes, changes one byte in the middle of `input` (mtime kept) and

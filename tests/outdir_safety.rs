@@ -5,9 +5,16 @@
 //! outputs are checked on `--resume`; a second command into a locked OUTDIR
 //! is refused with the first one's PID; absurd `--threads` are capped.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// Every file under `dir` (but xsect's state directory) with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    common::snapshot(dir, |p| p.file_name().is_some_and(|n| n == ".xsect"))
+}
 
 fn sample() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sample.las")
@@ -41,26 +48,6 @@ fn stderr(o: &Output) -> String {
 
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", stderr(o));
-}
-
-/// Every file under `dir` (but xsect's state directory) with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.file_name().is_some_and(|n| n == ".xsect") {
-                continue;
-            }
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                m.insert(p.clone(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    m
 }
 
 /// Another tool's outputs under xsect's names, and no journal.

@@ -305,3 +305,28 @@ pub fn waisted_tube(n: usize) -> Vec<DVec3> {
         })
         .collect()
 }
+
+/// Every file under `dir` with its bytes, leaving out the entries (files or
+/// whole directories) for which `skip(path)` holds: what a test compares
+/// before and after a command that must not touch a directory.
+pub fn snapshot(
+    dir: &Path,
+    skip: impl Fn(&Path) -> bool,
+) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    let mut m = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if skip(&p) {
+                continue;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                m.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    m
+}
