@@ -1,6 +1,10 @@
 //! End-to-end tests of `xsect run`'s pipeline in-process, with a simple
 //! processor whose record encodes exactly which points each slice received.
 
+mod common;
+
+use common::records;
+
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
@@ -82,14 +86,6 @@ fn job(input: &Path, out: &Path, memory: u64) -> Job {
     j.memory = memory;
     j.threads = 2;
     j
-}
-
-fn records(out: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(out.join("curves.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
 }
 
 #[test]

@@ -2,6 +2,10 @@
 //! (never a panic), and each kind of damage the issue lists gets a clear
 //! error naming the file, what is wrong, where, and a hint.
 
+mod common;
+
+use common::expect_err;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
@@ -47,18 +51,6 @@ fn read_bytes(name: &str, bytes: Vec<u8>) -> Result<(Box<dyn PointSource>, u64, 
         .read(1 << 12, &mut |_c: &[DVec3]| Ok(()))
         .map_err(|e| e.to_string())?;
     Ok((src, s.points, s.skipped_nonfinite))
-}
-
-fn expect_err<T>(r: Result<T, String>, needles: &[&str]) -> String {
-    let msg = match r {
-        Ok(_) => panic!("expected an error containing {needles:?}, got a successful read"),
-        Err(m) => m,
-    };
-    for n in needles {
-        assert!(msg.contains(n), "error lacks `{n}`: {msg}");
-    }
-    assert!(msg.contains("hint:"), "error has no hint: {msg}");
-    msg
 }
 
 #[test]

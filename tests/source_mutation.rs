@@ -17,7 +17,10 @@
 //! writing); `XSECT_MUTATION_SEED=n` changes the seed, `XSECT_MUTATION_VERBOSE=1`
 //! prints each case.
 
-use std::io::Cursor;
+mod common;
+
+use common::las_bytes;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -40,34 +43,6 @@ impl SplitMix {
     fn below(&mut self, n: usize) -> usize {
         (self.next() % n.max(1) as u64) as usize
     }
-}
-
-fn las_bytes(version: (u8, u8), pf: u8, compressed: bool, n: usize) -> Vec<u8> {
-    let mut b = las::Builder::from(version);
-    b.point_format = las::point::Format::new(pf).unwrap();
-    b.point_format.is_compressed = compressed;
-    let header = b.into_header().unwrap();
-    let mut w = las::Writer::new(Cursor::new(Vec::new()), header).unwrap();
-    {
-        for i in 0..n {
-            let t = i as f64 * 0.37;
-            let mut p = las::Point {
-                x: t.cos() * 10.0,
-                y: t.sin() * 10.0,
-                z: i as f64 * 0.01,
-                ..Default::default()
-            };
-            let f = las::point::Format::new(pf).unwrap();
-            if f.has_gps_time {
-                p.gps_time = Some(i as f64);
-            }
-            if f.has_color {
-                p.color = Some(las::Color::new(i as u16, 7, 9));
-            }
-            w.write_point(p).unwrap();
-        }
-    }
-    w.into_inner().unwrap().into_inner()
 }
 
 struct Seed {

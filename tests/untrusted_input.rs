@@ -6,6 +6,10 @@
 //! OBJ) are refused as meshes even when their keyword is indented or follows
 //! blank lines and comments.
 
+mod common;
+
+use common::{expect_err, las_bytes, records};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -23,21 +27,6 @@ fn read_bytes(name: &str, bytes: &[u8]) -> Result<Vec<DVec3>, String> {
     })
     .map_err(|e| e.to_string())?;
     Ok(pts)
-}
-
-fn expect_err(r: Result<Vec<DVec3>, String>, needles: &[&str]) -> String {
-    let msg = match r {
-        Ok(p) => panic!(
-            "expected an error containing {needles:?}, read {} points",
-            p.len()
-        ),
-        Err(m) => m,
-    };
-    for n in needles {
-        assert!(msg.contains(n), "error lacks `{n}`: {msg}");
-    }
-    assert!(msg.contains("hint:"), "error has no hint: {msg}");
-    msg
 }
 
 #[test]
@@ -152,14 +141,6 @@ fn plate_with_bounds(dir: &Path, name: &str, bounds: Option<[f64; 6]>) -> PathBu
     p
 }
 
-fn records(out: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(out.join("curves.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
-
 fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
@@ -218,30 +199,6 @@ fn las_header_bounds_smaller_than_the_points_do_not_plan_the_slices() {
     }
 }
 
-/// A LAZ file of `n` points on a helix (x, y in ±10, z = i / 100) in point
-/// format `pf`, LASzip's default 50,000-point chunks.
-fn laz_bytes(pf: u8, n: usize) -> Vec<u8> {
-    let mut b = las::Builder::from((1, 4));
-    b.point_format = las::point::Format::new(pf).unwrap();
-    b.point_format.is_compressed = true;
-    let header = b.into_header().unwrap();
-    let mut w = las::Writer::new(std::io::Cursor::new(Vec::new()), header).unwrap();
-    for i in 0..n {
-        let t = i as f64 * 0.37;
-        let mut p = las::Point {
-            x: t.cos() * 10.0,
-            y: t.sin() * 10.0,
-            z: i as f64 * 0.01,
-            ..Default::default()
-        };
-        if las::point::Format::new(pf).unwrap().has_gps_time {
-            p.gps_time = Some(i as f64);
-        }
-        w.write_point(p).unwrap();
-    }
-    w.into_inner().unwrap().into_inner()
-}
-
 /// Adds `d` to the header's point counts (legacy at 107 when set, 64-bit at 247).
 fn bump_count(b: &mut [u8], d: i64) {
     let legacy = u32::from_le_bytes(b[107..111].try_into().unwrap());
@@ -257,12 +214,17 @@ fn laz_chunks_that_contradict_the_header_are_errors_naming_the_chunk() {
     let n = 120_000;
     // intact files read whole
     for pf in [1u8, 6] {
-        assert_eq!(read_bytes("ok.laz", &laz_bytes(pf, n)).unwrap().len(), n);
+        assert_eq!(
+            read_bytes("ok.laz", &las_bytes((1, 4), pf, true, n))
+                .unwrap()
+                .len(),
+            n
+        );
     }
     // a layered chunk (point formats 6-10) holding another count than the
     // header leaves for it: the last chunk holds 20,000 points
     for (d, want) in [(1i64, 20_001u64), (-1, 19_999)] {
-        let mut b = laz_bytes(6, n);
+        let mut b = las_bytes((1, 4), 6, true, n);
         bump_count(&mut b, d);
         expect_err(
             read_bytes("count.laz", &b),
@@ -274,7 +236,7 @@ fn laz_chunks_that_contradict_the_header_are_errors_naming_the_chunk() {
     }
     // a point-wise file declaring one point more than its chunks hold: the
     // extra point, decoded from past the last chunk, is garbage
-    let mut b = laz_bytes(1, n);
+    let mut b = las_bytes((1, 4), 1, true, n);
     bump_count(&mut b, 1);
     expect_err(
         read_bytes("plus1.laz", &b),
@@ -286,7 +248,7 @@ fn laz_chunks_that_contradict_the_header_are_errors_naming_the_chunk() {
     );
     // random bytes written into chunk 1 of a point-wise file (point format
     // 1): its points decode outside the header's bounds
-    let clean = laz_bytes(1, n);
+    let clean = las_bytes((1, 4), 1, true, n);
     let point_offset = u32::from_le_bytes(clean[96..100].try_into().unwrap()) as usize;
     let table =
         u64::from_le_bytes(clean[point_offset..point_offset + 8].try_into().unwrap()) as usize;

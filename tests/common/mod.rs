@@ -330,3 +330,56 @@ pub fn snapshot(
     }
     m
 }
+
+/// A LAS (or LAZ) file in memory: `n` points of a spiral, in version
+/// `version` and point format `pf` (GPS time and colour where the format has them).
+pub fn las_bytes(version: (u8, u8), pf: u8, compressed: bool, n: usize) -> Vec<u8> {
+    let mut b = las::Builder::from(version);
+    b.point_format = las::point::Format::new(pf).unwrap();
+    b.point_format.is_compressed = compressed;
+    let header = b.into_header().unwrap();
+    let mut w = las::Writer::new(std::io::Cursor::new(Vec::new()), header).unwrap();
+    {
+        for i in 0..n {
+            let t = i as f64 * 0.37;
+            let mut p = las::Point {
+                x: t.cos() * 10.0,
+                y: t.sin() * 10.0,
+                z: i as f64 * 0.01,
+                ..Default::default()
+            };
+            let f = las::point::Format::new(pf).unwrap();
+            if f.has_gps_time {
+                p.gps_time = Some(i as f64);
+            }
+            if f.has_color {
+                p.color = Some(las::Color::new(i as u16, 7, 9));
+            }
+            w.write_point(p).unwrap();
+        }
+    }
+    w.into_inner().unwrap().into_inner()
+}
+
+/// The error message of `r`, which must be an error containing every one
+/// of `needles` and a hint.
+pub fn expect_err<T>(r: Result<T, String>, needles: &[&str]) -> String {
+    let msg = match r {
+        Ok(_) => panic!("expected an error containing {needles:?}, got a successful read"),
+        Err(m) => m,
+    };
+    for n in needles {
+        assert!(msg.contains(n), "error lacks `{n}`: {msg}");
+    }
+    assert!(msg.contains("hint:"), "error has no hint: {msg}");
+    msg
+}
+
+/// The records of `out/curves.jsonl`, as JSON values.
+pub fn records(out: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(out.join("curves.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
