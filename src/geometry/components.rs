@@ -20,6 +20,8 @@ pub struct Thinned {
     pub points: Vec<DVec2>,
     /// Input points per centroid.
     pub weight: Vec<u32>,
+    /// Per input point: the index of its centroid.
+    pub centroid: Vec<u32>,
 }
 
 /// One centroid per non-empty cell of side `cell` (deterministic; one sort
@@ -43,12 +45,14 @@ pub fn thin(points: &[DVec2], cell: f64) -> Thinned {
         })
         .collect();
     keys.sort_unstable();
+    out.centroid = vec![0; points.len()];
     let mut i = 0;
     while i < keys.len() {
         let mut j = i;
         let mut s = DVec2::ZERO;
         while j < keys.len() && keys[j].0 == keys[i].0 {
             s += points[keys[j].1 as usize];
+            out.centroid[keys[j].1 as usize] = out.points.len() as u32;
             j += 1;
         }
         out.points.push(s / (j - i) as f64);

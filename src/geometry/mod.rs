@@ -28,7 +28,10 @@
 //!    open band is traced end to end by [`regions`] (shortest neighbour
 //!    paths) and closed over its gap when plausible.
 //! 5. [`refine`]: the boundary is moved into the middle of the noisy band,
-//!    corners are recovered, straight runs simplified.
+//!    corners are recovered, straight runs simplified. A band of wall
+//!    points whose cross-profile shows two density ridges is the two skins
+//!    of a wall thinner than ε ([`skins`]): a ring band gives an outline
+//!    and a hole, an open band the closed section of a rib.
 //! 6. [`loops`]: open pieces chained over occlusion gaps (flagged, filled by
 //!    [`bridge`]: an arc, a corner, a smooth curve or a straight span), nesting,
 //!    orientation, splines.
@@ -51,6 +54,7 @@ pub mod loops;
 pub mod paper;
 pub mod refine;
 pub mod regions;
+pub mod skins;
 pub mod slab;
 pub mod spline;
 pub mod voronoi;
@@ -415,7 +419,14 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     }
 
     let raw_grid = Grid::new(&pts, eps * params.centre_radius);
-    let raw = refine::Sorted::new(&raw_grid, &pts, heights);
+    // each raw point's component, so that a band's skins are looked for
+    // among its own points only
+    let raw_comp: Vec<u32> = thinned
+        .centroid
+        .iter()
+        .map(|&c| labels[c as usize])
+        .collect();
+    let raw = refine::Sorted::new(&raw_grid, &pts, heights).with_components(&raw_comp);
     let mut raw_loops: Vec<RawLoop> = Vec::new();
     let mut open_pieces: Vec<RawLoop> = Vec::new();
 
@@ -459,8 +470,14 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         let poly = start_mid_edge(hug(&mpts, &fp, 0.5 * eps));
         let area = hull::signed_area(&poly);
         if area - material >= params.hollow_fraction * area {
-            if let Some(l) = boundary_loop(&poly, true, &raw, eps, params) {
-                raw_loops.push(RawLoop { support, ..l });
+            for (k, l) in ring_loops(&poly, &raw, c as u32, eps, params, &mut out.notes)
+                .into_iter()
+                .enumerate()
+            {
+                raw_loops.push(RawLoop {
+                    support: if k == 0 { support } else { 0 },
+                    ..l
+                });
             }
         } else {
             // no hollow: an open band, or a small filled blob — the rim
@@ -519,8 +536,14 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         if width < params.band_width * eps {
             let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
             if biggest >= params.hollow_fraction * outer_area {
-                if let Some(l) = boundary_loop(&poly(outer), true, &raw, eps, params) {
-                    raw_loops.push(RawLoop { support, ..l });
+                for (k, l) in ring_loops(&poly(outer), &raw, c as u32, eps, params, &mut out.notes)
+                    .into_iter()
+                    .enumerate()
+                {
+                    raw_loops.push(RawLoop {
+                        support: if k == 0 { support } else { 0 },
+                        ..l
+                    });
                 }
             } else {
                 let mpts: Vec<DVec2> = members[c].iter().map(|&i| kpts[i]).collect();
@@ -528,8 +551,10 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                 let g = graphs[c]
                     .take()
                     .unwrap_or_else(|| regions::eps_graph(&mpts, eps));
-                if let Some(l) = open_band(&mpts, &g, &raw, eps, params) {
-                    open_pieces.push(RawLoop { support, ..l });
+                match open_band(&mpts, &g, &raw, c as u32, eps, params) {
+                    Some((l, true)) => raw_loops.push(RawLoop { support, ..l }),
+                    Some((l, false)) => open_pieces.push(RawLoop { support, ..l }),
+                    None => {}
                 }
             }
         } else {
@@ -630,18 +655,65 @@ fn start_mid_edge(mut poly: Vec<DVec2>) -> Vec<DVec2> {
     poly
 }
 
-/// An open band of wall points (`mpts`, with its ε-graph `g`): traced end
-/// to end along neighbour paths, then refined.
+/// An open band of wall points (`mpts`, component `comp`, with its ε-graph `g`): traced end
+/// to end along neighbour paths, then refined; `true` with a closed loop
+/// when the band is two skins of one thin rib ([`skins`]).
 fn open_band(
     mpts: &[DVec2],
     g: &regions::EpsGraph,
     raw: &refine::Sorted,
+    comp: u32,
     eps: f64,
     params: &ExtractParams,
-) -> Option<RawLoop> {
+) -> Option<(RawLoop, bool)> {
     let path = regions::farthest_pair_path(g, 0);
     let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
-    boundary_loop(&line, false, raw, eps, params)
+    let s = centred_samples(&line, false, raw, eps, params)?;
+    // an open band with two skins is the section of a thin rib: one
+    // closed loop around it, out along the right skin and back along the
+    // left one
+    if let skins::Split::Two { mut right, left } = skins::split(&s, raw, Some(comp), eps, false) {
+        right.extend(left.iter().rev());
+        return finish_loop(&right, true, eps, params).map(|l| (l, true));
+    }
+    finish_loop(&s, false, eps, params).map(|l| (l, false))
+}
+
+/// The loops of a closed ring band of wall points (`poly` along it,
+/// material on its left; raw points of component `comp`): one centred loop, or two when the band's
+/// cross-profile shows two skins ([`skins`]); a band with some but too
+/// little evidence of two skins adds a "cannot separate" note.
+fn ring_loops(
+    poly: &[DVec2],
+    raw: &refine::Sorted,
+    comp: u32,
+    eps: f64,
+    params: &ExtractParams,
+    notes: &mut Vec<String>,
+) -> Vec<RawLoop> {
+    let Some(s) = centred_samples(poly, true, raw, eps, params) else {
+        return Vec::new();
+    };
+    match skins::split(&s, raw, Some(comp), eps, true) {
+        skins::Split::Two { right, mut left } => {
+            // the right skin keeps the band's orientation; the left one
+            // has the material on its right, so it runs the other way
+            left.reverse();
+            [right, left]
+                .iter()
+                .filter_map(|s| finish_loop(s, true, eps, params))
+                .collect()
+        }
+        split => {
+            if let skins::Split::Unresolved(share) = split {
+                notes.push(format!(
+                    "walls closer than the data can separate: two skins seen along {:.0} % of a band (cannot separate)",
+                    100.0 * share
+                ));
+            }
+            finish_loop(&s, true, eps, params).into_iter().collect()
+        }
+    }
 }
 
 /// Refines one boundary polyline (material on its left when closed) into
@@ -653,6 +725,19 @@ fn boundary_loop(
     eps: f64,
     params: &ExtractParams,
 ) -> Option<RawLoop> {
+    let s = centred_samples(poly, closed, raw, eps, params)?;
+    finish_loop(&s, closed, eps, params)
+}
+
+/// `poly` resampled at the sample step and centred in its band of raw
+/// points.
+fn centred_samples(
+    poly: &[DVec2],
+    closed: bool,
+    raw: &refine::Sorted,
+    eps: f64,
+    params: &ExtractParams,
+) -> Option<Vec<DVec2>> {
     let step = params.sample_step * eps;
     let mut s = refine::resample(poly, step, closed);
     if s.len() < 4 {
@@ -667,8 +752,14 @@ fn boundary_loop(
         closed,
         &fixed,
     );
+    Some(s)
+}
+
+/// Corners, smoothing and simplification of centred samples `s`.
+fn finish_loop(s: &[DVec2], closed: bool, eps: f64, params: &ExtractParams) -> Option<RawLoop> {
+    let step = params.sample_step * eps;
     let (s, flags) =
-        refine::find_corners(&s, step, eps, params.corner_angle_deg.to_radians(), closed);
+        refine::find_corners(s, step, eps, params.corner_angle_deg.to_radians(), closed);
     let s = refine::smooth(&s, &flags, params.smooth, closed);
     let (s, flags) = refine::collapse_straight_runs(&s, &flags, params.straight_tol * eps, closed);
     let (points, mut corners) = refine::simplify(&s, &flags, params.simplify * eps, closed);

@@ -138,6 +138,8 @@ pub struct Sorted<'a> {
     grid: &'a Grid,
     xy: Vec<DVec2>,
     h: Option<Vec<f64>>,
+    /// Per point (grid order): its ε-graph component, when known.
+    comp: Option<Vec<u32>>,
 }
 
 impl<'a> Sorted<'a> {
@@ -149,7 +151,44 @@ impl<'a> Sorted<'a> {
             grid,
             xy: super::grid::gather(points, order),
             h: heights.map(|h| super::grid::gather(h, order)),
+            comp: None,
         }
+    }
+
+    /// Attaches each point's component (`comp[i]` for the `i`-th point
+    /// given to [`Sorted::new`]), for [`Sorted::for_each_near_in`].
+    pub fn with_components(mut self, comp: &[u32]) -> Self {
+        if comp.len() == self.xy.len() {
+            self.comp = Some(super::grid::gather(comp, self.grid.order()));
+        }
+        self
+    }
+
+    /// Whether the points carry heights above the mid-plane.
+    pub fn has_heights(&self) -> bool {
+        self.h.is_some()
+    }
+
+    /// Calls `f(point, height)` for every point of component `comp` (every
+    /// point, when `comp` is `None` or components are unknown) in the grid
+    /// cells covering the square of half-side `r` around `q` (a superset of
+    /// the disc).
+    pub fn for_each_near_in(
+        &self,
+        q: DVec2,
+        r: f64,
+        comp: Option<u32>,
+        mut f: impl FnMut(DVec2, Option<f64>),
+    ) {
+        let labels = comp.and(self.comp.as_deref());
+        self.grid.for_each_span(q, r, |span| {
+            for j in span {
+                if labels.is_some_and(|l| Some(l[j]) != comp) {
+                    continue;
+                }
+                f(self.xy[j], self.h.as_ref().map(|h| h[j]));
+            }
+        });
     }
 }
 

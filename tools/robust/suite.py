@@ -295,14 +295,17 @@ def family_list(arg):
 
 def cmd_run(a):
     seed = a.seed if a.seed is not None else int.from_bytes(os.urandom(4), "little")
-    print(f"suite: seed {seed} ({len(indices) if a.indices else a.cases} cases, replay one with: suite.py case --seed {seed} --index I)",
+    indices = [int(x) for x in a.indices.split(",") if x] if a.indices else range(a.first, a.first + a.cases)
+    print(f"suite: seed {seed} ({len(indices)} cases, replay one with: suite.py case --seed {seed} --index I)",
           file=sys.stderr, flush=True)
     os.makedirs(a.out, exist_ok=True)
     fams = family_list(a.families)
-    indices = [int(x) for x in a.indices.split(",") if x] if a.indices else range(a.first, a.first + a.cases)
     cases = [draw(seed, i, fams) for i in indices]
     if a.modes:
         cases = [c for c in cases if c["mode"] in a.modes.split(",")]
+    if a.no_baseline:
+        for c in cases:
+            c["no_baseline"] = True
     threads = 1 if a.jobs > 1 else 2
     jobs = [(c, a.out, a.xsect, threads, a.score_slices, a.keep) for c in cases]
     path = os.path.join(a.out, "cases.jsonl")
@@ -411,6 +414,7 @@ def main(argv=None):
     r.add_argument("--out", required=True)
     r.add_argument("--jobs", type=int, default=2)
     r.add_argument("--modes", default=None)
+    r.add_argument("--no-baseline", action="store_true", help="xsect only (A/B runs of two xsect builds)")
     c = sub.add_parser("case")
     c.add_argument("--seed", type=int, required=True)
     c.add_argument("--index", type=int, required=True)

@@ -1,0 +1,441 @@
+//! The two skins of a thin wall: a band of wall points whose cross-profile
+//! shows two density ridges is two boundaries, not one.
+//!
+//! A slab through a tube, a pipe or a sheet-metal tray holds the points of
+//! both skins of each wall. When the wall is thinner than ε (six times the
+//! sixth-neighbour spacing: 18 along-curve spacings in a slab one sample
+//! thick), the ε-graph joins the skins into one ring band, and the band's
+//! single centred curve fills the bore. Curve-reconstruction theory says
+//! what the data can separate: the NN-crust recovers a curve from samples
+//! no farther apart than about a third of the local feature size, and a
+//! wall of thickness `t` has a local feature size of `t / 2`; with noise σ
+//! the two skins are distinct only while `t` clearly exceeds the spread of
+//! each. Both conditions are tested on the slice's own points, per sample
+//! of the band's curve:
+//!
+//! * a window of the raw points, [`ALONG`] ε along the curve on either side
+//!   and [`ACROSS`] ε across it (the graph joins thinning centroids up to
+//!   ε apart, each within half a cell diagonal of its points: two joined
+//!   skins are at most about 1.5 ε apart), gives the normal offsets of
+//!   the points;
+//! * the offsets split in two at their widest gap are two ridges when each
+//!   side holds at least [`MIN_SIDE`] of the window (and [`MIN_POINTS`]
+//!   points: enough samples per skin, the sampling condition) and the gap
+//!   is at least [`GAP_RATIO`] times the sum of the two sides' standard
+//!   deviations (the noise condition: a single noisy skin, or an inclined
+//!   wall's uniform band, never shows such a gap);
+//! * the offsets are taken from the curve, not from its tangent line: over
+//!   the window's half-length `a` a curve of curvature κ departs from its
+//!   tangent by κ a² / 2, as much as the wall's thickness on a small
+//!   tube, so each offset is corrected by the curvature of the samples
+//!   (the circle through the samples half a window before and after);
+//! * with heights, the offsets are first taken at the mid-plane: a wall
+//!   inclined to the slicing plane spreads each skin across the band by
+//!   its slope times the height, and both skins of one wall share that
+//!   slope, so the window's least-squares slope of offset on height (not
+//!   biased by the two skins, whose heights are alike) is removed;
+//! * with heights, each ridge must reach both sides of the mid-plane: two
+//!   skins of one wall both cross it, while a wall with a step inside the
+//!   slab puts one ridge above and one below.
+//!
+//! * a ridge the curve itself runs along elsewhere is not a second skin:
+//!   a thin strip whose two skins are already one ring (the section of a
+//!   rib, of a lying tube's wall) passes both of them, and a ridge within
+//!   half the ridges' separation (and half the sample step) of a sample
+//!   farther along the curve than the window is that ring's other side.
+//!
+//! A closed band splits into two closed loops; an open band (the section
+//! of a rib or of a wall seen end on) into one closed loop around the
+//! material, its right skin out and its left skin back.
+//!
+//! A band is split when at least [`MIN_FRACTION`] of its samples show two
+//! ridges; the offsets of both ridges are then filled in along the curve
+//! where one sample did not show them, and smoothed by a running median.
+//! A band where some samples show two ridges but fewer than that fraction
+//! is reported by [`Split::Unresolved`]: walls closer than the data can
+//! separate.
+
+use glam::DVec2;
+
+use super::grid::SortedGrid;
+use super::refine::{tangent, Sorted};
+
+/// Half-length of the window along the curve, × ε.
+pub const ALONG: f64 = 0.5;
+/// Samples on either side of a sample for its curvature (at the sample
+/// step of a quarter ε: half a window).
+pub const CURVATURE_SPAN: usize = 2;
+/// Half-width of the window across the curve, × ε.
+pub const ACROSS: f64 = 1.5;
+/// Minimum share of the window's points on each side of the gap.
+pub const MIN_SIDE: f64 = 0.15;
+/// Minimum number of points on each side of the gap.
+pub const MIN_POINTS: usize = 4;
+/// Minimum gap between the two ridges, × the sum of their standard
+/// deviations.
+pub const GAP_RATIO: f64 = 1.5;
+/// Minimum share of a band's samples showing two ridges for the band to
+/// be split.
+pub const MIN_FRACTION: f64 = 0.5;
+/// Share of a band's samples showing two ridges above which a band left
+/// whole is reported as unresolved.
+pub const UNRESOLVED_FRACTION: f64 = 0.2;
+/// Half-width (samples) of the running median over the ridge offsets.
+pub const MEDIAN: usize = 4;
+
+/// What [`split`] found for one band.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Split {
+    /// One skin (or too little evidence of two to say otherwise).
+    One,
+    /// Two skins: the one on the right of the curve's direction and the one
+    /// on its left, both in the curve's order.
+    Two {
+        /// The skin on the right of the curve.
+        right: Vec<DVec2>,
+        /// The skin on the left of the curve.
+        left: Vec<DVec2>,
+    },
+    /// Two ridges in this share of the samples: more than chance, fewer
+    /// than [`MIN_FRACTION`].
+    Unresolved(f64),
+}
+
+/// The two ridges of one window's offsets (`offs`, with heights `hs` when
+/// known): `(right, left)` ridge offsets (medians), if there are two.
+fn ridges(offs: &mut [(f64, f64)], has_heights: bool) -> Option<(f64, f64)> {
+    let n = offs.len();
+    let min_side = MIN_POINTS.max((MIN_SIDE * n as f64).ceil() as usize);
+    if n < 2 * min_side {
+        return None;
+    }
+    offs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // prefix sums of the offsets and their squares: each side's spread
+    let mut s = vec![0.0; n + 1];
+    let mut s2 = vec![0.0; n + 1];
+    for (i, &(o, _)) in offs.iter().enumerate() {
+        s[i + 1] = s[i] + o;
+        s2[i + 1] = s2[i] + o * o;
+    }
+    let sd = |a: usize, b: usize| {
+        let m = (b - a) as f64;
+        let mean = (s[b] - s[a]) / m;
+        ((s2[b] - s2[a]) / m - mean * mean).max(0.0).sqrt()
+    };
+    let mut best: Option<(f64, usize)> = None;
+    for j in min_side..=n - min_side {
+        let gap = offs[j].0 - offs[j - 1].0;
+        let spread = sd(0, j) + sd(j, n);
+        let score = gap / spread.max(1e-300);
+        if best.is_none_or(|b| score > b.0) {
+            best = Some((score, j));
+        }
+    }
+    let (score, j) = best?;
+    if score < GAP_RATIO {
+        return None;
+    }
+    if has_heights {
+        let crosses =
+            |side: &[(f64, f64)]| side.iter().any(|p| p.1 > 0.0) && side.iter().any(|p| p.1 < 0.0);
+        if !crosses(&offs[..j]) || !crosses(&offs[j..]) {
+            return None;
+        }
+    }
+    Some((offs[j / 2].0, offs[(j + n) / 2].0))
+}
+
+/// Looks for two skins along the curve `samples` (resampled at a fraction
+/// of ε and centred; closed or open) in the slice's raw points `raw` of
+/// the band's ε-graph component `comp` (a skin of another component is a
+/// separate loop already).
+pub fn split(samples: &[DVec2], raw: &Sorted, comp: Option<u32>, eps: f64, closed: bool) -> Split {
+    let n = samples.len();
+    if n < 8 || eps.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return Split::One;
+    }
+    let along = ALONG * eps;
+    let across = ACROSS * eps;
+    let mut found: Vec<Option<(f64, f64)>> = vec![None; n];
+    let mut normals = vec![DVec2::ZERO; n];
+    let mut offs: Vec<(f64, f64)> = Vec::new();
+    let curve = SortedGrid::new(samples, eps);
+    // samples this far apart along the curve (index steps) are not the
+    // same stretch of it: twice the window's half-length at the resampling
+    // step (a quarter ε), and a margin
+    let near = (4.0 * 2.0 * ALONG).ceil() as usize + 2;
+    let index_gap = |i: usize, j: usize| {
+        let d = i.abs_diff(j);
+        if closed {
+            d.min(n - d)
+        } else {
+            d
+        }
+    };
+    for i in 0..n {
+        let t = tangent(samples, i, 2, closed);
+        let nrm = t.perp();
+        normals[i] = nrm;
+        let b = samples[i];
+        let kappa = curvature(samples, i, closed);
+        offs.clear();
+        raw.for_each_near_in(b, across, comp, |p, h| {
+            let d = p - b;
+            let (a, o) = (d.dot(t), d.dot(nrm));
+            if a.abs() <= along && o.abs() <= across {
+                offs.push((o - 0.5 * kappa * a * a, h.unwrap_or(0.0)));
+            }
+        });
+        if raw.has_heights() {
+            at_mid_plane(&mut offs);
+        }
+        found[i] = ridges(&mut offs, raw.has_heights()).filter(|&(r, l)| {
+            // half the separation, plus half the resampling step (a ridge
+            // between two samples)
+            let tol = 0.5 * (l - r).abs() + 0.125 * eps;
+            let traversed = |o: f64| {
+                let mut hit = false;
+                curve.for_each_within(b + nrm * o, tol, |j, _| {
+                    hit |= index_gap(i, j) > near;
+                });
+                hit
+            };
+            !traversed(r) && !traversed(l)
+        });
+    }
+    let hits = found.iter().filter(|f| f.is_some()).count();
+    let share = hits as f64 / n as f64;
+    if share < MIN_FRACTION {
+        return if share >= UNRESOLVED_FRACTION {
+            Split::Unresolved(share)
+        } else {
+            Split::One
+        };
+    }
+    let fill = |pick: fn((f64, f64)) -> f64| -> Vec<f64> {
+        let known: Vec<usize> = (0..n).filter(|&i| found[i].is_some()).collect();
+        let value = |i: usize| found[i].map_or(0.0, pick);
+        let mut v = vec![0.0; n];
+        for (k, &a) in known.iter().enumerate() {
+            if k + 1 == known.len() && !closed {
+                v[a..].fill(value(a));
+                continue;
+            }
+            let b = known[(k + 1) % known.len()];
+            let span = (b + n - a) % n;
+            let span = if span == 0 { n } else { span };
+            for s in 0..span {
+                let w = s as f64 / span as f64;
+                v[(a + s) % n] = value(a) * (1.0 - w) + value(b) * w;
+            }
+        }
+        if !closed {
+            let first = known[0];
+            let head = value(first);
+            v[..first].fill(head);
+        }
+        running_median(&v, MEDIAN, closed)
+    };
+    let right = fill(|r| r.0);
+    let left = fill(|r| r.1);
+    Split::Two {
+        right: (0..n).map(|i| samples[i] + normals[i] * right[i]).collect(),
+        left: (0..n).map(|i| samples[i] + normals[i] * left[i]).collect(),
+    }
+}
+
+/// Signed curvature (positive turning left) of `samples` at `i`: the
+/// circle through the samples [`CURVATURE_SPAN`] before and after it.
+fn curvature(samples: &[DVec2], i: usize, closed: bool) -> f64 {
+    let n = samples.len();
+    let k = CURVATURE_SPAN;
+    let (a, c) = if closed {
+        ((i + n - k % n) % n, (i + k) % n)
+    } else {
+        (i.saturating_sub(k), (i + k).min(n - 1))
+    };
+    if a == i || c == i {
+        return 0.0;
+    }
+    let (a, b, c) = (samples[a], samples[i], samples[c]);
+    let den = (b - a).length() * (c - b).length() * (c - a).length();
+    if den <= 0.0 {
+        return 0.0;
+    }
+    2.0 * (b - a).perp_dot(c - b) / den
+}
+
+/// Removes from the window's offsets `(offset, height)` their
+/// least-squares slope on height: each offset becomes the offset at the
+/// mid-plane of a wall with the window's common slope.
+fn at_mid_plane(offs: &mut [(f64, f64)]) {
+    let n = offs.len() as f64;
+    if offs.len() < 3 {
+        return;
+    }
+    let (mo, mh) = offs
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let (mut cov, mut var) = (0.0, 0.0);
+    for &(o, h) in offs.iter() {
+        cov += (o - mo) * (h - mh);
+        var += (h - mh) * (h - mh);
+    }
+    if var <= 0.0 {
+        return;
+    }
+    let g = cov / var;
+    for p in offs.iter_mut() {
+        p.0 -= g * p.1;
+    }
+}
+
+/// Running median of a sequence (cyclic when `closed`) over `± m` items.
+fn running_median(v: &[f64], m: usize, closed: bool) -> Vec<f64> {
+    let n = v.len();
+    let mut w = Vec::with_capacity(2 * m + 1);
+    (0..n)
+        .map(|i| {
+            w.clear();
+            for j in 0..=2 * m {
+                let k = i + n + j;
+                if closed {
+                    w.push(v[(k - m) % n]);
+                } else if (m..m + n).contains(&(k - n)) {
+                    w.push(v[k - n - m]);
+                }
+            }
+            w.sort_by(f64::total_cmp);
+            w[w.len() / 2]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::grid::Grid;
+
+    fn ring(r: f64, n: usize, phase: f64) -> Vec<DVec2> {
+        (0..n)
+            .map(|i| {
+                let a = (i as f64 + phase) / n as f64 * std::f64::consts::TAU;
+                DVec2::new(r * a.cos(), r * a.sin())
+            })
+            .collect()
+    }
+
+    /// A tube's two skins, 0.5 apart, joined into one band at ε 2: split.
+    #[test]
+    fn two_skins_of_a_thin_wall_are_two_ridges() {
+        let mut pts = ring(10.0, 600, 0.0);
+        pts.extend(ring(9.5, 570, 0.3));
+        let grid = Grid::new(&pts, 1.0);
+        let raw = Sorted::new(&grid, &pts, None);
+        let samples = ring(9.75, 250, 0.0);
+        match split(&samples, &raw, None, 2.0, true) {
+            Split::Two { right, left } => {
+                let r = right.iter().map(|p| p.length()).sum::<f64>() / right.len() as f64;
+                let l = left.iter().map(|p| p.length()).sum::<f64>() / left.len() as f64;
+                // counter-clockwise: the right is outside
+                assert!((r - 10.0).abs() < 0.02, "outer skin at {r}");
+                assert!((l - 9.5).abs() < 0.02, "inner skin at {l}");
+            }
+            other => panic!("expected two skins, got {other:?}"),
+        }
+    }
+
+    /// A small tube (radius ε) whose wall is thinner than the curve's
+    /// departure from its tangent over the window: still two skins.
+    #[test]
+    fn curvature_does_not_hide_the_second_skin() {
+        let mut pts = ring(2.0, 300, 0.0);
+        pts.extend(ring(1.75, 260, 0.5));
+        let grid = Grid::new(&pts, 1.0);
+        let raw = Sorted::new(&grid, &pts, None);
+        let samples = ring(2.0, 60, 0.0);
+        match split(&samples, &raw, None, 2.0, true) {
+            Split::Two { left, .. } => {
+                let l = left.iter().map(|p| p.length()).sum::<f64>() / left.len() as f64;
+                assert!((l - 1.75).abs() < 0.03, "inner skin at {l}");
+            }
+            other => panic!("expected two skins, got {other:?}"),
+        }
+    }
+
+    /// A thin strip whose outline is already one ring (the curve runs
+    /// along both long sides) is not split again.
+    #[test]
+    fn a_ring_around_a_thin_strip_is_not_split() {
+        let mut pts = Vec::new();
+        for i in 0..=400 {
+            let x = i as f64 * 0.05;
+            pts.push(DVec2::new(x, 0.0));
+            pts.push(DVec2::new(x, 0.6));
+        }
+        for j in 1..12 {
+            pts.push(DVec2::new(0.0, j as f64 * 0.05));
+            pts.push(DVec2::new(20.0, j as f64 * 0.05));
+        }
+        let grid = Grid::new(&pts, 1.0);
+        let raw = Sorted::new(&grid, &pts, None);
+        // the ring, counter-clockwise, a quarter ε between samples
+        let mut samples = Vec::new();
+        for i in 0..=40 {
+            samples.push(DVec2::new(i as f64 * 0.5, 0.0));
+        }
+        samples.push(DVec2::new(20.0, 0.3));
+        for i in (0..=40).rev() {
+            samples.push(DVec2::new(i as f64 * 0.5, 0.6));
+        }
+        samples.push(DVec2::new(0.0, 0.3));
+        assert_eq!(split(&samples, &raw, None, 2.0, true), Split::One);
+    }
+
+    /// The section of a thin rib traced as an open band: two skins.
+    #[test]
+    fn an_open_band_of_two_skins_splits() {
+        let mut pts = Vec::new();
+        for i in 0..=400 {
+            let x = i as f64 * 0.05;
+            pts.push(DVec2::new(x, 0.0));
+            pts.push(DVec2::new(x + 0.02, 0.6));
+        }
+        let grid = Grid::new(&pts, 1.0);
+        let raw = Sorted::new(&grid, &pts, None);
+        let samples: Vec<DVec2> = (0..=40).map(|i| DVec2::new(i as f64 * 0.5, 0.3)).collect();
+        match split(&samples, &raw, None, 2.0, false) {
+            Split::Two { right, left } => {
+                assert!(right.iter().all(|p| p.y.abs() < 0.02), "{right:?}");
+                assert!(left.iter().all(|p| (p.y - 0.6).abs() < 0.02), "{left:?}");
+            }
+            other => panic!("expected two skins, got {other:?}"),
+        }
+    }
+
+    /// One noisy skin (σ a fifth of ε) stays one.
+    #[test]
+    fn one_noisy_skin_is_one_ridge() {
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut gauss = || {
+            // Box–Muller over a splitmix sequence
+            let mut u = || {
+                state = state.wrapping_add(0x9e3779b97f4a7c15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+                ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+            };
+            let (a, b) = (u().max(1e-12), u());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let pts: Vec<DVec2> = ring(10.0, 1200, 0.0)
+            .into_iter()
+            .map(|p| p * (1.0 + 0.04 * gauss()))
+            .collect();
+        let grid = Grid::new(&pts, 1.0);
+        let raw = Sorted::new(&grid, &pts, None);
+        let samples = ring(10.0, 250, 0.0);
+        assert_eq!(split(&samples, &raw, None, 2.0, true), Split::One);
+    }
+}
