@@ -413,6 +413,34 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        /// Any points and any curve (duplicates, collinear, far apart, open
+        /// or closed): no panic, and two skins are finite and follow the
+        /// curve sample by sample.
+        #[test]
+        fn any_input_gives_a_finite_answer(
+            pts in proptest::collection::vec((-1e3f64..1e3, -1e3f64..1e3, -5f64..5.0), 0..300),
+            curve in proptest::collection::vec((-1e3f64..1e3, -1e3f64..1e3), 0..80),
+            eps in 1e-6f64..1e3,
+            closed in proptest::bool::ANY,
+            heights in proptest::bool::ANY,
+        ) {
+            let xy: Vec<DVec2> = pts.iter().map(|p| DVec2::new(p.0, p.1)).collect();
+            let hs: Vec<f64> = pts.iter().map(|p| p.2).collect();
+            let samples: Vec<DVec2> = curve.iter().map(|p| DVec2::new(p.0, p.1)).collect();
+            if xy.is_empty() {
+                return Ok(());
+            }
+            let grid = Grid::new(&xy, eps);
+            let raw = Sorted::new(&grid, &xy, heights.then_some(&hs[..]));
+            if let Split::Two { right, left } = split(&samples, &raw, None, eps, closed) {
+                proptest::prop_assert_eq!(right.len(), samples.len());
+                proptest::prop_assert_eq!(left.len(), samples.len());
+                proptest::prop_assert!(right.iter().chain(&left).all(|p| p.is_finite()));
+            }
+        }
+    }
+
     /// One noisy skin (σ a fifth of ε) stays one.
     #[test]
     fn one_noisy_skin_is_one_ridge() {
