@@ -15,8 +15,14 @@
 //!   roundness `4πA/P²` with a straight span is at least
 //!   `closure_roundness` (a half circle closed by its diameter has 0.75, an
 //!   L closed by its diagonal 0.54, a straight wall ~0) and the span is no
-//!   longer than the piece itself. The span is flagged in `gaps`; otherwise
-//!   the loop is `closed: false`.
+//!   longer than the piece itself — or, whatever the shape, when the span
+//!   is at most [`SMALL_GAP_SHARE`] of the closed loop's perimeter: a wall
+//!   that comes back to within a few per cent of its own length of where it
+//!   started is a loop with a sampling or occlusion gap (a pocketed block's
+//!   C-shaped section has roundness 0.2 but a gap of 0.4 % of its length),
+//!   while a straight or L-shaped fragment's ends are a large share of it
+//!   apart. The span is flagged in `gaps`; otherwise the loop is
+//!   `closed: false`.
 //! * **Fill**: every bridged gap is filled by [`bridge::fill_gap`] — an arc
 //!   when a circle continues both sides, the corner where two straight
 //!   walls meet, else a straight span — and its record says which
@@ -74,11 +80,18 @@ pub fn close_open(mut l: RawLoop, closure_roundness: f64, eps: f64) -> RawLoop {
 
 /// The closure test of [`close_open`]: the open polyline `points`, closed
 /// by a span of length `span`, is plausible as a loop when the span is no
-/// longer than the polyline and the closed shape's roundness is at least
+/// longer than the polyline and either a small share of the loop
+/// ([`SMALL_GAP_SHARE`]) or the closed shape's roundness is at least
 /// `closure_roundness`.
 fn closes_plausibly(points: &[DVec2], span: f64, closure_roundness: f64) -> bool {
-    span <= length(points) && roundness(points) >= closure_roundness
+    let len = length(points);
+    span <= len
+        && (span <= SMALL_GAP_SHARE * (len + span) || roundness(points) >= closure_roundness)
 }
+
+/// A piece whose ends are at most this share of the closed loop's
+/// perimeter apart closes whatever its roundness (module doc).
+pub const SMALL_GAP_SHARE: f64 = 0.05;
 
 /// Appends `br`'s points after `l`'s last point and records the gap from
 /// that point on; marks the ends as corners where the fill says so. The
