@@ -533,9 +533,17 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                 .collect()
         };
         let support = weight[c];
-        if width < params.band_width * eps {
-            let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
-            if biggest >= params.hollow_fraction * outer_area {
+        let biggest = holes.iter().map(|&h| walks[h].area).fold(0.0f64, f64::max);
+        let hollow = biggest >= params.hollow_fraction * outer_area;
+        // A band around a hollow is one wall even when it is wider than
+        // `band_width` ε, once the slab tests have run: what they leave of a
+        // slab is walls crossing the mid-plane, and a wide band of them is
+        // a noisy wall (its cross-profile one peak) or a surface inclined
+        // to the plane (its section where it crosses the mid-plane), both
+        // found by the centring; its outer and inner rims are not an
+        // outline and a hole.
+        if width < params.band_width * eps || (hollow && heights.is_some()) {
+            if hollow {
                 for (k, l) in ring_loops(&poly(outer), &raw, c as u32, eps, params, &mut out.notes)
                     .into_iter()
                     .enumerate()
