@@ -80,6 +80,16 @@ pub const MIN_FRACTION: f64 = 0.5;
 /// Share of a band's samples showing two ridges above which a band left
 /// whole is reported as unresolved.
 pub const UNRESOLVED_FRACTION: f64 = 0.2;
+/// The windows are evaluated at every `STRIDE`-th sample. Measured: 3
+/// (three quarter-ε steps, still less than a window's length) costs IoU
+/// 0.01–0.09 on thin tubes against 1, the ridges between evaluated
+/// windows then being interpolated; the coarse first look ([`COARSE`])
+/// already keeps the cost of one-skin bands low.
+pub const STRIDE: usize = 1;
+/// A first look at every `COARSE`-th evaluated window decides a band is
+/// one skin when fewer than half [`UNRESOLVED_FRACTION`] of those windows
+/// (at least 8) show two ridges.
+pub const COARSE: usize = 4;
 /// Half-width (samples) of the running median over the ridge offsets.
 pub const MEDIAN: usize = 4;
 
@@ -103,7 +113,11 @@ pub enum Split {
 
 /// The two ridges of one window's offsets (`offs`, with heights `hs` when
 /// known): `(right, left)` ridge offsets (medians), if there are two.
-fn ridges(offs: &mut [(f64, f64)], has_heights: bool) -> Option<(f64, f64)> {
+fn ridges(
+    offs: &mut [(f64, f64)],
+    has_heights: bool,
+    scratch: &mut (Vec<f64>, Vec<f64>),
+) -> Option<(f64, f64)> {
     let n = offs.len();
     let min_side = MIN_POINTS.max((MIN_SIDE * n as f64).ceil() as usize);
     if n < 2 * min_side {
@@ -111,8 +125,11 @@ fn ridges(offs: &mut [(f64, f64)], has_heights: bool) -> Option<(f64, f64)> {
     }
     offs.sort_by(|a, b| a.0.total_cmp(&b.0));
     // prefix sums of the offsets and their squares: each side's spread
-    let mut s = vec![0.0; n + 1];
-    let mut s2 = vec![0.0; n + 1];
+    let (s, s2) = scratch;
+    s.clear();
+    s.resize(n + 1, 0.0);
+    s2.clear();
+    s2.resize(n + 1, 0.0);
     for (i, &(o, _)) in offs.iter().enumerate() {
         s[i + 1] = s[i] + o;
         s2[i + 1] = s2[i] + o * o;
@@ -172,10 +189,14 @@ pub fn split(samples: &[DVec2], raw: &Sorted, comp: Option<u32>, eps: f64, close
             d
         }
     };
-    for i in 0..n {
-        let t = tangent(samples, i, 2, closed);
-        let nrm = t.perp();
-        normals[i] = nrm;
+    for (i, nrm) in normals.iter_mut().enumerate() {
+        *nrm = tangent(samples, i, 2, closed).perp();
+    }
+    let mut scratch = (Vec::new(), Vec::new());
+    let mut evaluated = 0usize;
+    let mut window = |i: usize, found: &mut Vec<Option<(f64, f64)>>| {
+        let nrm = normals[i];
+        let t = -nrm.perp();
         let b = samples[i];
         let kappa = curvature(samples, i, closed);
         offs.clear();
@@ -189,7 +210,7 @@ pub fn split(samples: &[DVec2], raw: &Sorted, comp: Option<u32>, eps: f64, close
         if raw.has_heights() {
             at_mid_plane(&mut offs);
         }
-        found[i] = ridges(&mut offs, raw.has_heights()).filter(|&(r, l)| {
+        found[i] = ridges(&mut offs, raw.has_heights(), &mut scratch).filter(|&(r, l)| {
             // half the separation, plus half the resampling step (a ridge
             // between two samples)
             let tol = 0.5 * (l - r).abs() + 0.125 * eps;
@@ -202,9 +223,27 @@ pub fn split(samples: &[DVec2], raw: &Sorted, comp: Option<u32>, eps: f64, close
             };
             !traversed(r) && !traversed(l)
         });
+    };
+    // a first look at every `COARSE`-th window: most bands are one skin,
+    // and show it there
+    let coarse = STRIDE * COARSE;
+    let mut looked = 0usize;
+    for i in (0..n).step_by(coarse) {
+        window(i, &mut found);
+        looked += 1;
+    }
+    let seen = found.iter().filter(|f| f.is_some()).count();
+    if looked >= 8 && (seen as f64) < 0.5 * UNRESOLVED_FRACTION * looked as f64 {
+        return Split::One;
+    }
+    for i in (0..n).step_by(STRIDE) {
+        evaluated += 1;
+        if i % coarse != 0 {
+            window(i, &mut found);
+        }
     }
     let hits = found.iter().filter(|f| f.is_some()).count();
-    let share = hits as f64 / n as f64;
+    let share = hits as f64 / evaluated.max(1) as f64;
     if share < MIN_FRACTION {
         return if share >= UNRESOLVED_FRACTION {
             Split::Unresolved(share)
