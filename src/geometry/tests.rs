@@ -320,3 +320,48 @@ fn hole_leg(seed: u64) -> usize {
     }
     o.loops.len()
 }
+
+/// A slab through a thin-walled tube (r 10, wall 0.6, ε about 2: the skins
+/// join in the ε-graph): an outline and a bore, at both skins, whatever the
+/// scale (1e-3 … 1e3) — the skins test works in units of ε.
+#[test]
+fn a_thin_tube_wall_is_an_outline_and_a_bore_at_every_scale() {
+    let mut rng = Rng::new(21);
+    let (mut pts, mut hs) = (Vec::new(), Vec::new());
+    for r in [10.0, 9.4] {
+        for _ in 0..(r * 60.0) as usize {
+            let a = rng.uniform() * std::f64::consts::TAU;
+            let rr = r + 0.02 * rng.normal();
+            pts.push(DVec2::new(a.cos(), a.sin()) * rr);
+            hs.push(rng.uniform() - 0.5);
+        }
+    }
+    for k in [1e-3, 1.0, 1e3] {
+        let p: Vec<DVec2> = pts.iter().map(|&q| q * k).collect();
+        let h: Vec<f64> = hs.iter().map(|&z| z * k).collect();
+        let out = extract_outline_slab(&p, &h, &ExtractParams::default());
+        assert!(
+            out.epsilon > 0.6 * k,
+            "scale {k}: ε {} does not join the skins",
+            out.epsilon
+        );
+        let radii: Vec<(bool, f64)> = out
+            .loops
+            .iter()
+            .map(|l| {
+                let m = l.feature_points.iter().map(|q| q.length()).sum::<f64>()
+                    / l.feature_points.len() as f64;
+                (l.hole, m / k)
+            })
+            .collect();
+        assert_eq!(radii.len(), 2, "scale {k}: {radii:?} {:?}", out.notes);
+        assert!(
+            radii.iter().any(|&(h, r)| !h && (r - 10.0).abs() < 0.05),
+            "scale {k}: {radii:?}"
+        );
+        assert!(
+            radii.iter().any(|&(h, r)| h && (r - 9.4).abs() < 0.05),
+            "scale {k}: {radii:?}"
+        );
+    }
+}
