@@ -23,7 +23,8 @@
 //!   points: enough samples per skin, the sampling condition) and the gap
 //!   is at least [`GAP_RATIO`] times the sum of the two sides' standard
 //!   deviations (the noise condition: a single noisy skin, or an inclined
-//!   wall's uniform band, never shows such a gap);
+//!   wall's uniform band, never shows such a gap) — or a smaller gap with
+//!   the sides' means far apart for their spread ([`ASHMAN_D`]);
 //! * the offsets are taken from the curve, not from its tangent line: over
 //!   the window's half-length `a` a curve of curvature κ departs from its
 //!   tangent by κ a² / 2, as much as the wall's thickness on a small
@@ -74,6 +75,16 @@ pub const MIN_POINTS: usize = 4;
 /// Minimum gap between the two ridges, × the sum of their standard
 /// deviations.
 pub const GAP_RATIO: f64 = 1.5;
+/// Two closer ridges are accepted on the separation of their means instead:
+/// a gap of at least `MIN_GAP_RATIO` times the sum of the sides' standard
+/// deviations and Ashman's D (mean separation over pooled deviation) of at
+/// least [`ASHMAN_D`]. Two Gaussian skins of spread σ a distance `t` apart
+/// have D ≈ t / σ; one Gaussian skin cut anywhere gives D ≤ about 3.2, a
+/// uniform band (an inclined wall) cut in its middle 2√3 ≈ 3.46, so 4.5
+/// separates walls down to about 4.5 σ where the gap test alone needs 7 σ.
+pub const MIN_GAP_RATIO: f64 = 0.5;
+/// See [`MIN_GAP_RATIO`].
+pub const ASHMAN_D: f64 = 4.5;
 /// Minimum share of a band's samples showing two ridges for the band to
 /// be split.
 pub const MIN_FRACTION: f64 = 0.5;
@@ -149,7 +160,12 @@ fn ridges(
         }
     }
     let (score, j) = best?;
-    if score < GAP_RATIO {
+    // Ashman's D of the two sides: the separation of their means in units
+    // of their pooled spread
+    let mean = |a: usize, b: usize| (s[b] - s[a]) / (b - a) as f64;
+    let (sa, sb) = (sd(0, j), sd(j, n));
+    let d = (mean(j, n) - mean(0, j)) / ((0.5 * (sa * sa + sb * sb)).sqrt()).max(1e-300);
+    if score < GAP_RATIO && (score < MIN_GAP_RATIO || d < ASHMAN_D) {
         return None;
     }
     if has_heights {
@@ -478,6 +494,36 @@ mod tests {
                 proptest::prop_assert!(right.iter().chain(&left).all(|p| p.is_finite()));
             }
         }
+    }
+
+    /// Noisy skins 5.5 σ apart, sampled sparsely (about 20 points per skin
+    /// and window: a gap too small for the gap test alone, means far apart
+    /// for their spread): two; a uniform band as wide (an inclined wall's
+    /// shadow, no heights): one.
+    #[test]
+    fn close_noisy_skins_are_two_and_a_uniform_band_is_one() {
+        let mut rng = crate::geometry::tests::Rng::new(5);
+        let sigma = 0.04;
+        let mut pts = Vec::new();
+        for r in [10.0, 10.0 - 5.5 * sigma] {
+            for p in ring(r, 600, rng.uniform()) {
+                pts.push(p * (1.0 + sigma / r * rng.normal()));
+            }
+        }
+        let grid = Grid::new(&pts, 1.0);
+        let raw = Sorted::new(&grid, &pts, None);
+        let samples = ring(10.0, 250, 0.0);
+        assert!(matches!(
+            split(&samples, &raw, None, 2.0, true),
+            Split::Two { .. }
+        ));
+        let band: Vec<DVec2> = ring(10.0, 1200, 0.0)
+            .into_iter()
+            .map(|p| p * (1.0 - 7.0 * sigma / 10.0 * rng.uniform()))
+            .collect();
+        let grid = Grid::new(&band, 1.0);
+        let raw = Sorted::new(&grid, &band, None);
+        assert_eq!(split(&samples, &raw, None, 2.0, true), Split::One);
     }
 
     /// One noisy skin (σ a fifth of ε) stays one.
