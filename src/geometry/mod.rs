@@ -470,15 +470,15 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         let poly = start_mid_edge(hug(&mpts, &fp, 0.5 * eps));
         let area = hull::signed_area(&poly);
         if area - material >= params.hollow_fraction * area {
-            for (k, l) in ring_loops(&poly, &raw, c as u32, eps, params, &mut out.notes)
-                .into_iter()
-                .enumerate()
-            {
-                raw_loops.push(RawLoop {
-                    support: if k == 0 { support } else { 0 },
-                    ..l
-                });
-            }
+            raw_loops.extend(ring_loops(
+                &poly,
+                &raw,
+                c as u32,
+                support,
+                eps,
+                params,
+                &mut out.notes,
+            ));
         } else {
             // no hollow: an open band, or a small filled blob — the rim
             // walks below tell which
@@ -544,15 +544,16 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         // outline and a hole.
         if width < params.band_width * eps || (hollow && heights.is_some()) {
             if hollow {
-                for (k, l) in ring_loops(&poly(outer), &raw, c as u32, eps, params, &mut out.notes)
-                    .into_iter()
-                    .enumerate()
-                {
-                    raw_loops.push(RawLoop {
-                        support: if k == 0 { support } else { 0 },
-                        ..l
-                    });
-                }
+                let l = ring_loops(
+                    &poly(outer),
+                    &raw,
+                    c as u32,
+                    support,
+                    eps,
+                    params,
+                    &mut out.notes,
+                );
+                raw_loops.extend(l);
             } else {
                 let mpts: Vec<DVec2> = members[c].iter().map(|&i| kpts[i]).collect();
                 // the graph the paper's iteration built, if it ran here
@@ -688,13 +689,17 @@ fn open_band(
 }
 
 /// The loops of a closed ring band of wall points (`poly` along it,
-/// material on its left; raw points of component `comp`): one centred loop, or two when the band's
-/// cross-profile shows two skins ([`skins`]); a band with some but too
-/// little evidence of two skins adds a "cannot separate" note.
+/// material on its left; raw points of component `comp`, `support` of
+/// them): one centred loop, or two when the band's cross-profile shows two
+/// skins ([`skins`]), the outer one carrying the support and the hole
+/// none; a band with some but too little evidence of two skins adds a
+/// "cannot separate" note.
+#[allow(clippy::too_many_arguments)]
 fn ring_loops(
     poly: &[DVec2],
     raw: &refine::Sorted,
     comp: u32,
+    support: usize,
     eps: f64,
     params: &ExtractParams,
     notes: &mut Vec<String>,
@@ -707,9 +712,14 @@ fn ring_loops(
             // the right skin keeps the band's orientation; the left one
             // has the material on its right, so it runs the other way
             left.reverse();
-            [right, left]
+            [(right, support), (left, 0)]
                 .iter()
-                .filter_map(|s| finish_loop(s, true, eps, params))
+                .filter_map(|(s, support)| {
+                    finish_loop(s, true, eps, params).map(|l| RawLoop {
+                        support: *support,
+                        ..l
+                    })
+                })
                 .collect()
         }
         split => {
@@ -719,7 +729,10 @@ fn ring_loops(
                     100.0 * share
                 ));
             }
-            finish_loop(&s, true, eps, params).into_iter().collect()
+            finish_loop(&s, true, eps, params)
+                .map(|l| RawLoop { support, ..l })
+                .into_iter()
+                .collect()
         }
     }
 }

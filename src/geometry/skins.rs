@@ -91,15 +91,13 @@ pub const MIN_FRACTION: f64 = 0.5;
 /// Share of a band's samples showing two ridges above which a band left
 /// whole is reported as unresolved.
 pub const UNRESOLVED_FRACTION: f64 = 0.2;
-/// The windows are evaluated at every `STRIDE`-th sample. Measured: 3
-/// (three quarter-ε steps, still less than a window's length) costs IoU
-/// 0.01–0.09 on thin tubes against 1, the ridges between evaluated
-/// windows then being interpolated; the coarse first look ([`COARSE`])
-/// already keeps the cost of one-skin bands low.
-pub const STRIDE: usize = 1;
-/// A first look at every `COARSE`-th evaluated window decides a band is
-/// one skin when fewer than half [`UNRESOLVED_FRACTION`] of those windows
-/// (at least 8) show two ridges.
+/// A first look at every `COARSE`-th window decides a band is one skin
+/// when fewer than half [`UNRESOLVED_FRACTION`] of those windows (at least
+/// 8) show two ridges; every other window is looked at only after that.
+/// Measured: looking at only every third window throughout (three
+/// quarter-ε steps, still less than a window's length) costs IoU 0.01–0.09
+/// on thin tubes, the ridges between being interpolated, so the full pass
+/// looks at every window.
 pub const COARSE: usize = 4;
 /// Half-width (samples) of the running median over the ridge offsets.
 pub const MEDIAN: usize = 4;
@@ -209,7 +207,6 @@ pub fn split(samples: &[DVec2], raw: &Sorted, comp: Option<u32>, eps: f64, close
         *nrm = tangent(samples, i, 2, closed).perp();
     }
     let mut scratch = (Vec::new(), Vec::new());
-    let mut evaluated = 0usize;
     let mut window = |i: usize, found: &mut Vec<Option<(f64, f64)>>| {
         let nrm = normals[i];
         let t = -nrm.perp();
@@ -242,24 +239,19 @@ pub fn split(samples: &[DVec2], raw: &Sorted, comp: Option<u32>, eps: f64, close
     };
     // a first look at every `COARSE`-th window: most bands are one skin,
     // and show it there
-    let coarse = STRIDE * COARSE;
-    let mut looked = 0usize;
-    for i in (0..n).step_by(coarse) {
+    let looked = n.div_ceil(COARSE);
+    for i in (0..n).step_by(COARSE) {
         window(i, &mut found);
-        looked += 1;
     }
     let seen = found.iter().filter(|f| f.is_some()).count();
     if looked >= 8 && (seen as f64) < 0.5 * UNRESOLVED_FRACTION * looked as f64 {
         return Split::One;
     }
-    for i in (0..n).step_by(STRIDE) {
-        evaluated += 1;
-        if i % coarse != 0 {
-            window(i, &mut found);
-        }
+    for i in (0..n).filter(|i| i % COARSE != 0) {
+        window(i, &mut found);
     }
     let hits = found.iter().filter(|f| f.is_some()).count();
-    let share = hits as f64 / evaluated.max(1) as f64;
+    let share = hits as f64 / n as f64;
     if share < MIN_FRACTION {
         return if share >= UNRESOLVED_FRACTION {
             Split::Unresolved(share)
@@ -305,7 +297,7 @@ fn curvature(samples: &[DVec2], i: usize, closed: bool) -> f64 {
     let n = samples.len();
     let k = CURVATURE_SPAN;
     let (a, c) = if closed {
-        ((i + n - k % n) % n, (i + k) % n)
+        ((i + n - k) % n, (i + k) % n)
     } else {
         (i.saturating_sub(k), (i + k).min(n - 1))
     };
@@ -371,6 +363,17 @@ mod tests {
     use super::*;
     use crate::geometry::grid::Grid;
 
+    /// [`split`] of `samples` over the points `pts` (no heights, ε 2).
+    fn split_over(pts: &[DVec2], samples: &[DVec2], closed: bool) -> Split {
+        let grid = Grid::new(pts, 1.0);
+        split(samples, &Sorted::new(&grid, pts, None), None, 2.0, closed)
+    }
+
+    /// Mean distance of `pts` from the origin.
+    fn mean_radius(pts: &[DVec2]) -> f64 {
+        pts.iter().map(|p| p.length()).sum::<f64>() / pts.len() as f64
+    }
+
     fn ring(r: f64, n: usize, phase: f64) -> Vec<DVec2> {
         (0..n)
             .map(|i| {
@@ -385,13 +388,9 @@ mod tests {
     fn two_skins_of_a_thin_wall_are_two_ridges() {
         let mut pts = ring(10.0, 600, 0.0);
         pts.extend(ring(9.5, 570, 0.3));
-        let grid = Grid::new(&pts, 1.0);
-        let raw = Sorted::new(&grid, &pts, None);
-        let samples = ring(9.75, 250, 0.0);
-        match split(&samples, &raw, None, 2.0, true) {
+        match split_over(&pts, &ring(9.75, 250, 0.0), true) {
             Split::Two { right, left } => {
-                let r = right.iter().map(|p| p.length()).sum::<f64>() / right.len() as f64;
-                let l = left.iter().map(|p| p.length()).sum::<f64>() / left.len() as f64;
+                let (r, l) = (mean_radius(&right), mean_radius(&left));
                 // counter-clockwise: the right is outside
                 assert!((r - 10.0).abs() < 0.02, "outer skin at {r}");
                 assert!((l - 9.5).abs() < 0.02, "inner skin at {l}");
@@ -406,12 +405,9 @@ mod tests {
     fn curvature_does_not_hide_the_second_skin() {
         let mut pts = ring(2.0, 300, 0.0);
         pts.extend(ring(1.75, 260, 0.5));
-        let grid = Grid::new(&pts, 1.0);
-        let raw = Sorted::new(&grid, &pts, None);
-        let samples = ring(2.0, 60, 0.0);
-        match split(&samples, &raw, None, 2.0, true) {
+        match split_over(&pts, &ring(2.0, 60, 0.0), true) {
             Split::Two { left, .. } => {
-                let l = left.iter().map(|p| p.length()).sum::<f64>() / left.len() as f64;
+                let l = mean_radius(&left);
                 assert!((l - 1.75).abs() < 0.03, "inner skin at {l}");
             }
             other => panic!("expected two skins, got {other:?}"),
@@ -432,8 +428,6 @@ mod tests {
             pts.push(DVec2::new(0.0, j as f64 * 0.05));
             pts.push(DVec2::new(20.0, j as f64 * 0.05));
         }
-        let grid = Grid::new(&pts, 1.0);
-        let raw = Sorted::new(&grid, &pts, None);
         // the ring, counter-clockwise, a quarter ε between samples
         let mut samples = Vec::new();
         for i in 0..=40 {
@@ -444,7 +438,7 @@ mod tests {
             samples.push(DVec2::new(i as f64 * 0.5, 0.6));
         }
         samples.push(DVec2::new(0.0, 0.3));
-        assert_eq!(split(&samples, &raw, None, 2.0, true), Split::One);
+        assert_eq!(split_over(&pts, &samples, true), Split::One);
     }
 
     /// The section of a thin rib traced as an open band: two skins.
@@ -456,10 +450,8 @@ mod tests {
             pts.push(DVec2::new(x, 0.0));
             pts.push(DVec2::new(x + 0.02, 0.6));
         }
-        let grid = Grid::new(&pts, 1.0);
-        let raw = Sorted::new(&grid, &pts, None);
         let samples: Vec<DVec2> = (0..=40).map(|i| DVec2::new(i as f64 * 0.5, 0.3)).collect();
-        match split(&samples, &raw, None, 2.0, false) {
+        match split_over(&pts, &samples, false) {
             Split::Two { right, left } => {
                 assert!(right.iter().all(|p| p.y.abs() < 0.02), "{right:?}");
                 assert!(left.iter().all(|p| (p.y - 0.6).abs() < 0.02), "{left:?}");
@@ -510,45 +502,27 @@ mod tests {
                 pts.push(p * (1.0 + sigma / r * rng.normal()));
             }
         }
-        let grid = Grid::new(&pts, 1.0);
-        let raw = Sorted::new(&grid, &pts, None);
         let samples = ring(10.0, 250, 0.0);
         assert!(matches!(
-            split(&samples, &raw, None, 2.0, true),
+            split_over(&pts, &samples, true),
             Split::Two { .. }
         ));
         let band: Vec<DVec2> = ring(10.0, 1200, 0.0)
             .into_iter()
             .map(|p| p * (1.0 - 7.0 * sigma / 10.0 * rng.uniform()))
             .collect();
-        let grid = Grid::new(&band, 1.0);
-        let raw = Sorted::new(&grid, &band, None);
-        assert_eq!(split(&samples, &raw, None, 2.0, true), Split::One);
+        assert_eq!(split_over(&band, &samples, true), Split::One);
     }
 
     /// One noisy skin (σ a fifth of ε) stays one.
     #[test]
     fn one_noisy_skin_is_one_ridge() {
-        let mut state = 0x9e3779b97f4a7c15u64;
-        let mut gauss = || {
-            // Box–Muller over a splitmix sequence
-            let mut u = || {
-                state = state.wrapping_add(0x9e3779b97f4a7c15);
-                let mut z = state;
-                z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-                z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-                ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-            };
-            let (a, b) = (u().max(1e-12), u());
-            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-        };
+        // the same SplitMix64 sequence the tests' generator gives
+        let mut rng = crate::geometry::tests::Rng::new(0x9e3779b97f4a7c15);
         let pts: Vec<DVec2> = ring(10.0, 1200, 0.0)
             .into_iter()
-            .map(|p| p * (1.0 + 0.04 * gauss()))
+            .map(|p| p * (1.0 + 0.04 * rng.normal()))
             .collect();
-        let grid = Grid::new(&pts, 1.0);
-        let raw = Sorted::new(&grid, &pts, None);
-        let samples = ring(10.0, 250, 0.0);
-        assert_eq!(split(&samples, &raw, None, 2.0, true), Split::One);
+        assert_eq!(split_over(&pts, &ring(10.0, 250, 0.0), true), Split::One);
     }
 }
