@@ -226,9 +226,11 @@ impl DxfSink {
         b
     }
 
-    /// The TABLES and BLOCKS sections; layer handles are allocated from
-    /// `next` (after every entity). Returns the text and the next free handle.
-    fn tables(&self, mut next: u64) -> (String, u64) {
+    /// Writes the TABLES and BLOCKS sections to `out`, a piece at a time
+    /// (one layer per slice: millions of slices must not become one string
+    /// in memory); layer handles are allocated from `next` (after every
+    /// entity). Returns the next free handle.
+    fn write_tables(&self, mut next: u64, out: &mut Spool) -> Result<u64> {
         let mut b = String::new();
         let table = |b: &mut String, name: &str, h: u64, count: usize| {
             tag(b, 0, "TABLE");
@@ -339,6 +341,10 @@ impl DxfSink {
             for i in first..=last {
                 layer(&mut b, next, &slice_layer(i), 7);
                 next += 1;
+                if b.len() >= 1 << 16 {
+                    out.write(&b)?;
+                    b.clear();
+                }
             }
         }
         tag(&mut b, 0, "ENDTAB");
@@ -434,7 +440,8 @@ impl DxfSink {
             tag(&mut b, 100, "AcDbBlockEnd");
         }
         tag(&mut b, 0, "ENDSEC");
-        (b, next)
+        out.write(&b)?;
+        Ok(next)
     }
 
     fn objects() -> String {
@@ -617,9 +624,12 @@ impl CurveSink for DxfSink {
     fn finish(&mut self) -> Result<()> {
         let tmp = with_suffix(&self.path, ".tmp");
         let mut out = Spool::open(&tmp, None)?;
-        let (tables, next) = self.tables(self.st.next_handle);
+        let next = self.st.next_handle
+            + u64::from(self.features)
+            + self.st.slices.map_or(0, |(a, b)| b - a + 1);
         out.write(&self.header(next))?;
-        out.write(&tables)?;
+        let written = self.write_tables(self.st.next_handle, &mut out)?;
+        debug_assert_eq!(written, next);
         let mut b = String::new();
         tag(&mut b, 0, "SECTION");
         tag(&mut b, 2, "ENTITIES");

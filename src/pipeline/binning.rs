@@ -22,6 +22,7 @@
 use std::collections::BTreeSet;
 use std::mem::MaybeUninit;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 use crossbeam_channel::Sender;
@@ -30,6 +31,7 @@ use glam::{DVec2, DVec3};
 use super::memory::Ledger;
 use super::spill::Spill;
 use super::FinishedSlice;
+use crate::slicing::array::SliceArray;
 use crate::slicing::{SliceFrame, Tiling};
 use crate::source::PointSource;
 use crate::{Error, Result};
@@ -42,25 +44,48 @@ pub const POINT_BYTES: u64 = 24;
 pub struct BinPlan {
     /// Unit slicing direction.
     pub normal: DVec3,
-    /// The slabs.
-    pub tiling: Tiling,
+    /// The slabs (shared: the binning loops hold it while they change the binner).
+    pub tiling: Arc<Tiling>,
     /// Points per slab, from the histogram pass.
-    pub counts: Vec<u64>,
+    pub counts: SliceArray<u64>,
     /// Heights outside the tiling go to the end slabs (whole-cloud tilings).
     pub clamp: bool,
     /// Slices below this index are already written (resume): their points are dropped.
     pub skip_below: u64,
-    /// The memory budget for buffers plus slices in flight, in bytes.
+    /// The memory budget for buffers plus slices in flight, in bytes (the
+    /// run's `--memory` less its [`reserved_bytes`]).
     pub budget: u64,
     /// Worker working memory charged per point of a slice in flight.
     pub worker_bytes_per_point: u64,
+    /// A slice is handed to the workers only while its index is below the
+    /// writer's next index ([`Ledger::writer_next`]) plus this many (0: no
+    /// limit), so records never pile up in the writer's reorder buffer
+    /// (e.g. millions of empty slices ahead of one that is still filling).
+    pub window: u64,
 }
+
+/// Bytes of per-slice bookkeeping charged for every slice that receives
+/// points (its entry while it fills, its place among the finished slices,
+/// small allocations): part of [`reserved_bytes`].
+pub const OPEN_SLICE_BYTES: u64 = 192;
+/// Bytes per part and slice of [`Binner::bin_parts`]'s stretches.
+pub const PART_SLICE_BYTES: u64 = 40;
 
 /// Bytes charged per point of a slice in flight: the slice's points and
 /// heights, the reload buffer they are assembled from (spilled slices), and
 /// the worker's working memory.
 pub fn inflight_bytes_per_point(worker_bytes_per_point: u64) -> u64 {
     2 * POINT_BYTES + worker_bytes_per_point
+}
+
+/// Memory a run sets aside from `--memory` for per-slice bookkeeping, given
+/// how many slices receive points (`occupied`) and how many parts bin in
+/// parallel (0 or 1: one binning thread). Every other per-slice array is
+/// mapped from a scratch file (`slicing::array`) or bounded by
+/// [`BinPlan::window`].
+pub fn reserved_bytes(occupied: u64, parts: u64) -> u64 {
+    let parts = if parts > 1 { parts } else { 0 };
+    occupied.saturating_mul(OPEN_SLICE_BYTES + parts * PART_SLICE_BYTES)
 }
 
 impl BinPlan {
@@ -71,10 +96,22 @@ impl BinPlan {
 
     /// The largest slice, and the memory it needs in flight.
     pub fn largest_slice(&self) -> (usize, u64) {
-        let i = (0..self.counts.len())
-            .max_by_key(|&i| self.counts[i])
-            .unwrap_or(0);
-        (i, self.inflight_cost(i))
+        let mut best = 0;
+        for (i, &c) in self.counts.iter().enumerate() {
+            if c > self.counts[best] {
+                best = i;
+            }
+        }
+        (best, self.inflight_cost(best))
+    }
+
+    /// Slices at or after `skip_below` that receive points.
+    pub fn occupied(&self) -> u64 {
+        self.counts
+            .iter()
+            .skip(self.skip_below as usize)
+            .filter(|&&c| c > 0)
+            .count() as u64
     }
 }
 
@@ -96,20 +133,40 @@ pub struct BinStats {
     pub parallel_parts: u64,
 }
 
+/// [`Binner`]'s slot of a slice that has been handed to the workers.
+const HANDED_OVER: u64 = u64::MAX;
+
+/// A slice that has received points and is not handed over yet.
+#[derive(Debug, Default)]
+struct Open {
+    /// Its index.
+    slice: usize,
+    /// Points received so far.
+    received: u64,
+    /// Its resident points in fixed-size blocks, file order (block mode).
+    blocks: Vec<Vec<DVec3>>,
+    /// Its points in its spill file (block mode).
+    on_disk: u64,
+    /// Its final points and heights (direct mode).
+    direct: (Vec<DVec2>, Vec<f64>),
+}
+
 /// The binning stage; feed it chunks with [`Binner::push`], then call [`Binner::finish`].
 pub struct Binner<'a> {
     plan: BinPlan,
     u: DVec3,
     v: DVec3,
-    received: Vec<u64>,
-    /// Per slice: its resident points, in fixed-size blocks (file order).
-    buffers: Vec<Vec<Vec<DVec3>>>,
-    /// Direct mode (see the module doc): per slice, its final points and
-    /// heights (empty in block mode).
-    direct: Vec<(Vec<DVec2>, Vec<f64>)>,
-    /// Per slice: the mid-plane height (direct mode).
-    mids: Vec<f64>,
-    /// Bytes of every block held (in buffers and in the pool).
+    /// Per slice: 0 (no point yet), 1 + its entry in `open`, or
+    /// [`HANDED_OVER`] (a mapped array when there are many slices: the only
+    /// per-slice state besides the counts).
+    slot: SliceArray<u64>,
+    /// The slices that hold points (see [`Open`]); entries are reused.
+    open: Vec<Open>,
+    free: Vec<usize>,
+    /// Direct mode (see the module doc).
+    direct: bool,
+    /// Bytes of every block held (in buffers and in the pool), or of the
+    /// direct vectors.
     resident: u64,
     /// Empty full-size blocks kept for reuse (counted in `resident`).
     pool: Vec<Vec<DVec3>>,
@@ -117,7 +174,10 @@ pub struct Binner<'a> {
     block: usize,
     spill: Spill,
     ledger: &'a Ledger,
+    /// Slices with points whose last point arrived, not yet handed over.
     ready: BTreeSet<usize>,
+    /// Slices with no points below this are handed over (or skipped).
+    empty_next: usize,
     tx: Sender<FinishedSlice>,
     cancel: &'a AtomicBool,
     stats: BinStats,
@@ -135,30 +195,19 @@ impl<'a> Binner<'a> {
         ledger: &'a Ledger,
         tx: Sender<FinishedSlice>,
         cancel: &'a AtomicBool,
-    ) -> Self {
+    ) -> Result<Self> {
         let n = plan.counts.len();
         let frame = SliceFrame::new(plan.normal, 0.0);
-        // slices with no points (or nothing left to receive) are ready at once
-        let ready = (plan.skip_below as usize..n)
-            .filter(|&i| plan.counts[i] == 0)
-            .collect();
         let pending: u64 = plan.counts.iter().skip(plan.skip_below as usize).sum();
         let direct = fits_direct(pending, plan.budget);
-        Binner {
+        ledger.advance_writer(plan.skip_below);
+        Ok(Binner {
             u: frame.u,
             v: frame.v,
-            received: vec![0; n],
-            buffers: (0..n).map(|_| Vec::new()).collect(),
-            direct: if direct {
-                (0..n).map(|_| (Vec::new(), Vec::new())).collect()
-            } else {
-                Vec::new()
-            },
-            mids: if direct {
-                (0..n).map(|i| plan.tiling.mid(i)).collect()
-            } else {
-                Vec::new()
-            },
+            slot: SliceArray::zeros(n)?,
+            open: Vec::new(),
+            free: Vec::new(),
+            direct,
             resident: 0,
             pool: Vec::new(),
             pool_max: (plan.budget / 8 / (block_points(&plan) as u64 * POINT_BYTES)).max(1)
@@ -166,22 +215,21 @@ impl<'a> Binner<'a> {
             block: block_points(&plan),
             spill,
             ledger,
-            ready,
+            ready: BTreeSet::new(),
+            empty_next: plan.skip_below as usize,
             tx,
             cancel,
             stats: BinStats::default(),
             plan,
-        }
+        })
     }
 
     /// Routes one chunk of points; dispatches slices that completed.
     pub fn push(&mut self, chunk: &[DVec3]) -> Result<Result<(), Stopped>> {
         let skip = self.plan.skip_below as usize;
         let direct = self.is_direct();
-        // a copy of the edges (one per chunk), so that the loop may call
-        // `&mut self` methods
-        let edges = self.plan.tiling.clone();
-        let tiling = edges.locator();
+        let tiling = Arc::clone(&self.plan.tiling);
+        let tiling = tiling.locator();
         for p in chunk {
             let t = p.dot(self.plan.normal);
             let Some(i) = tiling.slab(t, self.plan.clamp) else {
@@ -191,38 +239,44 @@ impl<'a> Binner<'a> {
                 continue;
             }
             let want = self.plan.counts[i];
-            let got = self.received[i];
+            let o = match self.slot[i] {
+                0 if want > 0 => match self.open_slice(i)? {
+                    Ok(o) => o,
+                    Err(s) => return Ok(Err(s)),
+                },
+                0 => return Err(input_changed(i, None, 0, 1)),
+                HANDED_OVER => return Err(input_changed(i, None, want, want + 1)),
+                k => k as usize - 1,
+            };
+            let got = self.open[o].received;
             if got >= want {
                 return Err(input_changed(i, None, want, got + 1));
             }
             if direct {
-                if got == 0 {
-                    if let Err(s) = self.open_direct(i)? {
-                        return Ok(Err(s));
-                    }
-                }
-                let (points, heights) = &mut self.direct[i];
+                let mid = self.plan.tiling.mid(i);
+                let (points, heights) = &mut self.open[o].direct;
                 points.push(DVec2::new(p.dot(self.u), p.dot(self.v)));
-                heights.push(t - self.mids[i]);
+                heights.push(t - mid);
             } else {
-                let full = self.buffers[i]
+                let full = self.open[o]
+                    .blocks
                     .last()
                     .is_none_or(|b| b.len() == b.capacity());
                 if full {
-                    self.new_block(i, (want - got) as usize)?;
+                    self.new_block(o, (want - got) as usize)?;
                 }
-                if let Some(b) = self.buffers[i].last_mut() {
+                if let Some(b) = self.open[o].blocks.last_mut() {
                     b.push(DVec3::new(p.dot(self.u), p.dot(self.v), t));
                 }
             }
-            self.received[i] = got + 1;
+            self.open[o].received = got + 1;
             self.stats.points += 1;
             if got + 1 == want {
                 self.ready.insert(i);
             }
         }
         self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
-        if let Err(s) = self.dispatch_ready()? {
+        if let Err(s) = self.dispatch_ready(false)? {
             return Ok(Err(s));
         }
         // (direct mode holds no blocks: nothing to spill)
@@ -234,7 +288,60 @@ impl<'a> Binner<'a> {
 
     /// Whether this binner runs in direct mode (see the module doc).
     pub fn is_direct(&self) -> bool {
-        !self.direct.is_empty()
+        self.direct
+    }
+
+    /// An entry for slice `i`, which receives its first point (direct mode:
+    /// with its final vectors, first waiting for the workers while they
+    /// would not fit next to the slices in flight).
+    fn open_slice(&mut self, i: usize) -> Result<Result<usize, Stopped>> {
+        let mut direct = (Vec::new(), Vec::new());
+        if self.direct {
+            let n = self.plan.counts[i] as usize;
+            let need = n as u64 * POINT_BYTES;
+            while self.resident + need + self.ledger.inflight() > self.plan.budget
+                && self.ledger.active() > 0
+            {
+                if self.cancel.load(Ordering::Relaxed) {
+                    return Ok(Err(Stopped));
+                }
+                let limit = self.plan.budget.saturating_sub(self.resident + need).max(1);
+                self.ledger.wait_below(limit, Duration::from_millis(50));
+            }
+            direct = (Vec::with_capacity(n), Vec::with_capacity(n));
+            self.resident += need;
+        }
+        let entry = Open {
+            slice: i,
+            direct,
+            ..Open::default()
+        };
+        let o = match self.free.pop() {
+            Some(o) => {
+                self.open[o] = entry;
+                o
+            }
+            None => {
+                self.open.push(entry);
+                self.open.len() - 1
+            }
+        };
+        self.slot[i] = o as u64 + 1;
+        Ok(Ok(o))
+    }
+
+    /// Takes slice `i`'s entry out (it is handed over).
+    fn close_slice(&mut self, i: usize) -> Open {
+        let k = std::mem::replace(&mut self.slot[i], HANDED_OVER);
+        if k == 0 || k == HANDED_OVER {
+            return Open {
+                slice: i,
+                ..Open::default()
+            };
+        }
+        let o = k as usize - 1;
+        self.free.push(o);
+        std::mem::take(&mut self.open[o])
     }
 
     /// Direct mode on all of `source`'s parts at once, one thread per part
@@ -250,7 +357,7 @@ impl<'a> Binner<'a> {
     pub fn bin_parts(
         &mut self,
         source: &dyn PointSource,
-        part_counts: &[Vec<u64>],
+        part_counts: &[SliceArray<u64>],
         chunk_points: usize,
         on_chunk: &(dyn Fn(usize) + Sync),
     ) -> Result<Result<f64, Stopped>> {
@@ -258,6 +365,7 @@ impl<'a> Binner<'a> {
         let skip = self.plan.skip_below as usize;
         let parts = part_counts.len();
         let consistent = self.is_direct()
+            && self.open.is_empty()
             && parts > 0
             && part_counts.iter().all(|c| c.len() == n)
             && (skip..n)
@@ -268,33 +376,37 @@ impl<'a> Binner<'a> {
                 "please report this bug; rerun with --threads 1 meanwhile",
             ));
         }
+        // an entry with its final vectors for every slice that gets points
         for i in skip..n {
             let c = self.plan.counts[i] as usize;
-            self.direct[i] = (Vec::with_capacity(c), Vec::with_capacity(c));
+            if c == 0 {
+                continue;
+            }
+            self.open.push(Open {
+                slice: i,
+                direct: (Vec::with_capacity(c), Vec::with_capacity(c)),
+                ..Open::default()
+            });
+            self.slot[i] = self.open.len() as u64;
             self.resident += c as u64 * POINT_BYTES;
         }
         self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
-        // one disjoint stretch of every slice's (uninitialised) capacity per
+        // one disjoint stretch of every entry's (uninitialised) capacity per
         // part; the vectors get their length only once every part has
         // written every slot of its stretch
         type Stretch<'s> = (&'s mut [MaybeUninit<DVec2>], &'s mut [MaybeUninit<f64>]);
-        let mut views: Vec<Vec<Stretch<'_>>> = (0..parts).map(|_| Vec::with_capacity(n)).collect();
-        for (i, (pts, hs)) in self.direct.iter_mut().enumerate() {
-            let c = if i < skip {
-                0
-            } else {
-                self.plan.counts[i] as usize
-            };
+        let entries = self.open.len();
+        let mut views: Vec<Vec<Stretch<'_>>> =
+            (0..parts).map(|_| Vec::with_capacity(entries)).collect();
+        for e in self.open.iter_mut() {
+            let c = self.plan.counts[e.slice] as usize;
+            let (pts, hs) = &mut e.direct;
             let (mut pts, mut hs) = (
                 &mut pts.spare_capacity_mut()[..c],
                 &mut hs.spare_capacity_mut()[..c],
             );
             for (p, view) in views.iter_mut().enumerate() {
-                let c = if i < skip {
-                    0
-                } else {
-                    part_counts[p][i] as usize
-                };
+                let c = part_counts[p][e.slice] as usize;
                 let (a, rest) = std::mem::take(&mut pts).split_at_mut(c);
                 let (b, rest_h) = std::mem::take(&mut hs).split_at_mut(c);
                 (pts, hs) = (rest, rest_h);
@@ -302,12 +414,14 @@ impl<'a> Binner<'a> {
             }
         }
         let (normal, u, v) = (self.plan.normal, self.u, self.v);
-        let (tiling, clamp, mids, cancel) = (
-            self.plan.tiling.locator(),
+        let tiling_arc = Arc::clone(&self.plan.tiling);
+        let (tiling, clamp, slot, cancel) = (
+            tiling_arc.locator(),
             self.plan.clamp,
-            &self.mids,
+            &*self.slot,
             self.cancel,
         );
+        let tiling_ref = &*tiling_arc;
         let results: Vec<Result<f64>> = std::thread::scope(|s| {
             let handles: Vec<_> = views
                 .into_iter()
@@ -319,7 +433,7 @@ impl<'a> Binner<'a> {
                             populate(pts);
                             populate(hs);
                         }
-                        let mut at = vec![0usize; n];
+                        let mut at = vec![0usize; view.len()];
                         source.read_part(p, parts, chunk_points, &mut |c: &[DVec3]| {
                             if cancel.load(Ordering::Relaxed) {
                                 return Err(super::stopped());
@@ -332,8 +446,11 @@ impl<'a> Binner<'a> {
                                 if i < skip {
                                     continue;
                                 }
-                                let k = at[i];
-                                let (pts, hs) = &mut view[i];
+                                let e = (slot[i] as usize).wrapping_sub(1);
+                                let Some((pts, hs)) = view.get_mut(e) else {
+                                    return Err(input_changed(i, Some(p), 0, 1));
+                                };
+                                let k = at[e];
                                 if k >= pts.len() {
                                     return Err(input_changed(
                                         i,
@@ -343,18 +460,21 @@ impl<'a> Binner<'a> {
                                     ));
                                 }
                                 pts[k].write(DVec2::new(q.dot(u), q.dot(v)));
-                                hs[k].write(t - mids[i]);
-                                at[i] = k + 1;
+                                hs[k].write(t - tiling_ref.mid(i));
+                                at[e] = k + 1;
                             }
                             on_chunk(c.len());
                             Ok(())
                         })?;
-                        if let Some(i) = (0..n).find(|&i| at[i] != view[i].0.len()) {
+                        if let Some(e) = (0..view.len()).find(|&e| at[e] != view[e].0.len()) {
+                            let i = (0..slot.len())
+                                .find(|&i| slot[i] == e as u64 + 1)
+                                .unwrap_or(0);
                             return Err(input_changed(
                                 i,
                                 Some(p),
-                                view[i].0.len() as u64,
-                                at[i] as u64,
+                                view[e].0.len() as u64,
+                                at[e] as u64,
                             ));
                         }
                         Ok(super::memory::thread_cpu_seconds() - cpu0)
@@ -374,79 +494,55 @@ impl<'a> Binner<'a> {
             cpu += r?;
         }
         self.stats.parallel_parts = parts as u64;
-        for i in skip..n {
-            let c = self.plan.counts[i] as usize;
-            let (pts, hs) = &mut self.direct[i];
+        for e in self.open.iter_mut() {
+            let c = self.plan.counts[e.slice] as usize;
+            let (pts, hs) = &mut e.direct;
             // SAFETY: the parts' stretches tile `0..c` of both capacities
             // (checked above: the per-part counts sum to `c`), and every
             // part returned `Ok` only after writing each slot of its
-            // stretch, in order (`at[i]` reached the stretch's length)
+            // stretch, in order (`at[e]` reached the stretch's length)
             unsafe {
                 pts.set_len(c);
                 hs.set_len(c);
             }
+            e.received = c as u64;
+            self.stats.points += c as u64;
+            self.ready.insert(e.slice);
         }
-        for i in skip..n {
-            self.received[i] = self.plan.counts[i];
-            self.stats.points += self.plan.counts[i];
-            self.ready.insert(i);
-        }
-        Ok(self.dispatch_ready()?.map(|()| cpu))
+        Ok(self.dispatch_ready(false)?.map(|()| cpu))
     }
 
-    /// Allocates slice `i`'s final vectors (direct mode), first waiting for
-    /// the workers while they would not fit next to the slices in flight.
-    fn open_direct(&mut self, i: usize) -> Result<Result<(), Stopped>> {
-        let n = self.plan.counts[i] as usize;
-        let need = n as u64 * POINT_BYTES;
-        while self.resident + need + self.ledger.inflight() > self.plan.budget
-            && self.ledger.active() > 0
-        {
-            if self.cancel.load(Ordering::Relaxed) {
-                return Ok(Err(Stopped));
-            }
-            let limit = self.plan.budget.saturating_sub(self.resident + need).max(1);
-            self.ledger.wait_below(limit, Duration::from_millis(50));
+    /// Bytes of the blocks (direct mode: the vectors) entry `o` holds.
+    fn held(&self, o: usize) -> u64 {
+        let e = &self.open[o];
+        if self.direct {
+            return e.direct.0.capacity() as u64 * POINT_BYTES;
         }
-        self.direct[i] = (Vec::with_capacity(n), Vec::with_capacity(n));
-        self.resident += need;
-        Ok(Ok(()))
+        e.blocks.iter().map(|b| b.capacity() as u64).sum::<u64>() * POINT_BYTES
     }
 
-    /// Bytes of the blocks (direct mode: the vectors) slice `i` holds.
-    fn held(&self, i: usize) -> u64 {
-        if let Some((p, _)) = self.direct.get(i) {
-            return p.capacity() as u64 * POINT_BYTES;
-        }
-        self.buffers[i]
-            .iter()
-            .map(|b| b.capacity() as u64)
-            .sum::<u64>()
-            * POINT_BYTES
-    }
-
-    /// Gives slice `i` a new block: a full-size one (from the pool when
+    /// Gives entry `o` a new block: a full-size one (from the pool when
     /// possible) or, for the last few points, one of exactly `remaining`.
     /// Spills first if a new allocation would break the budget.
-    fn new_block(&mut self, i: usize, remaining: usize) -> Result<()> {
+    fn new_block(&mut self, o: usize, remaining: usize) -> Result<()> {
         let size = remaining.min(self.block).max(1);
         if size == self.block {
             if let Some(b) = self.pool.pop() {
-                self.buffers[i].push(b);
+                self.open[o].blocks.push(b);
                 return Ok(());
             }
         }
         let need = size as u64 * POINT_BYTES;
         if self.resident + need + self.ledger.inflight() > self.plan.budget {
-            self.enforce_budget(Some(i), need)?;
+            self.enforce_budget(Some(o), need)?;
             if size == self.block {
                 if let Some(b) = self.pool.pop() {
-                    self.buffers[i].push(b);
+                    self.open[o].blocks.push(b);
                     return Ok(());
                 }
             }
         }
-        self.buffers[i].push(Vec::with_capacity(size));
+        self.open[o].blocks.push(Vec::with_capacity(size));
         self.resident += need;
         self.stats.peak_resident = self.stats.peak_resident.max(self.resident);
         Ok(())
@@ -465,7 +561,7 @@ impl<'a> Binner<'a> {
     }
 
     /// When resident + in flight + `extra` exceeds the budget: frees pooled
-    /// blocks, then spills buffers (largest first, never `keep`), until the
+    /// blocks, then spills buffers (largest first, never entry `keep`), until the
     /// buffers hold at most half of what the slices in flight and `extra`
     /// leave of the budget. (Half of the room, not half of the budget: with
     /// large slices in flight, and the workers' retained memory, a target
@@ -477,19 +573,20 @@ impl<'a> Binner<'a> {
             return Ok(());
         }
         let goal = self.plan.budget.saturating_sub(inflight + extra) / 2;
-        let mut order: Vec<usize> = (0..self.buffers.len())
-            .filter(|&i| Some(i) != keep && !self.buffers[i].is_empty())
+        let mut order: Vec<usize> = (0..self.open.len())
+            .filter(|&o| Some(o) != keep && !self.open[o].blocks.is_empty())
             .collect();
-        order.sort_by_key(|&i| std::cmp::Reverse(self.held(i)));
+        order.sort_by_key(|&o| (std::cmp::Reverse(self.held(o)), self.open[o].slice));
         let mut order = order.into_iter();
         while self.resident > goal {
             if let Some(b) = self.pool.pop() {
                 self.resident -= b.capacity() as u64 * POINT_BYTES;
                 continue;
             }
-            let Some(i) = order.next() else { break };
-            let blocks = std::mem::take(&mut self.buffers[i]);
-            self.spill.append(i, &blocks)?;
+            let Some(o) = order.next() else { break };
+            let blocks = std::mem::take(&mut self.open[o].blocks);
+            let i = self.open[o].slice;
+            self.open[o].on_disk += self.spill.append(i, &blocks)?;
             self.recycle(blocks);
         }
         self.stats.spilled_bytes = self.spill.bytes_written;
@@ -497,11 +594,50 @@ impl<'a> Binner<'a> {
         Ok(())
     }
 
-    /// Sends every ready slice, lowest index first, as memory allows.
-    fn dispatch_ready(&mut self) -> Result<Result<(), Stopped>> {
-        while let Some(&i) = self.ready.first() {
+    /// The lowest slice with no points that is not handed over yet.
+    fn next_empty(&mut self) -> Option<usize> {
+        let n = self.plan.counts.len();
+        while self.empty_next < n && self.plan.counts[self.empty_next] != 0 {
+            self.empty_next += 1;
+        }
+        (self.empty_next < n).then_some(self.empty_next)
+    }
+
+    /// Sends every ready slice (finished, or empty), lowest index first, as
+    /// memory and [`BinPlan::window`] allow; with `wait`, waits for the
+    /// writer to move the window on, else leaves the slices beyond it.
+    fn dispatch_ready(&mut self, wait: bool) -> Result<Result<(), Stopped>> {
+        loop {
+            let full = self.ready.first().copied();
+            let empty = self.next_empty();
+            let i = match (full, empty) {
+                (Some(a), Some(b)) => a.min(b),
+                (Some(a), None) => a,
+                (None, Some(b)) => b,
+                (None, None) => return Ok(Ok(())),
+            };
+            if self.plan.window > 0 {
+                loop {
+                    if self.cancel.load(Ordering::Relaxed) {
+                        return Ok(Err(Stopped));
+                    }
+                    let limit = self.ledger.writer_next().saturating_add(self.plan.window);
+                    if (i as u64) < limit {
+                        break;
+                    }
+                    if !wait {
+                        return Ok(Ok(()));
+                    }
+                    self.ledger
+                        .wait_writer(i as u64 + 1 - self.plan.window, Duration::from_millis(50));
+                }
+            }
+            let is_empty = Some(i) == empty && Some(i) != full;
             let cost = self.plan.inflight_cost(i);
-            let own = self.held(i);
+            let own = match self.slot[i] {
+                0 | HANDED_OVER => 0,
+                k => self.held(k as usize - 1),
+            };
             loop {
                 if self.cancel.load(Ordering::Relaxed) {
                     return Ok(Err(Stopped));
@@ -516,7 +652,11 @@ impl<'a> Binner<'a> {
                 // wait for workers
                 if others > 0 && inflight + cost <= self.plan.budget {
                     let before = self.resident;
-                    self.enforce_budget(Some(i), cost)?;
+                    let keep = match self.slot[i] {
+                        0 | HANDED_OVER => None,
+                        k => Some(k as usize - 1),
+                    };
+                    self.enforce_budget(keep, cost)?;
                     if self.resident < before {
                         continue;
                     }
@@ -524,25 +664,29 @@ impl<'a> Binner<'a> {
                 let limit = self.plan.budget.saturating_sub(cost).max(1);
                 self.ledger.wait_below(limit, Duration::from_millis(50));
             }
-            self.ready.remove(&i);
+            if is_empty {
+                self.empty_next = i + 1;
+            } else {
+                self.ready.remove(&i);
+            }
             let mid = self.plan.tiling.mid(i);
-            let (points, heights) = if self.direct.is_empty() {
-                let blocks = std::mem::take(&mut self.buffers[i]);
+            let entry = self.close_slice(i);
+            let (points, heights) = if !self.direct {
                 let n = self.plan.counts[i] as usize;
                 let mut spilled = Vec::new();
-                self.spill.reload_into(i, &mut spilled)?;
+                self.spill.reload_into(i, entry.on_disk, &mut spilled)?;
                 let mut points = Vec::with_capacity(n);
                 let mut heights = Vec::with_capacity(n);
-                for q in spilled.iter().chain(blocks.iter().flatten()) {
+                for q in spilled.iter().chain(entry.blocks.iter().flatten()) {
                     points.push(DVec2::new(q.x, q.y));
                     heights.push(q.z - mid);
                 }
                 drop(spilled);
-                self.recycle(blocks);
+                self.recycle(entry.blocks);
                 (points, heights)
             } else {
                 self.resident -= own;
-                std::mem::take(&mut self.direct[i])
+                entry.direct
             };
             let frame = SliceFrame::new(self.plan.normal, mid);
             let slice = FinishedSlice {
@@ -559,7 +703,6 @@ impl<'a> Binner<'a> {
                 return Ok(Err(Stopped));
             }
         }
-        Ok(Ok(()))
     }
 
     /// After the last chunk: checks every slice got all its points, sends
@@ -567,16 +710,17 @@ impl<'a> Binner<'a> {
     pub fn finish(mut self) -> Result<(BinStats, Spill)> {
         let skip = self.plan.skip_below as usize;
         for i in skip..self.plan.counts.len() {
-            if self.received[i] != self.plan.counts[i] {
-                return Err(input_changed(
-                    i,
-                    None,
-                    self.plan.counts[i],
-                    self.received[i],
-                ));
+            let want = self.plan.counts[i];
+            let got = match self.slot[i] {
+                0 => 0,
+                HANDED_OVER => want,
+                k => self.open[k as usize - 1].received,
+            };
+            if got != want {
+                return Err(input_changed(i, None, want, got));
             }
         }
-        let _ = self.dispatch_ready()?;
+        let _ = self.dispatch_ready(true)?;
         self.stats.spilled_bytes = self.spill.bytes_written;
         self.stats.spill_writes = self.spill.writes;
         Ok((self.stats, self.spill))
@@ -617,8 +761,8 @@ fn populate<T>(v: &mut [MaybeUninit<T>]) {
 /// every slice). A file in slice order (scan lines along the axis, sorted)
 /// has each slice within one part: it streams through the sequential binner,
 /// which hands each slice over the moment its last point arrives.
-pub fn spread_over_parts(part_counts: &[Vec<u64>]) -> bool {
-    let n = part_counts.iter().map(Vec::len).max().unwrap_or(0);
+pub fn spread_over_parts(part_counts: &[SliceArray<u64>]) -> bool {
+    let n = part_counts.iter().map(|c| c.len()).max().unwrap_or(0);
     let (mut spread, mut total) = (0u64, 0u64);
     for i in 0..n {
         let counts = part_counts.iter().map(|c| c.get(i).copied().unwrap_or(0));
@@ -666,12 +810,13 @@ mod tests {
         let n = counts.len();
         BinPlan {
             normal: DVec3::Z,
-            tiling: Tiling::uniform(0.0, n as f64, 1.0).unwrap(),
-            counts,
+            tiling: Arc::new(Tiling::uniform(0.0, n as f64, 1.0).unwrap()),
+            counts: SliceArray::from_vec(counts),
             clamp: true,
             skip_below: 0,
             budget,
             worker_bytes_per_point: 0,
+            window: 0,
         }
     }
 
@@ -690,14 +835,14 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut p = plan(vec![500; 20], budget);
         p.skip_below = skip;
-        let spill = Spill::new(&dir.path().join("spill"), 20).unwrap();
+        let spill = Spill::new(&dir.path().join("spill")).unwrap();
         let ledger = Ledger::default();
         let cancel = AtomicBool::new(false);
         let (tx, rx) = bounded(1);
         let mut got = Vec::new();
         let stats = std::thread::scope(|s| {
             let h = s.spawn(|| {
-                let mut b = Binner::new(p, spill, &ledger, tx, &cancel);
+                let mut b = Binner::new(p, spill, &ledger, tx, &cancel).unwrap();
                 for c in points.chunks(333) {
                     b.push(c).unwrap().unwrap();
                 }
@@ -751,6 +896,44 @@ mod tests {
     }
 
     #[test]
+    fn window_holds_slices_until_the_writer_moves_on() {
+        // many empty slices ahead of one that fills last: with a window,
+        // the binner hands over at most `window` slices past the writer
+        let dir = tempfile::tempdir().unwrap();
+        let mut counts = vec![0u64; 1000];
+        counts[0] = 2;
+        let mut p = plan(counts, 1 << 30);
+        p.window = 10;
+        let spill = Spill::new(&dir.path().join("spill")).unwrap();
+        let ledger = Ledger::default();
+        let cancel = AtomicBool::new(false);
+        let (tx, rx) = bounded(2000);
+        let mut b = Binner::new(p, spill, &ledger, tx, &cancel).unwrap();
+        b.push(&[DVec3::new(0.0, 0.0, 0.5)]).unwrap().unwrap();
+        let early: Vec<u64> = rx.try_iter().map(|s| s.index).collect();
+        assert_eq!(early, (1..10).collect::<Vec<_>>());
+        b.push(&[DVec3::new(1.0, 0.0, 0.5)]).unwrap().unwrap();
+        assert_eq!(rx.try_iter().map(|s| s.index).collect::<Vec<_>>(), vec![0]);
+        ledger.advance_writer(10);
+        // the writer moves on: finish waits for it and sends the rest in order
+        let got = std::thread::scope(|s| {
+            let h = s.spawn(|| b.finish().unwrap());
+            let mut got = Vec::new();
+            while got.len() < 990 {
+                if let Ok(sl) = rx.recv_timeout(Duration::from_secs(10)) {
+                    ledger.advance_writer(sl.index + 1);
+                    got.push(sl.index);
+                } else {
+                    break;
+                }
+            }
+            h.join().unwrap();
+            got
+        });
+        assert_eq!(got, (10..1000).collect::<Vec<_>>());
+    }
+
+    #[test]
     fn resume_skips_written_slices() {
         let (got, st) = run(&shuffled(), 1 << 30, 15);
         assert_eq!(
@@ -763,14 +946,15 @@ mod tests {
     #[test]
     fn parallel_binning_only_for_slices_spread_over_parts() {
         // shuffled: every slice in both halves
-        assert!(spread_over_parts(&[vec![5, 5, 5], vec![5, 5, 5]]));
+        let a = |v: Vec<u64>| SliceArray::from_vec(v);
+        assert!(spread_over_parts(&[a(vec![5, 5, 5]), a(vec![5, 5, 5])]));
         // in slice order: each slice in one half (the boundary slice in both)
         assert!(!spread_over_parts(&[
-            vec![9, 9, 2, 0, 0],
-            vec![0, 0, 7, 9, 9]
+            a(vec![9, 9, 2, 0, 0]),
+            a(vec![0, 0, 7, 9, 9])
         ]));
         // one part, or nothing
-        assert!(!spread_over_parts(&[vec![5, 5]]));
+        assert!(!spread_over_parts(&[a(vec![5, 5])]));
         assert!(!spread_over_parts(&[]));
     }
 
@@ -785,11 +969,16 @@ mod tests {
         let ledger = Ledger::default();
         let cancel = AtomicBool::new(false);
         let bin = |parts: &[Vec<u64>]| {
-            let spill = Spill::new(&dir.path().join("spill"), 20).unwrap();
+            let parts: Vec<SliceArray<u64>> = parts
+                .iter()
+                .map(|p| SliceArray::from_vec(p.clone()))
+                .collect();
+            let spill = Spill::new(&dir.path().join("spill")).unwrap();
             let (tx, rx) = bounded(64);
-            let mut b = Binner::new(plan(vec![500; 20], 1 << 30), spill, &ledger, tx, &cancel);
+            let mut b =
+                Binner::new(plan(vec![500; 20], 1 << 30), spill, &ledger, tx, &cancel).unwrap();
             assert!(b.is_direct());
-            let r = b.bin_parts(&src, parts, 333, &|_| {});
+            let r = b.bin_parts(&src, &parts, 333, &|_| {});
             drop(b);
             let got: Vec<FinishedSlice> = rx.try_iter().collect();
             for s in &got {
@@ -817,11 +1006,11 @@ mod tests {
     #[test]
     fn more_points_than_counted_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
-        let spill = Spill::new(&dir.path().join("s"), 2).unwrap();
+        let spill = Spill::new(&dir.path().join("s")).unwrap();
         let ledger = Ledger::default();
         let cancel = AtomicBool::new(false);
         let (tx, _rx) = bounded(10);
-        let mut b = Binner::new(plan(vec![1, 1], 1 << 20), spill, &ledger, tx, &cancel);
+        let mut b = Binner::new(plan(vec![1, 1], 1 << 20), spill, &ledger, tx, &cancel).unwrap();
         let e = b
             .push(&[DVec3::new(0.0, 0.0, 0.5), DVec3::new(0.0, 0.0, 0.6)])
             .err()

@@ -120,6 +120,11 @@ pub const LOOK_AHEAD: usize = 16;
 pub const OCCUPANCY_CELLS: usize = 512;
 
 impl Occupancy {
+    /// Heap bytes of the grid (the writer charges what it holds).
+    pub fn heap_bytes(&self) -> usize {
+        8 * self.bits.capacity()
+    }
+
     /// The occupancy of `points` (plane coordinates) with cells of side
     /// `cell` (coarser when the slice is wider than [`OCCUPANCY_CELLS`]
     /// cells). The workers use ε / `eps_factor`, the slice's median

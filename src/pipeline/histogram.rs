@@ -4,13 +4,16 @@
 
 use glam::DVec3;
 
+use crate::slicing::array::SliceArray;
 use crate::slicing::Tiling;
+use crate::Result;
 
 /// What the histogram pass counts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Histogram {
-    /// Points per slice.
-    pub counts: Vec<u64>,
+    /// Points per slice (mapped from a scratch file when there are many
+    /// slices, see `slicing::array`).
+    pub counts: SliceArray<u64>,
     /// Points outside an explicit `--range` (dropped).
     pub outside: u64,
     /// Smallest and largest height seen (`[inf, -inf]` when empty).
@@ -22,13 +25,13 @@ pub struct Histogram {
 
 impl Histogram {
     /// An empty histogram over `tiling`.
-    pub fn new(tiling: &Tiling, clamp: bool) -> Self {
-        Histogram {
-            counts: vec![0; tiling.len()],
+    pub fn new(tiling: &Tiling, clamp: bool) -> Result<Self> {
+        Ok(Histogram {
+            counts: SliceArray::zeros(tiling.len())?,
             outside: 0,
             extent: [f64::INFINITY, f64::NEG_INFINITY],
             clamp,
-        }
+        })
     }
 
     /// Counts a chunk of points.
@@ -47,7 +50,7 @@ impl Histogram {
 
     /// Adds the counts of `other` (a histogram over the same tiling).
     pub fn merge(&mut self, other: &Histogram) {
-        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+        for (a, b) in self.counts.iter_mut().zip(other.counts.iter()) {
             *a += b;
         }
         self.outside += other.outside;
@@ -71,7 +74,7 @@ impl Histogram {
     /// Finishes a whole-cloud tiling: extends the end slabs to the measured
     /// extent (the clamped points are already counted there) and drops empty
     /// slabs at both ends (a header's bounds may be looser than the points).
-    pub fn finish_clamped(mut self, mut tiling: Tiling) -> Result<(Tiling, Vec<u64>), String> {
+    pub fn finish_clamped(mut self, mut tiling: Tiling) -> Result<(Tiling, SliceArray<u64>)> {
         if self.total() == 0 {
             return Ok((tiling, self.counts));
         }
@@ -85,7 +88,7 @@ impl Histogram {
         // only if they were the original ends; extend again to be sure.
         let mut t = tiling.trim(first, last);
         t.extend_to(self.extent[0], self.extent[1]);
-        self.counts = self.counts[first..=last].to_vec();
+        self.counts = SliceArray::copy_of(&self.counts[first..=last])?;
         Ok((t, self.counts))
     }
 }
@@ -97,16 +100,16 @@ mod tests {
     #[test]
     fn counts_with_boundary_points_and_clamping() {
         let tiling = Tiling::uniform(0.0, 4.0, 1.0).unwrap();
-        let mut h = Histogram::new(&tiling, true);
+        let mut h = Histogram::new(&tiling, true).unwrap();
         let pts: Vec<DVec3> = [1.0, 1.0, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5]
             .iter()
             .map(|&z| DVec3::new(0.0, 0.0, z))
             .collect();
         h.add(&tiling, DVec3::Z, &pts);
-        assert_eq!(h.counts, vec![0, 2, 2, 4]);
+        assert_eq!(&*h.counts, &[0, 2, 2, 4]);
         let (t, c) = h.finish_clamped(tiling).unwrap();
         // leading empty slab dropped, last slab extended to 4.5
-        assert_eq!(c, vec![2, 2, 4]);
+        assert_eq!(&*c, &[2, 2, 4]);
         assert_eq!(t.edges(), &[1.0, 2.0, 3.0, 4.5]);
         for p in &pts {
             let i = t.slab_of(p.z).unwrap();
@@ -114,9 +117,9 @@ mod tests {
             assert!(a <= p.z && p.z <= b);
         }
 
-        let mut h = Histogram::new(&Tiling::uniform(0.0, 4.0, 1.0).unwrap(), false);
+        let mut h = Histogram::new(&Tiling::uniform(0.0, 4.0, 1.0).unwrap(), false).unwrap();
         h.add(&Tiling::uniform(0.0, 4.0, 1.0).unwrap(), DVec3::Z, &pts);
-        assert_eq!(h.counts, vec![0, 2, 2, 3]);
+        assert_eq!(&*h.counts, &[0, 2, 2, 3]);
         assert_eq!(h.outside, 1);
     }
 }

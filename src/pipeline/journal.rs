@@ -15,11 +15,13 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use crate::output::{OutputFormat, SinkState};
+use crate::slicing::array::SliceArray;
 use crate::{Error, Result};
 
 /// Journal format version (3: the whole-input content hash, and where the
-/// plan's extent came from; journals of version 2 are refused with a hint).
-pub const VERSION: u32 = 3;
+/// plan's extent came from; 4: the plan's per-slice arrays in files of
+/// their own; journals of older versions are refused with a hint).
+pub const VERSION: u32 = 4;
 /// Bytes hashed at each end of the input for the fingerprint.
 pub const HASH_BYTES: u64 = 64 * 1024;
 
@@ -289,16 +291,24 @@ impl JobParams {
 }
 
 /// The slicing decided by passes 0 and 1.
-#[derive(Debug, Clone, PartialEq, bincode::Encode, bincode::Decode)]
+///
+/// The two per-slice arrays (slab edges and point counts, 8 bytes per
+/// slice each) are not encoded into the journal, which is replaced every
+/// checkpoint: [`Plan::save_arrays`] writes them once, beside it, to
+/// `plan-edges.bin` and `plan-counts.bin` (little-endian), and the journal
+/// records their lengths and xxh3 digests ([`Journal::load`] maps them back
+/// and checks them). With millions of slices they are mapped, not held in
+/// anonymous memory (`slicing::array`).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
     /// Unit slicing direction.
     pub normal: [f64; 3],
     /// Slab edges.
-    pub edges: Vec<f64>,
+    pub edges: SliceArray<f64>,
     /// Whether the tiling was uniform: `(anchor, thickness, shift)`.
     pub uniform: Option<(f64, f64, i64)>,
     /// Points per slice.
-    pub counts: Vec<u64>,
+    pub counts: SliceArray<u64>,
     /// Heights outside the tiling clamp to the end slabs.
     pub clamp: bool,
     /// Points outside an explicit `--range`.
@@ -311,6 +321,97 @@ pub struct Plan {
     pub extent_from: String,
     /// Warnings about the input found while planning (summarised).
     pub warnings: Vec<String>,
+}
+
+/// Where [`Plan::save_arrays`] puts the edges, inside the state directory.
+pub const PLAN_EDGES_FILE: &str = "plan-edges.bin";
+/// Where [`Plan::save_arrays`] puts the counts, inside the state directory.
+pub const PLAN_COUNTS_FILE: &str = "plan-counts.bin";
+
+impl Plan {
+    /// Writes the edges and counts beside the journal (`state_dir` is
+    /// `OUTDIR/.xsect`), synced; call before the first journal that holds
+    /// this plan is saved.
+    pub fn save_arrays(&self, state_dir: &Path) -> Result<()> {
+        self.edges.save(&state_dir.join(PLAN_EDGES_FILE))?;
+        self.counts.save(&state_dir.join(PLAN_COUNTS_FILE))
+    }
+
+    fn head(&self) -> PlanHead {
+        PlanHead {
+            normal: self.normal,
+            edges: (self.edges.len() as u64, self.edges.digest()),
+            uniform: self.uniform,
+            counts: (self.counts.len() as u64, self.counts.digest()),
+            clamp: self.clamp,
+            outside: self.outside,
+            skipped_nonfinite: self.skipped_nonfinite,
+            thickness_note: self.thickness_note.clone(),
+            extent_from: self.extent_from.clone(),
+            warnings: self.warnings.clone(),
+        }
+    }
+}
+
+/// [`Plan`] as the journal stores it: the arrays by length and digest.
+#[derive(Debug, Clone, PartialEq, bincode::Encode, bincode::Decode)]
+struct PlanHead {
+    normal: [f64; 3],
+    edges: (u64, u64),
+    uniform: Option<(f64, f64, i64)>,
+    counts: (u64, u64),
+    clamp: bool,
+    outside: u64,
+    skipped_nonfinite: u64,
+    thickness_note: String,
+    extent_from: String,
+    warnings: Vec<String>,
+}
+
+impl PlanHead {
+    /// The plan, with its arrays loaded from `state_dir` and checked.
+    fn load(self, state_dir: &Path) -> Result<Plan> {
+        let array = |name: &str, len: u64| -> Result<PathBuf> {
+            let p = state_dir.join(name);
+            if usize::try_from(len).is_err() || len < 1 {
+                return Err(Error::Resume {
+                    what: format!("{}: the journal's plan is damaged", p.display()),
+                    hint: "the checkpoint is unusable; rerun with --force to start over".into(),
+                });
+            }
+            Ok(p)
+        };
+        let ep = array(PLAN_EDGES_FILE, self.edges.0)?;
+        let cp = array(PLAN_COUNTS_FILE, self.counts.0)?;
+        let edges = SliceArray::<f64>::load(&ep, self.edges.0 as usize)?;
+        let counts = SliceArray::<u64>::load(&cp, self.counts.0 as usize)?;
+        for (p, want, got) in [
+            (&ep, self.edges.1, edges.digest()),
+            (&cp, self.counts.1, counts.digest()),
+        ] {
+            if want != got {
+                return Err(Error::Resume {
+                    what: format!(
+                        "{}: the slicing plan saved there is not the one the journal recorded (its digest differs)",
+                        p.display()
+                    ),
+                    hint: "the checkpoint is damaged; rerun with --force to start over".into(),
+                });
+            }
+        }
+        Ok(Plan {
+            normal: self.normal,
+            edges,
+            uniform: self.uniform,
+            counts,
+            clamp: self.clamp,
+            outside: self.outside,
+            skipped_nonfinite: self.skipped_nonfinite,
+            thickness_note: self.thickness_note,
+            extent_from: self.extent_from,
+            warnings: self.warnings,
+        })
+    }
 }
 
 /// Running totals over the written slices.
@@ -350,7 +451,7 @@ impl Totals {
 }
 
 /// The journal's content.
-#[derive(Debug, Clone, PartialEq, bincode::Encode, bincode::Decode)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Journal {
     /// [`VERSION`].
     pub version: u32,
@@ -373,9 +474,53 @@ pub struct Journal {
     pub finished: bool,
 }
 
+/// [`Journal`] as stored: the plan by its head only.
+#[derive(bincode::Encode, bincode::Decode)]
+struct JournalDisk {
+    version: u32,
+    fingerprint: Fingerprint,
+    params: JobParams,
+    plan: Option<PlanHead>,
+    written: u64,
+    sinks: Vec<SinkState>,
+    totals: Totals,
+    carry_state: Vec<u8>,
+    finished: bool,
+}
+
 /// The journal's location inside `OUTDIR`.
 pub fn journal_path(outdir: &Path) -> PathBuf {
     outdir.join(".xsect").join("journal.bin")
+}
+
+/// At most this many bytes of memory per byte of a journal's encoding are
+/// given to its decoding (bincode's allocation limit, [`decode_bounded`]).
+/// No field of a [`Journal`] takes more than 24 bytes of memory per byte
+/// it is encoded in (an empty `String` in a `Vec`: one length byte); the
+/// limit keeps a length prefix that lies (a few bytes saying 2^60
+/// elements) from sizing an allocation.
+pub const DECODED_BYTES_PER_BYTE: u64 = 64;
+
+/// Decodes `bytes` as a `T` (bincode 2, standard configuration) with an
+/// allocation limit of [`DECODED_BYTES_PER_BYTE`] × `bytes.len()` (at
+/// least 64 KiB), rounded up to a power of 4: a container whose length
+/// prefix claims more than that is an error, not an allocation.
+fn decode_bounded<T: bincode::Decode<()>>(
+    bytes: &[u8],
+) -> std::result::Result<T, bincode::error::DecodeError> {
+    let need = (bytes.len() as u64)
+        .saturating_mul(DECODED_BYTES_PER_BYTE)
+        .max(1 << 16);
+    macro_rules! limited {
+        ($($k:literal)*) => {$(
+            if need <= 1u64 << $k {
+                let config = bincode::config::standard().with_limit::<{ 1usize << $k }>();
+                return bincode::decode_from_slice(bytes, config).map(|(v, _)| v);
+            }
+        )*};
+    }
+    limited!(16 18 20 22 24 26 28 30 32 34 36 38 40 42 44 46 48 50 52 54 56 58 60 62);
+    Err(bincode::error::DecodeError::LimitExceeded)
 }
 
 impl Journal {
@@ -386,12 +531,24 @@ impl Journal {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(Error::io(path, e)),
         };
+        Journal::from_bytes(&bytes, path).map(Some)
+    }
+
+    /// Decodes the content of a journal file (`path` only names it in
+    /// messages), as [`Journal::load`] does: the version first (another
+    /// version is refused by name, not misdecoded), then the whole journal
+    /// under an allocation limit proportional to its length, then the
+    /// checks that its parts agree (a plan's counts, one per slab of its
+    /// edges; no more slices written than planned). Any other content is a
+    /// [`Error::Resume`] that says to rerun with `--force`; never a panic or
+    /// an allocation sized by a length the bytes declare.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Journal> {
         let bad = |what: String| Error::Resume {
             what: format!("{}: {what}", path.display()),
             hint: "the checkpoint is unusable; rerun with --force to start over".into(),
         };
         // the version leads: an older layout is named, not misdecoded
-        let version = bincode::decode_from_slice::<u32, _>(&bytes, bincode::config::standard())
+        let version = bincode::decode_from_slice::<u32, _>(bytes, bincode::config::standard())
             .map_err(|e| bad(format!("cannot decode the journal: {e}")))?
             .0;
         if version != VERSION {
@@ -400,7 +557,7 @@ impl Journal {
                     "{}: the checkpoint was written by {} version of xsect (journal version {version}; this one reads version {VERSION}{})",
                     path.display(),
                     if version < VERSION { "an older" } else { "another" },
-                    if version < VERSION {
+                    if version < 3 {
                         ", which also records a hash of the whole input"
                     } else {
                         ""
@@ -409,15 +566,57 @@ impl Journal {
                 hint: "that run cannot be resumed by this xsect: rerun with --force to start over (it deletes only the files xsect wrote), or finish it with the xsect that began it".into(),
             });
         }
-        let (j, _): (Journal, usize) =
-            bincode::decode_from_slice(&bytes, bincode::config::standard())
-                .map_err(|e| bad(format!("cannot decode the journal: {e}")))?;
-        Ok(Some(j))
+        let j: JournalDisk =
+            decode_bounded(bytes).map_err(|e| bad(format!("cannot decode the journal: {e}")))?;
+        let slices = match &j.plan {
+            Some(p) => {
+                if p.edges.0 != p.counts.0.saturating_add(1) {
+                    return Err(bad(format!(
+                        "the slicing plan has {} slab edges for {} slices (there must be one more edge than slices)",
+                        p.edges.0, p.counts.0
+                    )));
+                }
+                p.counts.0
+            }
+            None => 0,
+        };
+        if j.written > slices {
+            return Err(bad(format!(
+                "{} slices are recorded as written, but the plan has {slices}",
+                j.written
+            )));
+        }
+        // the plan's arrays lie beside the journal (their sizes are checked
+        // against the lengths above before anything is read)
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Ok(Journal {
+            version: j.version,
+            fingerprint: j.fingerprint,
+            params: j.params,
+            plan: j.plan.map(|p| p.load(dir)).transpose()?,
+            written: j.written,
+            sinks: j.sinks,
+            totals: j.totals,
+            carry_state: j.carry_state,
+            finished: j.finished,
+        })
     }
 
     /// Replaces the journal at `path` atomically (temp + fsync + rename + dir fsync).
+    /// The plan's arrays must already be beside it ([`Plan::save_arrays`]).
     pub fn save(&self, path: &Path) -> Result<()> {
-        let bytes = bincode::encode_to_vec(self, bincode::config::standard()).map_err(|e| {
+        let disk = JournalDisk {
+            version: self.version,
+            fingerprint: self.fingerprint.clone(),
+            params: self.params.clone(),
+            plan: self.plan.as_ref().map(Plan::head),
+            written: self.written,
+            sinks: self.sinks.clone(),
+            totals: self.totals.clone(),
+            carry_state: self.carry_state.clone(),
+            finished: self.finished,
+        };
+        let bytes = bincode::encode_to_vec(&disk, bincode::config::standard()).map_err(|e| {
             Error::Resume {
                 what: format!("cannot encode the journal: {e}"),
                 hint: "this is a bug; please report it".into(),
@@ -458,9 +657,9 @@ mod tests {
             params: params(),
             plan: Some(Plan {
                 normal: [0.0, 0.0, 1.0],
-                edges: vec![0.0, 1.0, 2.0],
+                edges: SliceArray::from_vec(vec![0.0, 1.0, 2.0]),
                 uniform: Some((0.0, 1.0, 0)),
-                counts: vec![3, 4],
+                counts: SliceArray::from_vec(vec![3, 4]),
                 clamp: true,
                 outside: 0,
                 skipped_nonfinite: 2,
@@ -479,9 +678,24 @@ mod tests {
         };
         let p = dir.path().join("journal.bin");
         assert_eq!(Journal::load(&p).unwrap(), None);
+        if let Some(plan) = &j.plan {
+            plan.save_arrays(dir.path()).unwrap();
+        }
         j.save(&p).unwrap();
         assert_eq!(Journal::load(&p).unwrap(), Some(j.clone()));
         assert!(!dir.path().join("journal.bin.tmp").exists());
+        // a plan file that is not the one the journal recorded is refused
+        let counts = dir.path().join(PLAN_COUNTS_FILE);
+        let good = std::fs::read(&counts).unwrap();
+        let mut bad = good.clone();
+        bad[0] ^= 1;
+        std::fs::write(&counts, &bad).unwrap();
+        let e = Journal::load(&p).err().unwrap().to_string();
+        assert!(e.contains("digest differs") && e.contains("--force"), "{e}");
+        std::fs::write(&counts, &good[..8]).unwrap();
+        assert!(Journal::load(&p).is_err());
+        std::fs::write(&counts, &good).unwrap();
+        assert_eq!(Journal::load(&p).unwrap(), Some(j.clone()));
 
         // the whole-file hash does not depend on the thread count, and sees
         // a change in the middle that the head/tail hash does not

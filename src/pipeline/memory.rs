@@ -214,11 +214,16 @@ impl AnonPeakSampler {
 /// after the slice is done (see `workers::run_worker`). Retained bytes count
 /// against the budget but do not make the binner wait: a slice is always
 /// dispatched when no slice is actively in flight.
+///
+/// It also carries the writer's position ([`Ledger::writer_next`]): the
+/// binner hands a slice over only within a window above it
+/// (`BinPlan::window`), so the writer's reorder buffer stays short.
 #[derive(Debug, Default)]
 pub struct Ledger {
     inflight: Mutex<u64>,
     retained: AtomicU64,
     freed: Condvar,
+    writer_next: AtomicU64,
 }
 
 impl Ledger {
@@ -257,6 +262,31 @@ impl Ledger {
         let mut g = self.inflight.lock().unwrap_or_else(|e| e.into_inner());
         *g = g.saturating_sub(bytes);
         self.freed.notify_all();
+    }
+
+    /// The next slice index the writer waits for (all below it reached it).
+    pub fn writer_next(&self) -> u64 {
+        self.writer_next.load(std::sync::atomic::Ordering::Acquire)
+    }
+
+    /// Moves [`Ledger::writer_next`] up to `next` (never down) and wakes a
+    /// waiting binner.
+    pub fn advance_writer(&self, next: u64) {
+        let was = self
+            .writer_next
+            .fetch_max(next, std::sync::atomic::Ordering::AcqRel);
+        if next > was {
+            let _g = self.inflight.lock().unwrap_or_else(|e| e.into_inner());
+            self.freed.notify_all();
+        }
+    }
+
+    /// Waits (at most `timeout`) until [`Ledger::writer_next`] is at least `next`.
+    pub fn wait_writer(&self, next: u64, timeout: Duration) {
+        let g = self.inflight.lock().unwrap_or_else(|e| e.into_inner());
+        let _ = self
+            .freed
+            .wait_timeout_while(g, timeout, |_| self.writer_next() < next);
     }
 
     /// Waits (at most `timeout`) until less than `limit` bytes are in flight;

@@ -31,6 +31,7 @@ use super::{stopped, GeometryProcessor, SliceProcessor, CHUNK_POINTS};
 use crate::cli::Outcome;
 use crate::geometry::ExtractParams;
 use crate::output::{self, OutputFormat, OutputOptions};
+use crate::slicing::array::SliceArray;
 use crate::slicing::{Axis, AxisRange, Tiling};
 use crate::source::{Format, PointSource};
 use crate::{Error, Result};
@@ -297,6 +298,34 @@ impl Failure {
     }
 }
 
+/// The least `--memory` a plan runs under: the per-slice bookkeeping of
+/// its `occupied` slices ([`super::binning::reserved_bytes`], at most half of
+/// the budget) plus room for its largest slice in flight (`largest`, bytes).
+/// A refusal names this figure, so following its hint is accepted.
+pub fn required_memory(occupied: u64, largest: u64) -> u64 {
+    let reserve = super::binning::reserved_bytes(occupied, 1);
+    reserve
+        .saturating_mul(2)
+        .max(reserve.saturating_add(largest))
+}
+
+/// Sets the scratch directory of the per-slice arrays
+/// ([`crate::slicing::array`]) while it lives.
+struct ScratchDir;
+
+impl ScratchDir {
+    fn set(dir: &Path) -> Self {
+        crate::slicing::array::set_scratch_dir(Some(dir));
+        ScratchDir
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        crate::slicing::array::set_scratch_dir(None);
+    }
+}
+
 /// Adds the thread's CPU time since `.1` to the clock when dropped (any return path).
 struct CpuOnDrop<'a>(&'a StageClock, f64);
 
@@ -384,6 +413,14 @@ impl Job {
             checkpoint_every: CHECKPOINT_EVERY,
             worker_bytes_per_point: WORKER_BYTES_PER_POINT,
         }
+    }
+
+    /// [`BinPlan::window`]: the slices the workers and the writer may hold
+    /// at once above the writer's next index (the queues, the workers, the
+    /// hole continuation's look-ahead, and as much again for slices that
+    /// finish out of order).
+    fn dispatch_window(&self) -> u64 {
+        (2 * (3 * self.threads + super::carry::LOOK_AHEAD) + 64) as u64
     }
 
     fn params(&self) -> JobParams {
@@ -704,11 +741,13 @@ impl Job {
             });
         }
         std::fs::create_dir_all(self.tmp_dir()).map_err(|e| Error::io(&self.tmp_dir(), e))?;
+        // large per-slice arrays are mapped from scratch files there
+        let _scratch = ScratchDir::set(&self.tmp_dir());
 
         let mut stages: Vec<(String, f64)> = Vec::new();
         // the source later passes read: the original, or the decoded cache
         let mut reread: Option<RawPointFile> = None;
-        let mut part_counts: Option<Vec<Vec<u64>>> = None;
+        let mut part_counts: Option<Vec<SliceArray<u64>>> = None;
         let plan = match journal.plan.clone() {
             Some(p) => p,
             None => {
@@ -734,6 +773,7 @@ impl Job {
                 });
                 journal.plan = Some(p.clone());
                 if delete.is_none() {
+                    p.save_arrays(&self.state_dir())?;
                     journal.save(&jpath)?;
                 }
                 p
@@ -765,28 +805,50 @@ impl Job {
             ));
         }
 
-        let bin_plan = BinPlan {
+        let mut bin_plan = BinPlan {
             normal,
-            tiling,
+            tiling: std::sync::Arc::new(tiling),
             counts: plan.counts.clone(),
             clamp: plan.clamp,
             skip_below: journal.written,
             budget: self.memory,
             worker_bytes_per_point: self.worker_bytes_per_point,
+            window: self.dispatch_window(),
         };
+        // per-slice bookkeeping is set aside from the budget first; a plan
+        // that does not fit is refused here, with a --memory that fits it
         let (big, cost) = bin_plan.largest_slice();
-        if cost > self.memory {
-            let th = bin_plan.tiling.range(big);
-            let suggest = (th[1] - th[0]) * self.memory as f64 / cost as f64 * 0.8;
-            return Err(Error::usage(
-                format!(
-                    "slice {big} holds {} points and needs about {} while it is processed, more than --memory {}",
-                    bin_plan.counts[big],
-                    human_bytes(cost),
-                    human_bytes(self.memory)
-                ),
-                format!("use thinner slices (e.g. --thickness {suggest:.4}) or a larger --memory"),
-            ));
+        let occupied = bin_plan.occupied();
+        let reserve = super::binning::reserved_bytes(occupied, 1);
+        let needed = required_memory(occupied, cost);
+        if self.memory < needed {
+            let enough = needed.div_ceil(1 << 20);
+            let what = if cost > self.memory.saturating_sub(reserve) {
+                let th = bin_plan.tiling.range(big);
+                let room = self.memory.saturating_sub(reserve).max(1);
+                let suggest = (th[1] - th[0]) * room as f64 / cost as f64 * 0.8;
+                (
+                    format!(
+                        "slice {big} holds {} points and needs about {} while it is processed, more than --memory {} leaves after {} of per-slice bookkeeping for the {occupied} slices that hold points",
+                        bin_plan.counts[big],
+                        human_bytes(cost),
+                        human_bytes(self.memory),
+                        human_bytes(reserve)
+                    ),
+                    format!("use --memory {enough}MiB or more (enough for this plan), or thinner slices (e.g. --thickness {suggest:.4})"),
+                )
+            } else {
+                (
+                    format!(
+                        "{occupied} of the {total_slices} slices hold points; their bookkeeping needs {} ({} B each), more than half of --memory {}",
+                        human_bytes(reserve),
+                        super::binning::OPEN_SLICE_BYTES,
+                        human_bytes(self.memory)
+                    ),
+                    format!("use --memory {enough}MiB or more (enough for this plan), or fewer, thicker slices"),
+                )
+            };
+            return Err(Error::usage(what.0, what.1));
         }
 
         // the plan stands and every option is checked: only now does OUTDIR
@@ -803,6 +865,7 @@ impl Job {
         }
         Ownership::record(&self.outdir, &names)?;
         if delete.is_some() {
+            plan.save_arrays(&self.state_dir())?;
             journal.save(&jpath)?;
         }
 
@@ -819,7 +882,7 @@ impl Job {
         let want_preview = sinks.iter().any(|s| s.wants_points());
         progress.set_slices(total_slices, journal.written);
 
-        let spill = Spill::new(&self.tmp_dir().join("spill"), plan.counts.len())?;
+        let spill = Spill::new(&self.tmp_dir().join("spill"))?;
         let resumed_from = journal.written;
         let pass_source: &dyn PointSource = match &reread {
             Some(r) => r,
@@ -827,13 +890,23 @@ impl Job {
         };
         let t_pass = Instant::now();
         // parallel binning: per-part counts of this very source, nothing
-        // written yet, the direct mode, and slices that complete late anyway
+        // written yet, the direct mode (with the parts' bookkeeping set
+        // aside too), and slices that complete late anyway
+        let parallel_reserve = super::binning::reserved_bytes(occupied, self.threads as u64);
+        let parallel_budget = self.memory.saturating_sub(parallel_reserve);
         let part_counts = part_counts.filter(|parts| {
             journal.written == 0
                 && reread.is_none()
-                && super::binning::fits_direct(plan.counts.iter().sum(), self.memory)
+                && parallel_reserve <= self.memory / 2
+                && cost <= parallel_budget
+                && super::binning::fits_direct(plan.counts.iter().sum(), parallel_budget)
                 && super::binning::spread_over_parts(parts)
         });
+        bin_plan.budget = if part_counts.is_some() {
+            parallel_budget
+        } else {
+            self.memory - reserve
+        };
         let (journal, bin) = self.bin_and_extract(
             pass_source,
             part_counts,
@@ -977,7 +1050,7 @@ impl Job {
             let hs: Vec<_> = (0..parts)
                 .map(|p| {
                     crate::error::spawn_scoped(s, "a counting thread", move || {
-                        let mut h = Histogram::new(tiling, clamp);
+                        let mut h = Histogram::new(tiling, clamp)?;
                         let mut hasher = bytes.map(|b| ShareHasher::new(b, p, parts));
                         let mut seen = 0u64;
                         let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
@@ -1022,7 +1095,7 @@ impl Job {
         reread: &mut Option<RawPointFile>,
         progress: &Progress,
         stages: &mut Vec<(String, f64)>,
-        part_counts: &mut Option<Vec<Vec<u64>>>,
+        part_counts: &mut Option<Vec<SliceArray<u64>>>,
         content: &mut Option<u64>,
     ) -> Result<Plan> {
         let info = source.info().clone();
@@ -1243,14 +1316,14 @@ impl Job {
         // the per-part counts follow the trim of the end slabs
         let (first, last) = h.occupied();
         let (tiling, counts) = if clamp {
-            h.finish_clamped(tiling).map_err(usage)?
+            h.finish_clamped(tiling)?
         } else {
             (tiling, h.counts)
         };
         if let Some(parts) = part_counts.as_mut() {
             if counts.len() != parts.first().map_or(0, |p| p.len()) {
                 for p in parts.iter_mut() {
-                    *p = p.get(first..=last).map(<[u64]>::to_vec).unwrap_or_default();
+                    *p = SliceArray::copy_of(p.get(first..=last).unwrap_or_default())?;
                 }
             }
         }
@@ -1280,14 +1353,15 @@ impl Job {
                 self.memory,
                 progress,
             )?;
-            (t, c, format!("{note}; {n}"))
+            (t, SliceArray::from_vec(c), format!("{note}; {n}"))
         } else {
             (tiling, counts, note)
         };
+        let (edges, uniform) = tiling.into_parts();
         Ok(Plan {
             normal: normal.to_array(),
-            edges: tiling.edges().to_vec(),
-            uniform: tiling.uniform_hint(),
+            edges,
+            uniform,
             counts,
             clamp,
             outside,
@@ -1312,10 +1386,10 @@ impl Job {
         normal: DVec3,
         clamp: bool,
         progress: &Progress,
-        part_counts: &mut Option<Vec<Vec<u64>>>,
+        part_counts: &mut Option<Vec<SliceArray<u64>>>,
         content: &mut Option<u64>,
     ) -> Result<(crate::source::ReadStats, Histogram)> {
-        let mut h = Histogram::new(tiling, clamp);
+        let mut h = Histogram::new(tiling, clamp)?;
         let src: &dyn PointSource = match reread.as_ref() {
             Some(r) => r,
             None => source,
@@ -1341,16 +1415,15 @@ impl Job {
                 *part_counts = Some(parts.into_iter().map(|p| p.counts).collect());
                 st
             }
-            // each chunk counted on its own, merged under a lock
+            // each chunk counted under a lock (a histogram per chunk would
+            // allocate and merge one counter per slice for every chunk)
             None => {
                 let shared = std::sync::Mutex::new(&mut h);
                 self.read_pass_parallel(src, "pass 1 count", progress, &|c: &[DVec3]| {
-                    let mut local = Histogram::new(tiling, clamp);
-                    local.add(tiling, normal, c);
                     shared
                         .lock()
                         .unwrap_or_else(|e| e.into_inner())
-                        .merge(&local);
+                        .add(tiling, normal, c);
                     Ok(())
                 })?
             }
@@ -1363,7 +1436,7 @@ impl Job {
     fn bin_and_extract(
         &self,
         source: &dyn PointSource,
-        part_counts: Option<Vec<Vec<u64>>>,
+        part_counts: Option<Vec<SliceArray<u64>>>,
         plan: BinPlan,
         spill: Spill,
         processor: &dyn SliceProcessor,
@@ -1405,7 +1478,8 @@ impl Job {
             self.checkpoint_every,
             progress,
             carry,
-        );
+        )
+        .charge_to(&ledger);
         let mut bin_stats = BinStats::default();
         let ctx = WorkerCtx {
             processor,
@@ -1460,7 +1534,13 @@ impl Job {
                     let work_tx = work_tx;
                     let cpu0 = thread_cpu_seconds();
                     let _cpu = CpuOnDrop(&bin_clock, cpu0);
-                    let mut b = Binner::new(plan, spill, &ledger, work_tx, &failure.cancel);
+                    let mut b = match Binner::new(plan, spill, &ledger, work_tx, &failure.cancel) {
+                        Ok(b) => b,
+                        Err(e) => {
+                            failure.set(e);
+                            return None;
+                        }
+                    };
                     if let Some(parts) = part_counts.as_deref() {
                         let t = Instant::now();
                         let advance = |n: usize| progress.advance(n as u64);

@@ -17,12 +17,12 @@ use glam::DVec3;
 
 use crate::{Error, Result};
 
-/// Per-slice spill files in one directory.
+/// Per-slice spill files in one directory. How many points each file holds
+/// is the caller's to remember (the binner keeps it with the slice's
+/// entry, so the spill area holds no per-slice state).
 #[derive(Debug)]
 pub struct Spill {
     dir: PathBuf,
-    /// Points on disk per slice.
-    on_disk: Vec<u64>,
     /// Total bytes written.
     pub bytes_written: u64,
     /// Number of buffer writes.
@@ -32,15 +32,14 @@ pub struct Spill {
 const POINT_BYTES: usize = 24;
 
 impl Spill {
-    /// A spill area for `slices` slices in `dir` (created, emptied first).
-    pub fn new(dir: &Path, slices: usize) -> Result<Self> {
+    /// A spill area in `dir` (created, emptied first).
+    pub fn new(dir: &Path) -> Result<Self> {
         if dir.exists() {
             std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         Ok(Spill {
             dir: dir.to_path_buf(),
-            on_disk: vec![0; slices],
             bytes_written: 0,
             writes: 0,
         })
@@ -50,16 +49,12 @@ impl Spill {
         self.dir.join(format!("slice-{slice:08}.bin"))
     }
 
-    /// Points of `slice` currently on disk.
-    pub fn on_disk(&self, slice: usize) -> u64 {
-        self.on_disk[slice]
-    }
-
-    /// Appends the points of `blocks` (in order) to `slice`'s file.
-    pub fn append(&mut self, slice: usize, blocks: &[Vec<DVec3>]) -> Result<()> {
+    /// Appends the points of `blocks` (in order) to `slice`'s file; returns
+    /// how many it appended.
+    pub fn append(&mut self, slice: usize, blocks: &[Vec<DVec3>]) -> Result<u64> {
         let total: usize = blocks.iter().map(Vec::len).sum();
         if total == 0 {
-            return Ok(());
+            return Ok(0);
         }
         let path = self.file(slice);
         let f = OpenOptions::new()
@@ -80,16 +75,15 @@ impl Spill {
                 .map_err(|e| Error::io(&path, e))?;
         }
         w.flush().map_err(|e| Error::io(&path, e))?;
-        self.on_disk[slice] += total as u64;
         self.bytes_written += (total * POINT_BYTES) as u64;
         self.writes += 1;
-        Ok(())
+        Ok(total as u64)
     }
 
-    /// Appends `slice`'s spilled points to `out`, in the order they were
-    /// written, and deletes the file.
-    pub fn reload_into(&mut self, slice: usize, out: &mut Vec<DVec3>) -> Result<()> {
-        let n = self.on_disk[slice] as usize;
+    /// Appends the `on_disk` points spilled for `slice` to `out`, in the
+    /// order they were written, and deletes the file.
+    pub fn reload_into(&mut self, slice: usize, on_disk: u64, out: &mut Vec<DVec3>) -> Result<()> {
+        let n = on_disk as usize;
         if n == 0 {
             return Ok(());
         }
@@ -114,7 +108,6 @@ impl Spill {
         }
         drop(f);
         std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-        self.on_disk[slice] = 0;
         Ok(())
     }
 
@@ -132,28 +125,27 @@ mod tests {
     fn append_reload_keeps_order() {
         let dir = tempfile::tempdir().unwrap();
         let sdir = dir.path().join("spill");
-        let mut s = Spill::new(&sdir, 3).unwrap();
+        let mut s = Spill::new(&sdir).unwrap();
         let a: Vec<DVec3> = (0..1000)
             .map(|i| DVec3::new(i as f64, -1.0, 0.25))
             .collect();
         let b: Vec<DVec3> = (0..20000)
             .map(|i| DVec3::new(0.5, i as f64, -3.0))
             .collect();
-        s.append(1, std::slice::from_ref(&a)).unwrap();
-        s.append(1, &[b.clone(), Vec::new(), a.clone()]).unwrap();
-        assert_eq!(s.on_disk(1), 22000);
+        let n = s.append(1, std::slice::from_ref(&a)).unwrap()
+            + s.append(1, &[b.clone(), Vec::new(), a.clone()]).unwrap();
+        assert_eq!(n, 22000);
         assert_eq!(s.bytes_written, 22000 * 24);
         let mut got = vec![DVec3::new(7.0, 7.0, 7.0)];
-        s.reload_into(1, &mut got).unwrap();
+        s.reload_into(1, n, &mut got).unwrap();
         let mut want = vec![DVec3::new(7.0, 7.0, 7.0)];
         want.extend(&a);
         want.extend(&b);
         want.extend(&a);
         assert_eq!(got, want);
-        assert_eq!(s.on_disk(1), 0);
         assert!(std::fs::read_dir(&sdir).unwrap().next().is_none());
         let mut none = Vec::new();
-        s.reload_into(2, &mut none).unwrap();
+        s.reload_into(2, 0, &mut none).unwrap();
         assert!(none.is_empty());
         s.remove().unwrap();
         assert!(!sdir.exists());

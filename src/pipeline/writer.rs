@@ -25,6 +25,7 @@ use std::time::{Duration, Instant};
 
 use super::carry::{HoleCarry, LOOK_AHEAD};
 use super::journal::Journal;
+use super::memory::Ledger;
 use super::progress::Progress;
 use super::SliceResult;
 use crate::output::CurveSink;
@@ -43,12 +44,37 @@ fn sync_path(p: &std::path::Path) -> Result<()> {
     }
 }
 
+/// Heap bytes a result holds while the writer keeps it (an estimate from
+/// its lengths: the record's loops, the preview points, the occupancy grid).
+pub fn held_bytes(r: &SliceResult) -> u64 {
+    let loops: usize = r
+        .record
+        .loops
+        .iter()
+        .map(|l| {
+            std::mem::size_of_val(l)
+                + 8 * l.knots.len()
+                + 24 * (l.control_points.len() + l.feature_points.len())
+                + 32 * l.gaps.len()
+        })
+        .sum();
+    let notes: usize = r.record.notes.iter().map(|n| n.len() + 24).sum();
+    (std::mem::size_of::<SliceResult>()
+        + loops
+        + notes
+        + r.record.error.as_ref().map_or(0, String::len)
+        + 16 * r.preview.len()
+        + r.occupancy.as_ref().map_or(0, |o| o.heap_bytes())
+        + 64) as u64
+}
+
 /// The writer stage.
 pub struct Writer<'a> {
     sinks: Vec<Box<dyn CurveSink>>,
     journal: Journal,
     journal_path: PathBuf,
-    pending: BTreeMap<u64, SliceResult>,
+    /// Records ahead of the next index, with the bytes each is charged.
+    pending: BTreeMap<u64, (SliceResult, u64)>,
     total: u64,
     last_checkpoint: Instant,
     checkpoint_every: Duration,
@@ -56,7 +82,11 @@ pub struct Writer<'a> {
     carry: HoleCarry,
     /// Records in order, not yet written: the look-ahead of the backward
     /// hole continuation (empty when it is off).
-    window: VecDeque<SliceResult>,
+    window: VecDeque<(SliceResult, u64)>,
+    /// Where the records held are charged (as retained memory: they never
+    /// make the binner wait when no slice is in flight), and where the
+    /// binner learns how far the writer is.
+    ledger: Option<&'a Ledger>,
     /// The next slice index to move from `pending` into `window`.
     next_in: u64,
     /// Most records held out of order at once.
@@ -88,8 +118,17 @@ impl<'a> Writer<'a> {
             progress,
             carry,
             window: VecDeque::new(),
+            ledger: None,
             peak_pending: 0,
         }
+    }
+
+    /// Charges the records the writer holds to `ledger` and reports its
+    /// position there ([`Ledger::advance_writer`]).
+    pub fn charge_to(mut self, ledger: &'a Ledger) -> Self {
+        ledger.advance_writer(self.next_in);
+        self.ledger = Some(ledger);
+        self
     }
 
     /// Slices written so far.
@@ -107,7 +146,12 @@ impl<'a> Writer<'a> {
                 "this is a bug; please report it",
             ));
         }
-        self.pending.insert(i, r);
+        let bytes = held_bytes(&r);
+        if let Some(l) = self.ledger {
+            l.add(bytes);
+            l.retain(bytes);
+        }
+        self.pending.insert(i, (r, bytes));
         self.peak_pending = self.peak_pending.max(self.pending.len());
         let ahead = if self.carry.enabled() { LOOK_AHEAD } else { 0 };
         while let Some(r) = self.pending.remove(&self.next_in) {
@@ -116,6 +160,9 @@ impl<'a> Writer<'a> {
             while self.window.len() > ahead {
                 self.write_next()?;
             }
+        }
+        if let Some(l) = self.ledger {
+            l.advance_writer(self.next_in);
         }
         if self.last_checkpoint.elapsed() >= self.checkpoint_every {
             self.checkpoint()?;
@@ -127,13 +174,13 @@ impl<'a> Writer<'a> {
     /// continuation (whose state covers the written records), then the
     /// backward one over the records after it in the window.
     fn write_next(&mut self) -> Result<()> {
-        let Some(mut r) = self.window.pop_front() else {
+        let Some((mut r, bytes)) = self.window.pop_front() else {
             return Ok(());
         };
         self.carry.apply(&mut r.record, r.occupancy.as_ref());
         if self.carry.enabled() {
             let mut back = self.carry.fresh();
-            for w in self.window.iter().rev() {
+            for (w, _) in self.window.iter().rev() {
                 back.observe(&w.record, w.occupancy.as_ref());
             }
             back.apply(&mut r.record, r.occupancy.as_ref());
@@ -145,6 +192,10 @@ impl<'a> Writer<'a> {
         self.journal.written += 1;
         self.progress
             .slice_done(r.record.loops.len() as u64, r.record.error.is_some());
+        drop(r);
+        if let Some(l) = self.ledger {
+            l.unretain(bytes);
+        }
         Ok(())
     }
 

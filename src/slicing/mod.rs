@@ -1,6 +1,7 @@
 //! Slice geometry in 3D: the slicing direction, the slice frames and the slab tiling.
 
 pub mod adaptive;
+pub mod array;
 pub mod direction;
 pub mod tiling;
 

@@ -12,6 +12,8 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+use super::array::SliceArray;
+
 /// At most this many slices (a guard against `--thickness 1e-9`).
 pub const MAX_SLICES: u64 = 10_000_000;
 
@@ -45,10 +47,12 @@ impl fmt::Display for AxisRange {
     }
 }
 
-/// The slabs along the axis; see the module documentation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The slabs along the axis; see the module documentation. The edges are
+/// a [`SliceArray`]: with millions of slabs they live in a mapped scratch
+/// file, not in the process's anonymous memory.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Tiling {
-    edges: Vec<f64>,
+    edges: SliceArray<f64>,
     /// For uniform tilings `(anchor, thickness, shift)`: interior edge `i`
     /// is near `anchor + (i + shift) * thickness`, which lets `slab_of` guess
     /// in O(1) before the exact fix-up against the stored edges.
@@ -81,8 +85,15 @@ impl Tiling {
             ));
         }
         let n = n as usize;
-        let mut edges: Vec<f64> = (0..n).map(|i| lo + i as f64 * thickness).collect();
-        edges.push(hi.max(lo + f64::EPSILON.max(lo.abs() * f64::EPSILON)));
+        let last = hi.max(lo + f64::EPSILON.max(lo.abs() * f64::EPSILON));
+        let edges = SliceArray::from_fn(n + 1, |i| {
+            if i < n {
+                lo + i as f64 * thickness
+            } else {
+                last
+            }
+        })
+        .map_err(|e| e.to_string())?;
         if edges.windows(2).any(|w| w[0] >= w[1]) {
             return Err(format!(
                 "thickness {thickness} is too small for coordinates near {lo}: slab edges coincide"
@@ -101,8 +112,10 @@ impl Tiling {
         }
         let span = (hi - lo).max(f64::EPSILON);
         let t = span / count as f64;
-        let mut edges: Vec<f64> = (0..count).map(|i| lo + i as f64 * t).collect();
-        edges.push(lo + span);
+        let n = count as usize;
+        let edges =
+            SliceArray::from_fn(n + 1, |i| if i < n { lo + i as f64 * t } else { lo + span })
+                .map_err(|e| e.to_string())?;
         if edges.windows(2).any(|w| w[0] >= w[1]) {
             return Err(format!(
                 "{count} slices are too many for the interval {lo}..{hi}: slab edges coincide"
@@ -116,6 +129,11 @@ impl Tiling {
 
     /// A tiling from explicit edges (strictly increasing, finite, at least two).
     pub fn from_edges(edges: Vec<f64>) -> Result<Self, String> {
+        Self::from_array(SliceArray::from_vec(edges))
+    }
+
+    /// [`Tiling::from_edges`] of an array (e.g. one loaded from a journal).
+    pub fn from_array(edges: SliceArray<f64>) -> Result<Self, String> {
         if edges.len() < 2 {
             return Err("a tiling needs at least two edges".into());
         }
@@ -135,14 +153,22 @@ impl Tiling {
 
     /// Rebuilds a tiling from [`Tiling::edges`] and [`Tiling::uniform_hint`]
     /// (e.g. from a journal); the edges are validated.
-    pub fn from_parts(edges: Vec<f64>, uniform: Option<(f64, f64, i64)>) -> Result<Self, String> {
-        let mut t = Tiling::from_edges(edges)?;
+    pub fn from_parts(
+        edges: SliceArray<f64>,
+        uniform: Option<(f64, f64, i64)>,
+    ) -> Result<Self, String> {
+        let mut t = Tiling::from_array(edges)?;
         if let Some((a, th, _)) = uniform {
             if a.is_finite() && th.is_finite() && th > 0.0 {
                 t.uniform = uniform;
             }
         }
         Ok(t)
+    }
+
+    /// The edges and the uniform hint, for [`Tiling::from_parts`].
+    pub fn into_parts(self) -> (SliceArray<f64>, Option<(f64, f64, i64)>) {
+        (self.edges, self.uniform)
     }
 
     /// Number of slabs.
@@ -191,8 +217,10 @@ impl Tiling {
     pub fn trim(&self, first: usize, last: usize) -> Tiling {
         let last = last.min(self.len() - 1);
         let first = first.min(last);
+        let kept = &self.edges[first..=last + 1];
         Tiling {
-            edges: self.edges[first..=last + 1].to_vec(),
+            edges: SliceArray::copy_of(kept)
+                .unwrap_or_else(|_| SliceArray::from_vec(kept.to_vec())),
             uniform: self.uniform.map(|(a, th, s)| (a, th, s + first as i64)),
         }
     }

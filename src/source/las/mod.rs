@@ -36,14 +36,26 @@ pub struct LasLayout {
     pub point_offset: u64,
     /// True when the points are LASzip-compressed.
     pub compressed: bool,
-    /// The VLRs and EVLRs found.
+    /// The VLRs and EVLRs xsect reads ([`is_used_vlr`]: the laszip, CRS
+    /// and Extra Bytes records; the first of each kind, in file order). A
+    /// file may hold millions of others; they are walked, not kept.
     pub vlrs: Vec<RawVlr>,
+    /// How many VLRs (not EVLRs) the file really holds before its points.
+    pub vlr_count: u32,
     /// The CRS, if any.
     pub crs: Option<CrsInfo>,
     /// Non-fatal oddities.
     pub warnings: Vec<String>,
     /// Names of the per-point fields of the point format plus the extra bytes.
     pub attributes: Vec<String>,
+}
+
+/// True for the records xsect reads: the laszip VLR, the CRS records
+/// (`LASF_Projection` 2112, 34735, 34737) and the Extra Bytes VLR.
+pub fn is_used_vlr(v: &RawVlr) -> bool {
+    is_laszip_vlr(v)
+        || (v.user_id == "LASF_Projection" && matches!(v.record_id, 2112 | 34735 | 34737))
+        || (v.user_id == "LASF_Spec" && v.record_id == 4)
 }
 
 /// True for the laszip VLR.
@@ -144,10 +156,21 @@ impl LasLayout {
                 ));
             }
         }
-        let mut vlrs = raw::walk_vlrs(&raw, bytes, &mut warnings);
-        let evlrs = raw::walk_evlrs(&raw, bytes, &mut warnings);
-        let compressed = raw.compression_bits() || vlrs.iter().any(is_laszip_vlr);
-        vlrs.extend(evlrs);
+        // only the first record of each kind that is read is kept
+        let mut vlrs: Vec<RawVlr> = Vec::new();
+        let mut keep = |v: RawVlr| {
+            if is_used_vlr(&v)
+                && !vlrs
+                    .iter()
+                    .any(|k| k.user_id == v.user_id && k.record_id == v.record_id)
+            {
+                vlrs.push(v);
+            }
+        };
+        let vlr_count = raw::walk_vlrs(&raw, bytes, &mut warnings, &mut keep);
+        raw::walk_evlrs(&raw, bytes, &mut warnings, &mut keep);
+        let compressed =
+            raw.compression_bits() || vlrs.iter().any(|v| is_laszip_vlr(v) && !v.extended);
         let crs = crs::find_crs(&vlrs, bytes);
         let point_offset = u64::from(raw.offset_to_point_data);
         let point_count = raw.point_count();
@@ -189,6 +212,7 @@ impl LasLayout {
             point_offset,
             compressed,
             vlrs,
+            vlr_count,
             crs,
             warnings,
             attributes: Vec::new(),

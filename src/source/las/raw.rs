@@ -274,10 +274,17 @@ impl RawVlr {
     }
 }
 
-/// Walks the VLRs between the header and the point data. Stops (with a
-/// warning) when the declared count does not fit; never allocates by count.
-pub fn walk_vlrs(h: &RawHeader, bytes: &[u8], warnings: &mut Vec<String>) -> Vec<RawVlr> {
-    let mut out = Vec::new();
+/// Walks the VLRs between the header and the point data, handing each to
+/// `keep` (which decides what to hold on to: a file may have millions).
+/// Stops (with a warning) when the declared count does not fit; never
+/// allocates by count. Returns how many VLRs it walked.
+pub fn walk_vlrs(
+    h: &RawHeader,
+    bytes: &[u8],
+    warnings: &mut Vec<String>,
+    keep: &mut dyn FnMut(RawVlr),
+) -> u32 {
+    let mut walked = 0;
     let end = u64::from(h.offset_to_point_data).min(bytes.len() as u64);
     let mut pos = u64::from(h.header_size);
     for i in 0..h.number_of_vlrs {
@@ -297,7 +304,7 @@ pub fn walk_vlrs(h: &RawHeader, bytes: &[u8], warnings: &mut Vec<String>) -> Vec
             ));
             break;
         }
-        out.push(RawVlr {
+        keep(RawVlr {
             user_id: text_at(bytes, p + 2, 16),
             record_id: u16_at(bytes, p + 18),
             description: text_at(bytes, p + 22, 32),
@@ -305,19 +312,25 @@ pub fn walk_vlrs(h: &RawHeader, bytes: &[u8], warnings: &mut Vec<String>) -> Vec
             data_len: len,
             extended: false,
         });
+        walked += 1;
         pos += VLR_HEADER_SIZE + len;
     }
-    out
+    walked
 }
 
-/// Walks the EVLRs of a LAS 1.4 file (bounded by the file length).
-pub fn walk_evlrs(h: &RawHeader, bytes: &[u8], warnings: &mut Vec<String>) -> Vec<RawVlr> {
-    let mut out = Vec::new();
+/// Walks the EVLRs of a LAS 1.4 file (bounded by the file length), handing
+/// each to `keep` like [`walk_vlrs`].
+pub fn walk_evlrs(
+    h: &RawHeader,
+    bytes: &[u8],
+    warnings: &mut Vec<String>,
+    keep: &mut dyn FnMut(RawVlr),
+) {
     let (Some(mut pos), Some(n)) = (h.start_of_first_evlr, h.number_of_evlrs) else {
-        return out;
+        return;
     };
     if n == 0 {
-        return out;
+        return;
     }
     let len_file = bytes.len() as u64;
     for i in 0..n {
@@ -339,7 +352,7 @@ pub fn walk_evlrs(h: &RawHeader, bytes: &[u8], warnings: &mut Vec<String>) -> Ve
             ));
             break;
         }
-        out.push(RawVlr {
+        keep(RawVlr {
             user_id: text_at(bytes, p + 2, 16),
             record_id: u16_at(bytes, p + 18),
             description: text_at(bytes, p + 28, 32),
@@ -349,5 +362,4 @@ pub fn walk_evlrs(h: &RawHeader, bytes: &[u8], warnings: &mut Vec<String>) -> Ve
         });
         pos = data_offset + len;
     }
-    out
 }

@@ -1,0 +1,245 @@
+//! Hostile budgets (issue 15, "every structure in the ledger"): per-slice
+//! and per-header state must stay under `--memory` plus the documented
+//! fixed overhead (32 MiB), or the run is refused early with a `--memory`
+//! that, when followed, is accepted.
+//!
+//! * many slices, a few points each, under a small budget (the slicing
+//!   plan, the binner's per-slice state, the writer's reorder buffer and
+//!   the DXF layer table were one or more allocations per slice: 300 000
+//!   slices of the sample took about 80 MB);
+//! * a LAS file with a million VLRs (each one was kept as two strings);
+//! * a plan too big for the budget: the `--memory` of the refusal works.
+//!
+//! Peak anonymous memory (`RssAnon`: not the mapped input's pages, nor the
+//! mapped per-slice arrays, which are page cache) is sampled from outside,
+//! every millisecond, while the child runs; the run's own `summary.json`
+//! figure (sampled inside every 10 ms) is taken into account too.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The fixed overhead the documentation promises above `--memory`.
+const OVERHEAD: u64 = 32 << 20;
+
+fn sample() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sample.las")
+}
+
+fn xsect() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_xsect"))
+}
+
+/// `RssAnon` of process `pid` in bytes, if it is still there.
+fn rss_anon(pid: u32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let l = s.lines().find(|l| l.starts_with("RssAnon:"))?;
+    let kb: u64 = l[8..].trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kb << 10)
+}
+
+/// Runs `c` (killed after `limit`), sampling its anonymous memory: the
+/// output and the peak seen (0 where `/proc` is missing).
+fn run_measured(mut c: Command, limit: Duration) -> (Output, u64) {
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    let t = Instant::now();
+    let mut peak = 0;
+    loop {
+        if let Some(a) = rss_anon(pid) {
+            peak = peak.max(a);
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{c:?} ran longer than {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    (child.wait_with_output().unwrap(), peak)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The run's own peak (`summary.json`), 0 when absent.
+fn summary_peak(out: &Path) -> u64 {
+    std::fs::read_to_string(out.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["peak_anon_rss_bytes"].as_u64())
+        .unwrap_or(0)
+}
+
+/// Runs `xsect run INPUT -o OUT ARGS… --memory BUDGET`, which must succeed,
+/// and checks its anonymous peak against the budget plus the overhead.
+fn run_within(input: &Path, out: &Path, budget_mib: u64, args: &[&str]) -> u64 {
+    let mut c = xsect();
+    c.arg("run")
+        .arg(input)
+        .arg("-o")
+        .arg(out)
+        .args(["--progress", "never", "--force", "--memory"])
+        .arg(format!("{budget_mib}MiB"))
+        .args(args);
+    let (o, outside) = run_measured(c, Duration::from_secs(300));
+    assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    let peak = outside.max(summary_peak(out));
+    let bound = (budget_mib << 20) + OVERHEAD;
+    eprintln!(
+        "{args:?} --memory {budget_mib}MiB: peak anonymous {:.1} MiB (bound {} MiB)",
+        peak as f64 / 1048576.0,
+        bound >> 20
+    );
+    assert!(
+        peak <= bound,
+        "{args:?} under --memory {budget_mib}MiB peaked at {:.1} MiB anonymous, more than {} MiB",
+        peak as f64 / 1048576.0,
+        bound >> 20
+    );
+    peak
+}
+
+#[test]
+fn many_slices_stay_under_a_small_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("many");
+    // 300 000 slices of 0.07 µm over the 100 000-point sample: most empty
+    run_within(
+        &sample(),
+        &out,
+        16,
+        &[
+            "--slices",
+            "300000",
+            "--formats",
+            "jsonl,dxf,html",
+            "--threads",
+            "2",
+        ],
+    );
+    // every slice is in the outputs, in order
+    let jsonl = std::fs::read_to_string(out.join("curves.jsonl")).unwrap();
+    assert_eq!(jsonl.lines().count(), 300_000);
+    let last = jsonl.lines().last().unwrap();
+    assert!(last.starts_with("{\"slice\":299999,"), "{last}");
+    let dxf = std::fs::read_to_string(out.join("curves.dxf")).unwrap();
+    assert!(dxf.contains("SLICE_299999") && dxf.trim_end().ends_with("EOF"));
+}
+
+/// A LAS file of `points` points (the sample's first ones) with `junk`
+/// empty VLRs before its own, and a WKT VLR after them.
+fn many_vlr_las(path: &Path, junk: u32) {
+    let src = std::fs::read(sample()).unwrap();
+    let u16_at = |o: usize| u16::from_le_bytes([src[o], src[o + 1]]) as usize;
+    let u32_at = |o: usize| u32::from_le_bytes([src[o], src[o + 1], src[o + 2], src[o + 3]]);
+    let header_size = u16_at(94);
+    let offset = u32_at(96) as usize;
+    let n_vlrs = u32_at(100);
+    let wkt = b"PROJCS[\"xsect test\",AUTHORITY[\"EPSG\",\"32633\"]]\0";
+    let vlr = |user: &str, id: u16, data: &[u8]| {
+        let mut v = vec![0u8; 54];
+        v[2..2 + user.len()].copy_from_slice(user.as_bytes());
+        v[18..20].copy_from_slice(&id.to_le_bytes());
+        v[20..22].copy_from_slice(&(data.len() as u16).to_le_bytes());
+        v.extend_from_slice(data);
+        v
+    };
+    let junk_vlr = vlr("junk", 1, &[]);
+    let wkt_vlr = vlr("LASF_Projection", 2112, wkt);
+    let added = junk as usize * junk_vlr.len() + wkt_vlr.len();
+    let mut b = Vec::with_capacity(src.len() + added);
+    b.extend_from_slice(&src[..header_size]);
+    b[96..100].copy_from_slice(&((offset + added) as u32).to_le_bytes());
+    b[100..104].copy_from_slice(&(n_vlrs + junk + 1).to_le_bytes());
+    for _ in 0..junk {
+        b.extend_from_slice(&junk_vlr);
+    }
+    b.extend_from_slice(&wkt_vlr);
+    b.extend_from_slice(&src[header_size..]);
+    std::fs::write(path, b).unwrap();
+}
+
+#[test]
+fn a_million_vlrs_stay_under_the_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("vlrs.las");
+    many_vlr_las(&input, 1_000_000);
+    // read as before: same points, and the CRS after the million junk VLRs
+    let info = xsect()
+        .args(["info", "--json"])
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(info.status.success(), "{}", stderr(&info));
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(v["point_count"], 100_000, "{v}");
+    assert!(v["crs"].to_string().contains("32633"), "{v}");
+    run_within(&input, &dir.path().join("out"), 16, &["--slices", "200"]);
+}
+
+/// The `--memory NMiB` a refusal suggests, in MiB.
+fn suggested_memory(message: &str) -> u64 {
+    let at = message
+        .find("use --memory ")
+        .unwrap_or_else(|| panic!("no --memory suggestion in: {message}"));
+    let rest = &message[at + "use --memory ".len()..];
+    let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+    assert!(rest[digits.len()..].starts_with("MiB"), "{message}");
+    digits.parse().unwrap()
+}
+
+#[test]
+fn a_refused_budget_names_a_memory_that_is_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let gen = env!("CARGO_BIN_EXE_xsect-gen");
+    let cloud = dir.path().join("plate.las");
+    let st = Command::new(gen)
+        .args([
+            "cloud", "--shape", "plate", "--points", "20000", "--seed", "3", "-o",
+        ])
+        .arg(&cloud)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    // one too-large slice; and the bookkeeping of 100 000 slices
+    for (input, args, budget) in [
+        (sample(), vec!["--slices", "4"], 2u64),
+        (cloud.clone(), vec!["--slices", "100000"], 3),
+    ] {
+        let out = dir.path().join(format!("o{budget}"));
+        let o = xsect()
+            .arg("run")
+            .arg(&input)
+            .arg("-o")
+            .arg(&out)
+            .args(["--progress", "never", "--memory"])
+            .arg(format!("{budget}MiB"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let msg = stderr(&o);
+        assert!(msg.contains("--memory"), "{msg}");
+        assert!(
+            !out.join("curves.jsonl").exists(),
+            "refused, yet wrote curves"
+        );
+        let enough = suggested_memory(&msg);
+        assert!(enough > budget, "{msg}");
+        // followed, the hint is accepted, and the run stays within it
+        run_within(&input, &out, enough, &args);
+    }
+}
