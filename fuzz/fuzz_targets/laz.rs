@@ -1,5 +1,8 @@
 //! Fuzz target: LAZ (laszip VLR and chunk-table checks, las/laz decoding).
-//! Any input must give points or an error, never a panic, hang or huge allocation.
+//! Any input must give points or an error, never a panic, hang or huge
+//! allocation. Panics inside the third-party `laz` decoder that xsect's
+//! reader contains (`catch_unwind`, turned into an error) are listed in the
+//! log, not counted as crashes (`xsect_fuzz::tolerate_contained_laz_panics`).
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -8,13 +11,6 @@ fuzz_target!(|data: &[u8]| {
     if !data.starts_with(b"LASF") {
         return;
     }
-    xsect_fuzz_common(data, "fuzz.laz");
+    xsect_fuzz::tolerate_contained_laz_panics();
+    xsect_fuzz::read_source(data, "fuzz.laz");
 });
-
-fn xsect_fuzz_common(data: &[u8], name: &str) {
-    let bytes = xsect::source::FileBytes::from_vec(data.to_vec());
-    if let Ok(src) = xsect::source::open_bytes(std::path::Path::new(name), bytes) {
-        let _ = src.read(1000, &mut |_chunk| Ok(()));
-        let _ = src.sample(64, 1);
-    }
-}

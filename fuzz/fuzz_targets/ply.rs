@@ -1,5 +1,6 @@
-//! Fuzz target: PLY (header grammar, ascii and binary bodies).
-//! Any input must give points or an error, never a panic, hang or huge allocation.
+//! Fuzz target: PLY (header grammar, ascii and binary bodies, both endians).
+//! Any input must give points or an error, never a panic, hang or huge
+//! allocation.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -8,13 +9,5 @@ fuzz_target!(|data: &[u8]| {
     if !data.starts_with(b"ply") {
         return;
     }
-    xsect_fuzz_common(data, "fuzz.ply");
+    xsect_fuzz::read_source(data, "fuzz.ply");
 });
-
-fn xsect_fuzz_common(data: &[u8], name: &str) {
-    let bytes = xsect::source::FileBytes::from_vec(data.to_vec());
-    if let Ok(src) = xsect::source::open_bytes(std::path::Path::new(name), bytes) {
-        let _ = src.read(1000, &mut |_chunk| Ok(()));
-        let _ = src.sample(64, 1);
-    }
-}

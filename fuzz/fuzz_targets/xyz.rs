@@ -1,17 +1,11 @@
-//! Fuzz target: XYZ text (and text-format detection).
-//! Any input must give points or an error, never a panic, hang or huge allocation.
+//! Fuzz target: XYZ text, and format detection from content (every input
+//! goes through `source::detect`: LAS/PLY magic, PCD/E57/OFF/OBJ/STL
+//! refusals, text sniffing). Any input must give points or an error, never
+//! a panic, hang or huge allocation.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    xsect_fuzz_common(data, "fuzz.xyz");
+    xsect_fuzz::read_source(data, "fuzz.xyz");
 });
-
-fn xsect_fuzz_common(data: &[u8], name: &str) {
-    let bytes = xsect::source::FileBytes::from_vec(data.to_vec());
-    if let Ok(src) = xsect::source::open_bytes(std::path::Path::new(name), bytes) {
-        let _ = src.read(1000, &mut |_chunk| Ok(()));
-        let _ = src.sample(64, 1);
-    }
-}

@@ -204,6 +204,15 @@ impl LazSource {
         }
         let laz_vlr = laz::LazVlr::from_buffer(d)
             .map_err(|e| bad(vlr.data_offset, format!("unreadable laszip VLR: {e}")))?;
+        // Variable-size chunks are told apart only by the chunk table; the
+        // pointwise compressor (1) has neither chunks nor a table, so the
+        // marker there is corruption (the `laz` decoder would panic on it).
+        if compressor == 1 && laz_vlr.uses_variable_size_chunks() {
+            return Err(bad(
+                vlr.data_offset + 12,
+                "laszip VLR declares variable-size chunks (chunk size 4294967295) for the pointwise compressor, which has no chunks".into(),
+            ));
+        }
         let chunk_size = if laz_vlr.uses_variable_size_chunks() {
             0
         } else {
@@ -859,7 +868,7 @@ impl SanitizedFile {
     fn new(bytes: FileBytes, layout: &LasLayout) -> Self {
         let hs = usize::from(layout.raw.header_size).min(bytes.len());
         let mut header = bytes[..hs].to_vec();
-        let n_vlrs = layout.vlrs.iter().filter(|v| !v.extended).count() as u32;
+        let n_vlrs = layout.vlr_count;
         if header.len() >= 104 {
             header[100..104].copy_from_slice(&n_vlrs.to_le_bytes());
         }

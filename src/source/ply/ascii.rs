@@ -94,6 +94,12 @@ pub fn locate_vertices(
 ) -> Result<()> {
     let mut t = Tokens::new(bytes, h.body_offset, h.body_line);
     for el in &h.elements[..v.element] {
+        // an element without properties has empty records: nothing to
+        // skip, however many it declares (counting them one by one would
+        // take as long as a count of 10^18 says)
+        if el.properties.is_empty() {
+            continue;
+        }
         for rec in 0..el.count {
             for p in &el.properties {
                 let what = || {
