@@ -7,7 +7,12 @@
 //!   plan, the binner's per-slice state, the writer's reorder buffer and
 //!   the DXF layer table were one or more allocations per slice: 300 000
 //!   slices of the sample took about 80 MB);
-//! * a LAS file with a million VLRs (each one was kept as two strings);
+//! * a LAS file with a million VLRs (each one was kept as two strings), and
+//!   a LAS 1.4 file with a million EVLRs;
+//! * PLY headers declaring 700 000 properties (on an element before the
+//!   vertices, on the vertices, in an ASCII file) or 700 000 elements: every
+//!   property and element was kept as a record with its name (59–118 MiB
+//!   under `--memory 16MiB`);
 //! * a plan too big for the budget: the `--memory` of the refusal works.
 //!
 //! Peak anonymous memory (`RssAnon`: not the mapped input's pages, nor the
@@ -184,6 +189,166 @@ fn a_million_vlrs_stay_under_the_budget() {
     assert_eq!(v["point_count"], 100_000, "{v}");
     assert!(v["crs"].to_string().contains("32633"), "{v}");
     run_within(&input, &dir.path().join("out"), 16, &["--slices", "200"]);
+}
+
+/// A LAS 1.4 file (point format 0) of 1 000 points with `junk` empty EVLRs
+/// after them, then a WKT EVLR.
+fn many_evlr_las(path: &Path, junk: u32) {
+    let n = 1000u32;
+    let scale = 0.001f64;
+    let mut h = vec![0u8; 375];
+    h[0..4].copy_from_slice(b"LASF");
+    h[24] = 1;
+    h[25] = 4;
+    h[94..96].copy_from_slice(&375u16.to_le_bytes());
+    h[96..100].copy_from_slice(&375u32.to_le_bytes());
+    h[105..107].copy_from_slice(&20u16.to_le_bytes());
+    h[107..111].copy_from_slice(&n.to_le_bytes());
+    for (i, v) in [
+        scale, scale, scale, 0.0, 0.0, 0.0, 100.0, 0.0, 80.0, 0.0, 20.0, 0.0,
+    ]
+    .iter()
+    .enumerate()
+    {
+        h[131 + 8 * i..139 + 8 * i].copy_from_slice(&v.to_le_bytes());
+    }
+    let start = 375 + 20 * u64::from(n);
+    h[235..243].copy_from_slice(&start.to_le_bytes());
+    h[243..247].copy_from_slice(&(junk + 1).to_le_bytes());
+    h[247..255].copy_from_slice(&u64::from(n).to_le_bytes());
+    let mut b = h;
+    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = |max: f64| {
+        rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((rng >> 11) as f64 / (1u64 << 53) as f64 * max / scale) as i32
+    };
+    for _ in 0..n {
+        for max in [100.0, 80.0, 20.0] {
+            b.extend_from_slice(&next(max).to_le_bytes());
+        }
+        b.extend_from_slice(&[0, 0, 0x11, 0, 0, 0, 0, 0]);
+    }
+    let evlr = |user: &str, id: u16, data: &[u8]| {
+        let mut v = vec![0u8; 60];
+        v[2..2 + user.len()].copy_from_slice(user.as_bytes());
+        v[18..20].copy_from_slice(&id.to_le_bytes());
+        v[20..28].copy_from_slice(&(data.len() as u64).to_le_bytes());
+        v.extend_from_slice(data);
+        v
+    };
+    let junk_evlr = evlr("junk", 1, &[]);
+    for _ in 0..junk {
+        b.extend_from_slice(&junk_evlr);
+    }
+    b.extend_from_slice(&evlr(
+        "LASF_Projection",
+        2112,
+        b"PROJCS[\"xsect test\",AUTHORITY[\"EPSG\",\"32633\"]]\0",
+    ));
+    std::fs::write(path, b).unwrap();
+}
+
+#[test]
+fn a_million_evlrs_stay_under_the_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("evlrs.las");
+    many_evlr_las(&input, 1_000_000);
+    let info = xsect()
+        .args(["info", "--json"])
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(info.status.success(), "{}", stderr(&info));
+    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(v["point_count"], 1000, "{v}");
+    assert!(v["crs"].to_string().contains("32633"), "{v}");
+    run_within(&input, &dir.path().join("out"), 16, &["--slices", "20"]);
+}
+
+/// The four heavy PLY headers: 700 000 properties on an element before the
+/// vertices (binary and ASCII), on the vertices themselves, or 700 000
+/// elements; 1 000 vertices (10 for the heavy vertex, whose records are
+/// 700 012 bytes) in a 100 × 80 × 20 box.
+fn heavy_ply(path: &Path, kind: &str) {
+    const N: usize = 700_000;
+    let ascii = kind == "ascii";
+    let vertices = if kind == "vertex" { 10 } else { 1000 };
+    let mut h = format!(
+        "ply\nformat {} 1.0\n",
+        if ascii {
+            "ascii"
+        } else {
+            "binary_little_endian"
+        }
+    );
+    let props = |h: &mut String| {
+        for i in 0..N {
+            h.push_str(&format!("property uchar p{i}\n"));
+        }
+    };
+    match kind {
+        "element" | "ascii" => {
+            h.push_str("element junk 0\n");
+            props(&mut h);
+        }
+        "elements" => (0..N).for_each(|i| h.push_str(&format!("element e{i} 0\n"))),
+        _ => {}
+    }
+    h.push_str(&format!(
+        "element vertex {vertices}\nproperty float x\nproperty float y\nproperty float z\n"
+    ));
+    if kind == "vertex" {
+        props(&mut h);
+    }
+    h.push_str("end_header\n");
+    let mut b = h.into_bytes();
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = |max: f32| {
+        rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (rng >> 40) as f32 / (1u64 << 24) as f32 * max
+    };
+    for _ in 0..vertices {
+        let p = [next(100.0), next(80.0), next(20.0)];
+        if ascii {
+            b.extend_from_slice(format!("{} {} {}\n", p[0], p[1], p[2]).as_bytes());
+        } else {
+            p.iter().for_each(|c| b.extend_from_slice(&c.to_le_bytes()));
+        }
+        if kind == "vertex" {
+            b.resize(b.len() + N, 7);
+        }
+    }
+    std::fs::write(path, b).unwrap();
+}
+
+#[test]
+fn ply_headers_of_700k_properties_or_elements_stay_under_the_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    for kind in ["element", "vertex", "ascii", "elements"] {
+        let input = dir.path().join(format!("{kind}.ply"));
+        heavy_ply(&input, kind);
+        // read as before: the vertices, and (info) every vertex property
+        let info = xsect()
+            .args(["info", "--json", "--scan"])
+            .arg(&input)
+            .output()
+            .unwrap();
+        assert!(info.status.success(), "{kind}: {}", stderr(&info));
+        let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        let n = if kind == "vertex" { 10 } else { 1000 };
+        assert_eq!(v["points_read"], n, "{kind}");
+        let attrs = v["attributes"].as_array().unwrap();
+        assert_eq!(attrs.len(), if kind == "vertex" { 700_003 } else { 3 });
+        assert_eq!(attrs[..3], ["x", "y", "z"], "{kind}");
+        let out = dir.path().join(kind);
+        eprintln!("{kind}:");
+        run_within(&input, &out, 16, &["--slices", "20"]);
+        let _ = std::fs::remove_file(&input);
+    }
 }
 
 /// The `--memory NMiB` a refusal suggests, in MiB.

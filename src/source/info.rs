@@ -121,7 +121,7 @@ pub fn report(src: &dyn PointSource, scan: bool) -> Result<Report> {
         "bounds": bounds_json(&info.bounds),
         "scale": info.scale,
         "offset": info.offset,
-        "attributes": info.attributes,
+        "attributes": src.all_attributes(),
         "crs": details.crs,
         "file_size": info.file_size,
         "record_length": details.record_length,

@@ -271,6 +271,14 @@ pub trait PointSource: Send + Sync {
     fn details(&self) -> SourceDetails {
         SourceDetails::default()
     }
+
+    /// Every per-point attribute, for `xsect info`: [`SourceInfo::attributes`]
+    /// unless it holds only the first ones (a PLY vertex element of more
+    /// than [`ply::header::NAMES_KEPT`] properties, whose names are read
+    /// again from the header here rather than kept while a run goes).
+    fn all_attributes(&self) -> Vec<String> {
+        self.info().attributes.clone()
+    }
 }
 
 /// [`PointSource::read_part`] of a source that cannot split its records:

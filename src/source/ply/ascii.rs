@@ -6,7 +6,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::header::{PlyHeader, Property, Scalar};
+use super::header::{shown, walk_to_vertices, Field, PlyHeader, Scalar};
 use super::VertexLayout;
 use crate::error::Location;
 use crate::source::{Emitter, ReadStats};
@@ -79,111 +79,124 @@ fn parse_value(tok: &[u8], ty: Scalar) -> Option<f64> {
     }
 }
 
+#[inline]
 fn next_or_eof<'a>(path: &Path, t: &mut Tokens<'a>, what: &dyn Fn() -> String) -> Result<&'a [u8]> {
     let line = t.line();
     t.next_token()
         .ok_or_else(|| err_at(path, line, format!("the file ends early: {}", what())))
 }
 
-/// Skips the records of the elements before the vertices; records where they start.
-pub fn locate_vertices(
+/// Skips one list at the tokens: its length, then that many values.
+/// `record` names the record (for a bad length), `what` says what is
+/// missing at the end of the file.
+fn skip_list(
     path: &Path,
-    bytes: &[u8],
-    h: &PlyHeader,
-    v: &mut VertexLayout,
+    t: &mut Tokens<'_>,
+    count: Scalar,
+    record: &dyn Fn() -> String,
+    what: &dyn Fn() -> String,
 ) -> Result<()> {
+    let line = t.line();
+    let tok = next_or_eof(path, t, what)?;
+    let n = parse_value(tok, count)
+        .filter(|n| *n >= 0.0)
+        .ok_or_else(|| {
+            err_at(
+                path,
+                line,
+                format!(
+                    "list length `{}` in {} is not a non-negative integer",
+                    String::from_utf8_lossy(&tok[..tok.len().min(40)]),
+                    record()
+                ),
+            )
+        })?;
+    for _ in 0..n as u64 {
+        next_or_eof(path, t, what)?;
+    }
+    Ok(())
+}
+
+/// Skips the records of the elements before the vertices; returns the
+/// vertex layout, starting where the vertices do.
+pub fn locate_vertices(path: &Path, bytes: &[u8], h: &PlyHeader) -> Result<VertexLayout> {
     let mut t = Tokens::new(bytes, h.body_offset, h.body_line);
-    for el in &h.elements[..v.element] {
+    let rec = walk_to_vertices(path, bytes, h, &mut |name, count, fields| {
         // an element without properties has empty records: nothing to
         // skip, however many it declares (counting them one by one would
         // take as long as a count of 10^18 says)
-        if el.properties.is_empty() {
-            continue;
+        if fields.is_empty() {
+            return Ok(());
         }
-        for rec in 0..el.count {
-            for p in &el.properties {
-                let what = || {
-                    format!(
-                        "missing values in `{}` record {rec} of {}",
-                        el.name, el.count
-                    )
-                };
-                match p {
-                    Property::Scalar { .. } => {
-                        next_or_eof(path, &mut t, &what)?;
-                    }
-                    Property::List { count, name, .. } => {
-                        let line = t.line();
-                        let tok = next_or_eof(path, &mut t, &what)?;
-                        let n = parse_value(tok, *count).filter(|n| *n >= 0.0).ok_or_else(|| {
-                            err_at(path, line, format!("list length `{}` of `{name}` is not a non-negative integer", String::from_utf8_lossy(tok)))
-                        })?;
-                        for _ in 0..n as u64 {
+        for rec in 0..count {
+            let record = || format!("`{}` record {rec} of {count}", shown(name));
+            let what = || format!("missing values in {}", record());
+            for f in fields {
+                match *f {
+                    Field::Skip(n) => {
+                        for _ in 0..n {
                             next_or_eof(path, &mut t, &what)?;
                         }
                     }
+                    Field::Read { .. } => {
+                        next_or_eof(path, &mut t, &what)?;
+                    }
+                    Field::List { count, .. } => skip_list(path, &mut t, count, &record, &what)?,
                 }
             }
         }
-    }
+        Ok(())
+    })?;
     // Position just before the first vertex token (keep the line count right).
-    v.start = t.pos;
-    v.start_line = t.line;
-    Ok(())
+    Ok(VertexLayout {
+        count: h.vertex.as_ref().map_or(0, |v| v.count),
+        types: rec.types,
+        start: t.pos,
+        start_line: t.line,
+        stride: None,
+        offsets: [0; 3],
+        fields: rec.fields,
+    })
 }
 
 /// Reads all vertices to `sink`.
 pub fn read_vertices(
     path: &Path,
     bytes: &[u8],
-    h: &PlyHeader,
     v: &VertexLayout,
     chunk_points: usize,
     sink: &mut dyn FnMut(&[DVec3]) -> Result<()>,
 ) -> Result<ReadStats> {
-    let el = &h.elements[v.element];
     let mut t = Tokens::new(bytes, v.start, v.start_line);
     let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
     let mut vals = [0.0f64; 3];
     for rec in 0..v.count {
-        for (i, p) in el.properties.iter().enumerate() {
-            let what = || format!("vertex {rec} of {} is incomplete", v.count);
-            match p {
-                Property::Scalar { ty, name } => {
-                    let line = t.line();
-                    let tok = next_or_eof(path, &mut t, &what)?;
-                    if let Some(axis) = v.xyz.iter().position(|&a| a == i) {
-                        vals[axis] = parse_value(tok, *ty).ok_or_else(|| {
-                            err_at(
-                                path,
-                                t.line().max(line),
-                                format!(
-                                    "malformed number `{}` for `{name}` ({ty:?}) in vertex {rec}",
-                                    String::from_utf8_lossy(&tok[..tok.len().min(40)])
-                                ),
-                            )
-                        })?;
-                    }
-                }
-                Property::List { count, name, .. } => {
-                    let line = t.line();
-                    let tok = next_or_eof(path, &mut t, &what)?;
-                    let n = parse_value(tok, *count)
-                        .filter(|n| *n >= 0.0)
-                        .ok_or_else(|| {
-                            err_at(
-                                path,
-                                line,
-                                format!(
-                                    "list length `{}` of `{name}` is not a non-negative integer",
-                                    String::from_utf8_lossy(tok)
-                                ),
-                            )
-                        })?;
-                    for _ in 0..n as u64 {
+        let record = || format!("vertex {rec} of {}", v.count);
+        let what = || format!("{} is incomplete", record());
+        for f in &v.fields {
+            match *f {
+                Field::Skip(n) => {
+                    for _ in 0..n {
                         next_or_eof(path, &mut t, &what)?;
                     }
                 }
+                Field::Read { axis, ty } => {
+                    let line = t.line();
+                    let tok = next_or_eof(path, &mut t, &what)?;
+                    let axis = usize::from(axis);
+                    vals[axis] = parse_value(tok, ty).ok_or_else(|| {
+                        err_at(
+                            path,
+                            t.line().max(line),
+                            format!(
+                                "malformed number `{}` for `{}` ({ty:?}) in vertex {rec}",
+                                String::from_utf8_lossy(&tok[..tok.len().min(40)]),
+                                ["x", "y", "z"][axis]
+                            ),
+                        )
+                    })?;
+                }
+                Field::List { count, .. } => skip_list(path, &mut t, count, &record, &what)?,
             }
         }
         em.push(DVec3::from_array(vals))?;

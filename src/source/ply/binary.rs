@@ -7,7 +7,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::header::{Element, PlyHeader, Property, Scalar};
+use super::header::{fixed_size, shown, walk_to_vertices, Encoding, Field, PlyHeader, Scalar};
 use super::VertexLayout;
 use crate::error::Location;
 use crate::source::emit::{merge_stats, SplitMix};
@@ -24,112 +24,153 @@ fn truncated(path: &Path, at: usize, what: String) -> Error {
     )
 }
 
-/// Skips one record of `el` starting at `pos`; returns the position after it.
-fn skip_record(path: &Path, bytes: &[u8], el: &Element, mut pos: usize, be: bool) -> Result<usize> {
-    for p in &el.properties {
-        match p {
-            Property::Scalar { ty, .. } => pos += ty.size(),
-            Property::List { count, item, name } => {
-                if pos + count.size() > bytes.len() {
-                    return Err(truncated(
-                        path,
-                        pos,
-                        format!("file ends inside list `{name}` of element `{}`", el.name),
-                    ));
-                }
-                let n = count.decode(&bytes[pos..], be);
-                if n < 0.0 {
-                    return Err(Error::bad_input(
-                        path,
-                        Some(Location::Byte(pos as u64)),
-                        format!(
-                            "negative list length {n} in `{name}` of element `{}`",
-                            el.name
-                        ),
-                        "the file is corrupt",
-                    ));
-                }
-                pos = pos
-                    .saturating_add(count.size())
-                    .saturating_add((n as usize).saturating_mul(item.size()));
-            }
+/// Skips one record of fields `fields` (of element `el`) starting at `pos`;
+/// returns the position after it.
+fn skip_record(
+    path: &Path,
+    bytes: &[u8],
+    el: &str,
+    fields: &[Field],
+    mut pos: usize,
+    be: bool,
+) -> Result<usize> {
+    for f in fields {
+        match *f {
+            Field::Skip(n) => pos = pos.saturating_add(n as usize),
+            Field::Read { ty, .. } => pos = pos.saturating_add(ty.size()),
+            Field::List { count, item } => pos = skip_list(path, bytes, el, count, item, pos, be)?,
         }
         if pos > bytes.len() {
             return Err(truncated(
                 path,
                 bytes.len(),
-                format!("file ends inside an `{}` record", el.name),
+                format!("file ends inside an `{el}` record"),
             ));
         }
     }
     Ok(pos)
 }
 
-/// Skips all records of `el` from `pos`.
-fn skip_element(path: &Path, bytes: &[u8], el: &Element, pos: usize, be: bool) -> Result<usize> {
-    if let Some(size) = el.fixed_size() {
-        let need = (el.count as u128) * (size as u128);
+/// Skips one list (its count, then its items) at `pos`.
+fn skip_list(
+    path: &Path,
+    bytes: &[u8],
+    el: &str,
+    count: Scalar,
+    item: Scalar,
+    pos: usize,
+    be: bool,
+) -> Result<usize> {
+    let Some(b) = bytes.get(pos..).filter(|b| b.len() >= count.size()) else {
+        return Err(truncated(
+            path,
+            pos.min(bytes.len()),
+            format!("file ends inside a list of element `{el}`"),
+        ));
+    };
+    let n = count.decode(b, be);
+    if n < 0.0 {
+        return Err(Error::bad_input(
+            path,
+            Some(Location::Byte(pos as u64)),
+            format!("negative list length {n} in element `{el}`"),
+            "the file is corrupt",
+        ));
+    }
+    let end = pos
+        .saturating_add(count.size())
+        .saturating_add((n as usize).saturating_mul(item.size()));
+    if end > bytes.len() {
+        return Err(truncated(
+            path,
+            bytes.len(),
+            format!("file ends inside a list of {n} items of element `{el}`"),
+        ));
+    }
+    Ok(end)
+}
+
+/// Skips all `count` records of element `el` (fields `fields`) from `pos`.
+fn skip_element(
+    path: &Path,
+    bytes: &[u8],
+    el: &str,
+    count: u64,
+    fields: &[Field],
+    pos: usize,
+    be: bool,
+) -> Result<usize> {
+    let binary = if be {
+        Encoding::BinaryBigEndian
+    } else {
+        Encoding::BinaryLittleEndian
+    };
+    if let Some(size) = fixed_size(fields, binary) {
+        let need = u128::from(count) * u128::from(size);
         if pos as u128 + need > bytes.len() as u128 {
             return Err(truncated(
                 path,
                 bytes.len(),
                 format!(
-                    "element `{}` declares {} records of {size} bytes from byte {pos}, more than the file holds",
-                    el.name, el.count
+                    "element `{el}` declares {count} records of {size} bytes from byte {pos}, more than the file holds",
                 ),
             ));
         }
         return Ok(pos + need as usize);
     }
     let mut p = pos;
-    for _ in 0..el.count {
-        p = skip_record(path, bytes, el, p, be)?;
+    for _ in 0..count {
+        p = skip_record(path, bytes, el, fields, p, be)?;
     }
     Ok(p)
 }
 
-/// Finds the vertex records and their layout; checks fixed-stride vertices fit.
-pub fn locate_vertices(
-    path: &Path,
-    bytes: &[u8],
-    h: &PlyHeader,
-    v: &mut VertexLayout,
-) -> Result<()> {
-    let be = h.encoding == super::header::Encoding::BinaryBigEndian;
+/// Skips the elements before the vertices; returns the vertex layout and
+/// checks that fixed-stride vertices fit in the file.
+pub fn locate_vertices(path: &Path, bytes: &[u8], h: &PlyHeader) -> Result<VertexLayout> {
+    let be = h.encoding == Encoding::BinaryBigEndian;
     let mut pos = h.body_offset;
-    for el in &h.elements[..v.element] {
-        pos = skip_element(path, bytes, el, pos, be)?;
-    }
-    v.start = pos;
-    let el = &h.elements[v.element];
-    if let Some(stride) = el.fixed_size() {
+    let rec = walk_to_vertices(path, bytes, h, &mut |name, count, fields| {
+        pos = skip_element(path, bytes, &shown(name), count, fields, pos, be)?;
+        Ok(())
+    })?;
+    let count = h.vertex.as_ref().map_or(0, |v| v.count);
+    let mut v = VertexLayout {
+        count,
+        types: rec.types,
+        start: pos,
+        start_line: h.body_line,
+        stride: None,
+        offsets: [0; 3],
+        fields: rec.fields,
+    };
+    if let Some(stride) = fixed_size(&v.fields, h.encoding) {
         let mut off = 0usize;
-        for (i, p) in el.properties.iter().enumerate() {
-            for axis in 0..3 {
-                if v.xyz[axis] == i {
-                    v.offsets[axis] = off;
+        for f in &v.fields {
+            match *f {
+                Field::Skip(n) => off += n as usize,
+                Field::Read { axis, ty } => {
+                    v.offsets[usize::from(axis)] = off;
+                    off += ty.size();
                 }
-            }
-            if let Property::Scalar { ty, .. } = p {
-                off += ty.size();
+                Field::List { .. } => {}
             }
         }
-        let need = (v.count as u128) * (stride as u128);
+        let need = u128::from(count) * u128::from(stride);
         if pos as u128 + need > bytes.len() as u128 {
-            let have = (bytes.len() - pos.min(bytes.len())) / stride.max(1);
+            let have = (bytes.len() - pos.min(bytes.len())) as u64 / stride.max(1);
             return Err(truncated(
                 path,
                 bytes.len(),
                 format!(
-                    "truncated vertex data: the header declares {} vertices of {stride} bytes from byte {pos}, but the file ({} bytes) holds only {have}",
-                    v.count,
+                    "truncated vertex data: the header declares {count} vertices of {stride} bytes from byte {pos}, but the file ({} bytes) holds only {have}",
                     bytes.len()
                 ),
             ));
         }
-        v.stride = Some(stride);
+        v.stride = Some(stride as usize);
     }
-    Ok(())
+    Ok(v)
 }
 
 #[inline(always)]
@@ -157,7 +198,6 @@ fn f64le(b: &[u8], o: usize) -> f64 {
 pub fn read_vertices(
     path: &Path,
     bytes: &[u8],
-    h: &PlyHeader,
     v: &VertexLayout,
     be: bool,
     first: u64,
@@ -221,44 +261,40 @@ pub fn read_vertices(
         }
         return Ok(st.finish(data.len() as u64));
     }
+    // Vertices with list properties: walk every record.
     let mut em = Emitter::new(chunk_points, |c: &[DVec3]| sink(c));
-    let read_bytes;
-    {
-        {
-            // Vertices with list properties: walk every record.
-            let el = &h.elements[v.element];
-            let mut pos = v.start;
-            let mut vals = [0.0f64; 3];
-            for _ in 0..v.count {
-                for (i, p) in el.properties.iter().enumerate() {
-                    if let Property::Scalar { ty, .. } = p {
-                        if pos + ty.size() > bytes.len() {
-                            return Err(truncated(
-                                path,
-                                bytes.len(),
-                                "file ends inside a vertex record".into(),
-                            ));
-                        }
-                        for (axis, val) in vals.iter_mut().enumerate() {
-                            if v.xyz[axis] == i {
-                                *val = ty.decode(&bytes[pos..], be);
-                            }
-                        }
-                        pos += ty.size();
-                    } else {
-                        let one = Element {
-                            name: el.name.clone(),
-                            count: 1,
-                            properties: vec![p.clone()],
-                        };
-                        pos = skip_record(path, bytes, &one, pos, be)?;
-                    }
+    let mut pos = v.start;
+    let mut vals = [0.0f64; 3];
+    for _ in 0..v.count {
+        for f in &v.fields {
+            match *f {
+                Field::Skip(n) => pos = pos.saturating_add(n as usize),
+                Field::Read { axis, ty } => {
+                    let Some(b) = bytes.get(pos..).filter(|b| b.len() >= ty.size()) else {
+                        return Err(truncated(
+                            path,
+                            bytes.len(),
+                            "file ends inside a vertex record".into(),
+                        ));
+                    };
+                    vals[usize::from(axis)] = ty.decode(b, be);
+                    pos += ty.size();
                 }
-                em.push(DVec3::from_array(vals))?;
+                Field::List { count, item } => {
+                    pos = skip_list(path, bytes, "vertex", count, item, pos, be)?;
+                }
             }
-            read_bytes = (pos - v.start) as u64;
         }
+        if pos > bytes.len() {
+            return Err(truncated(
+                path,
+                bytes.len(),
+                "file ends inside a vertex record".into(),
+            ));
+        }
+        em.push(DVec3::from_array(vals))?;
     }
+    let read_bytes = (pos - v.start) as u64;
     let mut s = em.finish(true)?;
     s.bytes = read_bytes;
     Ok(s)
@@ -269,7 +305,6 @@ pub fn read_vertices(
 pub fn read_parallel(
     path: &Path,
     bytes: &[u8],
-    h: &PlyHeader,
     v: &VertexLayout,
     be: bool,
     chunk_points: usize,
@@ -283,17 +318,9 @@ pub fn read_parallel(
             .iter()
             .map(|&(first, count)| {
                 crate::error::spawn_scoped(s, "a PLY reader thread", move || {
-                    read_vertices(
-                        path,
-                        bytes,
-                        h,
-                        v,
-                        be,
-                        first,
-                        count,
-                        chunk_points,
-                        &mut |c| sink(c),
-                    )
+                    read_vertices(path, bytes, v, be, first, count, chunk_points, &mut |c| {
+                        sink(c)
+                    })
                 })
             })
             .collect();

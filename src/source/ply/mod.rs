@@ -11,28 +11,25 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use crate::error::Location;
 use crate::source::{
     ChunkSink, FileBytes, Format, ParChunkSink, PointSample, PointSource, ReadStats, SourceDetails,
     SourceInfo,
 };
-use crate::{Error, Result};
+use crate::Result;
 
 pub mod ascii;
 pub mod binary;
 pub mod header;
 
-use header::{Encoding, PlyHeader, Property, Scalar};
+use header::{Encoding, Field, PlyHeader, Scalar};
 
 /// Where the vertices are and how x, y, z sit in a record.
 #[derive(Debug, Clone)]
 pub struct VertexLayout {
-    /// Index of the vertex element in the header.
-    pub element: usize,
     /// Number of vertices.
     pub count: u64,
-    /// Property indices of x, y, z.
-    pub xyz: [usize; 3],
+    /// The vertex record: x, y, z, the skips between them, its lists.
+    pub fields: Vec<Field>,
     /// Types of x, y, z.
     pub types: [Scalar; 3],
     /// Byte offset of the first vertex record.
@@ -58,66 +55,17 @@ impl PlySource {
     /// Parses the header, finds the vertex element and checks the body holds it.
     pub fn open(path: &Path, bytes: FileBytes) -> Result<PlySource> {
         let header = PlyHeader::parse(path, &bytes)?;
-        let Some(element) = header.elements.iter().position(|e| e.name == "vertex") else {
-            let names: Vec<&str> = header.elements.iter().map(|e| e.name.as_str()).collect();
-            return Err(Error::bad_input(
-                path,
-                Some(Location::Line(1)),
-                format!("the PLY header has no `vertex` element (elements: [{}])", names.join(", ")),
-                "xsect reads the x, y, z of the `vertex` element; export the points as PLY vertices",
-            ));
+        let vertex = match header.encoding {
+            Encoding::Ascii => ascii::locate_vertices(path, &bytes, &header)?,
+            _ => binary::locate_vertices(path, &bytes, &header)?,
         };
-        let el = &header.elements[element];
-        let mut xyz = [usize::MAX; 3];
-        let mut types = [Scalar::F32; 3];
-        for (axis, want) in ["x", "y", "z"].iter().enumerate() {
-            match el
-                .properties
-                .iter()
-                .position(|p| p.name().eq_ignore_ascii_case(want))
-            {
-                Some(i) => match &el.properties[i] {
-                    Property::Scalar { ty, .. } => {
-                        xyz[axis] = i;
-                        types[axis] = *ty;
-                    }
-                    Property::List { .. } => {
-                        return Err(Error::bad_input(
-                            path,
-                            None,
-                            format!("vertex property `{want}` is a list, not a number"),
-                            "x, y and z must be scalar properties",
-                        ))
-                    }
-                },
-                None => {
-                    let names: Vec<&str> = el.properties.iter().map(|p| p.name()).collect();
-                    return Err(Error::bad_input(
-                        path,
-                        None,
-                        format!(
-                            "the vertex element has no `{want}` property (properties: [{}])",
-                            names.join(", ")
-                        ),
-                        "xsect needs x, y and z vertex properties",
-                    ));
-                }
-            }
-        }
-        let mut vertex = VertexLayout {
-            element,
-            count: el.count,
-            xyz,
-            types,
-            start: header.body_offset,
-            start_line: header.body_line,
-            stride: None,
-            offsets: [0; 3],
-        };
-        match header.encoding {
-            Encoding::Ascii => ascii::locate_vertices(path, &bytes, &header, &mut vertex)?,
-            _ => binary::locate_vertices(path, &bytes, &header, &mut vertex)?,
-        }
+        // the first names (all of them, on any ordinary file);
+        // `all_attributes` lists every one for `xsect info`
+        let attributes = header
+            .vertex
+            .as_ref()
+            .map(|v| v.properties.first.clone())
+            .unwrap_or_default();
         let info = SourceInfo {
             path: path.to_path_buf(),
             format: Format::Ply,
@@ -127,7 +75,7 @@ impl PlySource {
             bounds: None,
             scale: None,
             offset: None,
-            attributes: el.properties.iter().map(|p| p.name().to_string()).collect(),
+            attributes,
             crs: None,
             file_size: bytes.len_u64(),
         };
@@ -156,18 +104,12 @@ impl PointSource for PlySource {
 
     fn read(&self, chunk_points: usize, sink: &mut ChunkSink<'_>) -> Result<ReadStats> {
         match self.header.encoding {
-            Encoding::Ascii => ascii::read_vertices(
-                self.path(),
-                &self.bytes,
-                &self.header,
-                &self.vertex,
-                chunk_points,
-                sink,
-            ),
+            Encoding::Ascii => {
+                ascii::read_vertices(self.path(), &self.bytes, &self.vertex, chunk_points, sink)
+            }
             _ => binary::read_vertices(
                 self.path(),
                 &self.bytes,
-                &self.header,
                 &self.vertex,
                 self.big_endian(),
                 0,
@@ -200,7 +142,6 @@ impl PointSource for PlySource {
             Some((first, count)) => binary::read_vertices(
                 self.path(),
                 &self.bytes,
-                &self.header,
                 &self.vertex,
                 self.big_endian(),
                 first,
@@ -224,7 +165,6 @@ impl PointSource for PlySource {
         binary::read_parallel(
             self.path(),
             &self.bytes,
-            &self.header,
             &self.vertex,
             self.big_endian(),
             chunk_points,
@@ -259,6 +199,16 @@ impl PointSource for PlySource {
             crs: None,
             record_length: self.vertex.stride.map(|s| s as u64),
             random_access: self.vertex.stride.is_some() && self.header.encoding != Encoding::Ascii,
+        }
+    }
+
+    fn all_attributes(&self) -> Vec<String> {
+        match &self.header.vertex {
+            Some(v) if !v.properties.is_complete() => self
+                .header
+                .vertex_property_names(self.path(), &self.bytes)
+                .unwrap_or_else(|_| self.info.attributes.clone()),
+            _ => self.info.attributes.clone(),
         }
     }
 }
