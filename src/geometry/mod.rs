@@ -56,6 +56,7 @@ pub mod refine;
 pub mod regions;
 pub mod skins;
 pub mod slab;
+pub mod small;
 pub mod spline;
 pub mod voronoi;
 
@@ -334,6 +335,19 @@ fn subsample_hash(p: DVec2, h: f64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Components whose bounding box is smaller than this (× ε) are tried as a
+/// small closed loop ([`small`]): below about three ε a ring's hollow is
+/// covered by its ε/3 thinning cells and the rim walks close over it.
+pub const SMALL_EXTENT: f64 = 3.0;
+
+/// A component holding fewer raw points than this per occupied thinning
+/// cell is clutter, not a surface: a curve sampled at the slice's median
+/// spacing puts about six points in each ε/3 cell it crosses (ε/3 is two
+/// k-th-neighbour distances, six along-curve spacings at k = 6), one at the
+/// 90th-percentile spacing ε is also held to about three; scattered
+/// outliers one.
+pub const CLUTTER_PER_CELL: f64 = 2.0;
+
 /// Finds every boundary loop of one slice's projected points.
 pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline {
     extract(points, None, params)
@@ -377,6 +391,24 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     let eps = spacing.epsilon;
     out.epsilon = eps;
 
+    // closed loops apart from everything else at the sampling scale
+    // (`small`): a small hole near an edge, a pin beside a wall; their
+    // points leave the slice before the ε-scale steps, which would join them
+    let fine = spacing.median_knn * small::FINE_SCALE;
+    let (mut small_loops, rest) = split_small_loops(&pts, fine, eps, params);
+    let (pts, heights): (Cow<[DVec2]>, Option<Cow<[f64]>>) = match rest {
+        None => (pts, heights.map(Cow::Borrowed)),
+        Some(keep) => (
+            Cow::Owned(select(&pts, &keep)),
+            heights.map(|h| Cow::Owned(select(h, &keep))),
+        ),
+    };
+    let heights = heights.as_deref();
+    if pts.is_empty() {
+        out.loops = loops::assemble(small_loops);
+        return out;
+    }
+
     // thin, then components of the ε-graph over the centroids
     let thinned = components::thin(&pts, eps * params.thin_cell);
     let (labels, count) = components::components(&thinned.points, eps);
@@ -401,13 +433,55 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
             )
         })
         .collect();
+    // components a few ε across that close around a hollow (`small`):
+    // below the scale the steps after this one read, so taken here
+    let mut cells = vec![0usize; count];
+    for &l in &labels {
+        cells[l as usize] += 1;
+    }
+    let small_comp: Vec<bool> = (0..count)
+        .map(|c| {
+            lo[c].distance(hi[c]) < SMALL_EXTENT * eps
+                && weight[c] >= small::MIN_SAMPLES
+                && weight[c] as f64 >= CLUTTER_PER_CELL * cells[c] as f64
+        })
+        .collect();
+    let mut small_raw: Vec<Vec<DVec2>> = vec![Vec::new(); count];
+    if small_comp.iter().any(|&b| b) {
+        for (i, &c) in thinned.centroid.iter().enumerate() {
+            let l = labels[c as usize] as usize;
+            if small_comp[l] {
+                small_raw[l].push(pts[i]);
+            }
+        }
+    }
+    let mut outlier = outlier;
+    let mut taken = vec![false; count];
+    for c in 0..count {
+        if !small_comp[c] {
+            continue;
+        }
+        let others = |i: usize| labels[thinned.centroid[i] as usize] as usize != c;
+        let Some(chain) = witnessed_chain(&pts, others, small_raw[c].len(), fine, params) else {
+            continue;
+        };
+        if let Some(l) = small_raw_loop(&small_raw[c], chain, eps, params) {
+            small_loops.push(RawLoop {
+                support: weight[c],
+                ..l
+            });
+            outlier[c] = false;
+            taken[c] = true;
+        }
+    }
+    drop(small_raw);
     out.outlier_points = (0..count).filter(|&c| outlier[c]).map(|c| weight[c]).sum();
 
     // keep the non-outlier centroids, grouped by component
     let keep: Vec<usize> = (0..thinned.points.len())
-        .filter(|&i| !outlier[labels[i] as usize])
+        .filter(|&i| !outlier[labels[i] as usize] && !taken[labels[i] as usize])
         .collect();
-    if keep.is_empty() {
+    if keep.is_empty() && small_loops.is_empty() {
         out.notes.push("only outliers".to_string());
         return out;
     }
@@ -427,7 +501,7 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         .map(|&c| labels[c as usize])
         .collect();
     let raw = refine::Sorted::new(&raw_grid, &pts, heights).with_components(&raw_comp);
-    let mut raw_loops: Vec<RawLoop> = Vec::new();
+    let mut raw_loops: Vec<RawLoop> = small_loops;
     let mut open_pieces: Vec<RawLoop> = Vec::new();
 
     // The paper's iteration per piece (see `paper`): a closed ring whose
@@ -596,6 +670,110 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
     ));
     out.loops = loops::assemble(raw_loops);
     out
+}
+
+/// The small closed loops ([`small`]) among the components of `pts` at the
+/// sampling scale `fine`, refined, and which points remain (`None`: all).
+fn split_small_loops(
+    pts: &[DVec2],
+    fine: f64,
+    eps: f64,
+    params: &ExtractParams,
+) -> (Vec<RawLoop>, Option<Vec<bool>>) {
+    let mut found = Vec::new();
+    if fine.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return (found, None);
+    }
+    let (labels, count) = components::components(pts, fine);
+    if count < 2 {
+        return (found, None);
+    }
+    let mut lo = vec![DVec2::splat(f64::INFINITY); count];
+    let mut hi = vec![DVec2::splat(f64::NEG_INFINITY); count];
+    let mut size = vec![0usize; count];
+    for (&l, &p) in labels.iter().zip(pts) {
+        let l = l as usize;
+        lo[l] = lo[l].min(p);
+        hi[l] = hi[l].max(p);
+        size[l] += 1;
+    }
+    let candidate: Vec<bool> = (0..count)
+        .map(|c| size[c] >= small::MIN_SAMPLES && lo[c].distance(hi[c]) < SMALL_EXTENT * eps)
+        .collect();
+    if !candidate.iter().any(|&b| b) {
+        return (found, None);
+    }
+    let mut members: Vec<Vec<DVec2>> = vec![Vec::new(); count];
+    for (&l, &p) in labels.iter().zip(pts) {
+        if candidate[l as usize] {
+            members[l as usize].push(p);
+        }
+    }
+    let mut taken = vec![false; count];
+    for c in 0..count {
+        if !candidate[c] {
+            continue;
+        }
+        let Some(chain) = witnessed_chain(pts, |i| labels[i] as usize != c, size[c], fine, params)
+        else {
+            continue;
+        };
+        if let Some(l) = small_raw_loop(&members[c], chain, eps, params) {
+            found.push(RawLoop {
+                support: members[c].len(),
+                ..l
+            });
+            taken[c] = true;
+        }
+    }
+    if found.is_empty() {
+        return (found, None);
+    }
+    (
+        found,
+        Some(labels.iter().map(|&l| !taken[l as usize]).collect()),
+    )
+}
+
+/// The chain radius a small-loop candidate of `size` of the slice's
+/// `pts` is tested at ([`small::WITNESS_SHARE`]): `fine` (from the whole
+/// slice's median spacing) while the candidate is a minority; else
+/// [`small::FINE_SCALE`] × the median spacing of the other points
+/// (`other(i)`), or `None` when fewer than [`small::MIN_SAMPLES`] of them
+/// measure one.
+fn witnessed_chain(
+    pts: &[DVec2],
+    other: impl Fn(usize) -> bool,
+    size: usize,
+    fine: f64,
+    params: &ExtractParams,
+) -> Option<f64> {
+    if (size as f64) < small::WITNESS_SHARE * pts.len() as f64 {
+        return Some(fine);
+    }
+    let rest: Vec<DVec2> = (0..pts.len())
+        .filter(|&i| other(i))
+        .map(|i| pts[i])
+        .collect();
+    if rest.len() < small::MIN_SAMPLES {
+        return None;
+    }
+    let s = epsilon::estimate(&rest, params.knn, params.eps_factor)?;
+    Some(s.median_knn * small::FINE_SCALE)
+}
+
+/// The refined loop of [`small::small_loop`] through `points`, at the
+/// loop's own scale when it is smaller than ε.
+fn small_raw_loop(
+    points: &[DVec2],
+    chain: f64,
+    eps: f64,
+    params: &ExtractParams,
+) -> Option<RawLoop> {
+    let sl = small::small_loop(points, chain)?;
+    let scale = eps.min(sl.radius);
+    let s = refine::resample(&sl.polygon, params.sample_step * scale, true);
+    finish_loop(&s, true, scale, params)
 }
 
 /// The converged feature polyline of `fp` over the piece's points `mpts`,

@@ -365,3 +365,57 @@ fn a_thin_tube_wall_is_an_outline_and_a_bore_at_every_scale() {
         );
     }
 }
+
+/// A plate's section with two small holes, one of them near an edge: both
+/// are well sampled (dozens of points, radius over 4 σ), but one is below
+/// ε across and the other within ε of the outline. Each is a hole at its
+/// radius (`small`); before, the first was dropped as an outlier and the
+/// second joined into the outline's band.
+#[test]
+fn small_holes_below_epsilon_and_near_an_edge_are_holes() {
+    let mut rng = Rng::new(21);
+    let square = [
+        DVec2::new(0.0, 0.0),
+        DVec2::new(100.0, 0.0),
+        DVec2::new(100.0, 100.0),
+        DVec2::new(0.0, 100.0),
+    ];
+    let mut pts = sample_polygon(&square, 1.0, 0.1, &mut rng);
+    let holes = [(DVec2::new(50.0, 50.0), 4.0), (DVec2::new(17.0, 60.0), 6.0)];
+    for &(c, r) in &holes {
+        // one point per unit of circumference, at random angles
+        for _ in 0..(std::f64::consts::TAU * r).round() as usize {
+            let a = rng.uniform() * std::f64::consts::TAU;
+            let rr = r + 0.1 * rng.normal();
+            pts.push(c + DVec2::new(a.cos(), a.sin()) * rr);
+        }
+    }
+    let out = extract_outline(&pts, &ExtractParams::default());
+    assert!(
+        out.epsilon > 8.0,
+        "ε {} is not above the holes' size",
+        out.epsilon
+    );
+    let found: Vec<&Loop2> = out.loops.iter().filter(|l| l.hole).collect();
+    assert_eq!(
+        out.loops.len(),
+        3,
+        "{:?} ε {} loops {:?}",
+        out.notes,
+        out.epsilon,
+        out.loops
+            .iter()
+            .map(|l| (l.hole, l.points, l.feature_points.len()))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(found.len(), 2);
+    for &(c, r) in &holes {
+        let l = found
+            .iter()
+            .find(|l| l.feature_points[0].distance(c) < 2.0 * r)
+            .expect("a hole at each centre");
+        for p in &l.feature_points {
+            assert!((p.distance(c) - r).abs() < 0.5, "{} vs {r}", p.distance(c));
+        }
+    }
+}
