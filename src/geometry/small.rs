@@ -127,14 +127,18 @@ pub fn small_loop(points: &[DVec2], chain: f64) -> Option<SmallLoop> {
         return None;
     }
     let centre = points.iter().copied().sum::<DVec2>() / m as f64;
-    let mut polar: Vec<(f64, f64)> = points
+    // (angle, radius, point) around the centre
+    let mut polar: Vec<(f64, f64, DVec2)> = points
         .iter()
         .map(|&p| {
             let d = p - centre;
-            (d.y.atan2(d.x), d.length())
+            (d.y.atan2(d.x), d.length(), p)
         })
         .collect();
-    if polar.iter().any(|(a, r)| !a.is_finite() || !r.is_finite()) {
+    if polar
+        .iter()
+        .any(|(a, r, _)| !a.is_finite() || !r.is_finite())
+    {
         return None;
     }
     polar.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
@@ -156,8 +160,10 @@ pub fn small_loop(points: &[DVec2], chain: f64) -> Option<SmallLoop> {
     // consecutive points around the centre are neighbours at the sampling
     // scale: a closed chain, not two clumps or a short stretch of a curve
     // seen from its middle
-    let at = |i: usize| centre + polar[i].1 * DVec2::new(polar[i].0.cos(), polar[i].0.sin());
-    if (0..m).any(|i| at(i).distance(at((i + 1) % m)) > chain) {
+    let widest_chord = (0..m)
+        .map(|i| polar[i].2.distance(polar[(i + 1) % m].2))
+        .fold(0.0f64, f64::max);
+    if widest_chord > chain {
         return None;
     }
     // per-sector median radius, sectors of about PER_SECTOR points
@@ -167,7 +173,7 @@ pub fn small_loop(points: &[DVec2], chain: f64) -> Option<SmallLoop> {
         k.min(sectors - 1)
     };
     let mut per: Vec<Vec<(f64, f64)>> = vec![Vec::new(); sectors];
-    for &(a, r) in &polar {
+    for &(a, r, _) in &polar {
         per[sector_of(a)].push((a, r));
     }
     // per filled sector: its points' median angle and median radius
@@ -214,9 +220,6 @@ pub fn small_loop(points: &[DVec2], chain: f64) -> Option<SmallLoop> {
     // chord between consecutive points as long as the loop's diameter at
     // its narrowest (an r-sample with r < 1, past which no reconstruction
     // can tell a closed curve from other curves through the same points)
-    let widest_chord = (0..m)
-        .map(|i| at(i).distance(at((i + 1) % m)))
-        .fold(0.0f64, f64::max);
     // (a sector's median radius overstates the distance to a straight
     // stretch by up to 1 / cos of half the sector's angle)
     let half_sector = std::f64::consts::PI / sectors as f64;
@@ -225,12 +228,12 @@ pub fn small_loop(points: &[DVec2], chain: f64) -> Option<SmallLoop> {
     }
     let inner = polar
         .iter()
-        .filter(|&&(a, r)| r < 0.5 * line[sector_of(a)])
+        .filter(|&&(a, r, _)| r < 0.5 * line[sector_of(a)])
         .count();
     if inner as f64 > HOLLOW_SHARE * m as f64 {
         return None;
     }
-    let mut radii: Vec<f64> = polar.iter().map(|&(_, r)| r).collect();
+    let mut radii: Vec<f64> = polar.iter().map(|&(_, r, _)| r).collect();
     let radius = median(&mut radii);
     // the radius between the sectors' (median angle, median radius) nodes
     // is interpolated linearly in angle: a circle stays a circle rather
