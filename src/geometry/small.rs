@@ -289,27 +289,13 @@ fn median(v: &mut [f64]) -> f64 {
 mod tests {
     use super::*;
 
-    /// SplitMix64 uniform in [0, 1).
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9e3779b97f4a7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn gauss(&mut self) -> f64 {
-            let (u, v) = (self.next().max(1e-300), self.next());
-            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-        }
-    }
+    use crate::geometry::tests::Rng;
 
     fn ring(n: usize, r: f64, sigma: f64, arc: f64, rng: &mut Rng) -> Vec<DVec2> {
         (0..n)
             .map(|_| {
-                let a = rng.next() * arc;
-                let rr = r + sigma * rng.gauss();
+                let a = rng.uniform() * arc;
+                let rr = r + sigma * rng.normal();
                 DVec2::new(3.0 + rr * a.cos(), -2.0 + rr * a.sin())
             })
             .collect()
@@ -317,7 +303,7 @@ mod tests {
 
     #[test]
     fn a_noisy_ring_of_forty_points_is_a_loop_at_its_radius() {
-        let mut rng = Rng(7);
+        let mut rng = Rng::new(7);
         let pts = ring(40, 6.0, 0.45, std::f64::consts::TAU, &mut rng);
         let l = small_loop(&pts, 6.0).expect("a ring");
         assert!((l.radius - 6.0).abs() < 0.4, "{}", l.radius);
@@ -330,9 +316,9 @@ mod tests {
 
     #[test]
     fn a_filled_blob_an_arc_and_too_few_points_are_not() {
-        let mut rng = Rng(11);
+        let mut rng = Rng::new(11);
         let blob: Vec<DVec2> = (0..200)
-            .map(|_| DVec2::new(rng.next(), rng.next()))
+            .map(|_| DVec2::new(rng.uniform(), rng.uniform()))
             .collect();
         assert!(small_loop(&blob, 3.0).is_none());
         let arc = ring(60, 5.0, 0.1, 0.6 * std::f64::consts::TAU, &mut rng);
@@ -345,11 +331,11 @@ mod tests {
 
     #[test]
     fn a_tilted_bores_ellipse_is_a_loop() {
-        let mut rng = Rng(5);
+        let mut rng = Rng::new(5);
         let pts: Vec<DVec2> = (0..60)
             .map(|_| {
-                let a = rng.next() * std::f64::consts::TAU;
-                let e = 0.3 * rng.gauss();
+                let a = rng.uniform() * std::f64::consts::TAU;
+                let e = 0.3 * rng.normal();
                 DVec2::new((12.0 + e) * a.cos(), (5.0 + e) * a.sin())
             })
             .collect();
@@ -362,7 +348,7 @@ mod tests {
 
     #[test]
     fn scaling_scales_the_loop() {
-        let mut rng = Rng(3);
+        let mut rng = Rng::new(3);
         let pts = ring(50, 4.0, 0.2, std::f64::consts::TAU, &mut rng);
         let a = small_loop(&pts, 6.0).expect("a ring");
         for k in [1e-3, 1e3] {
@@ -381,11 +367,11 @@ mod tests {
         // (a profile line across a wall two spacings thick): every test but
         // the sampling condition passes; its end chords are as long as it
         // is wide, r = 1
-        let mut rng = Rng(13);
+        let mut rng = Rng::new(13);
         let pts: Vec<DVec2> = (0..16)
             .map(|i| {
                 let y = if i % 2 == 0 { -13.0 } else { 13.0 };
-                DVec2::new(-14.0 + 28.0 * rng.next(), y + 0.5 * rng.gauss())
+                DVec2::new(-14.0 + 28.0 * rng.uniform(), y + 0.5 * rng.normal())
             })
             .collect();
         assert!(small_loop(&pts, 30.0).is_none());
