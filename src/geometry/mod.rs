@@ -446,35 +446,17 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
                 && weight[c] as f64 >= CLUTTER_PER_CELL * cells[c] as f64
         })
         .collect();
-    let mut small_raw: Vec<Vec<DVec2>> = vec![Vec::new(); count];
-    if small_comp.iter().any(|&b| b) {
-        for (i, &c) in thinned.centroid.iter().enumerate() {
-            let l = labels[c as usize] as usize;
-            if small_comp[l] {
-                small_raw[l].push(pts[i]);
-            }
-        }
-    }
     let mut outlier = outlier;
     let mut taken = vec![false; count];
-    for c in 0..count {
-        if !small_comp[c] {
-            continue;
-        }
-        let others = |i: usize| labels[thinned.centroid[i] as usize] as usize != c;
-        let Some(chain) = witnessed_chain(&pts, others, small_raw[c].len(), fine, params) else {
-            continue;
-        };
-        if let Some(l) = small_raw_loop(&small_raw[c], chain, eps, params) {
-            small_loops.push(RawLoop {
-                support: weight[c],
-                ..l
-            });
+    if small_comp.iter().any(|&b| b) {
+        let comp_of = |i: usize| labels[thinned.centroid[i] as usize] as usize;
+        let found = small_loops_among(&pts, comp_of, &small_comp, fine, eps, params);
+        for (c, l) in found {
+            small_loops.push(l);
             outlier[c] = false;
             taken[c] = true;
         }
     }
-    drop(small_raw);
     out.outlier_points = (0..count).filter(|&c| outlier[c]).map(|c| weight[c]).sum();
 
     // keep the non-outlier centroids, grouped by component
@@ -703,28 +685,11 @@ fn split_small_loops(
     if !candidate.iter().any(|&b| b) {
         return (found, None);
     }
-    let mut members: Vec<Vec<DVec2>> = vec![Vec::new(); count];
-    for (&l, &p) in labels.iter().zip(pts) {
-        if candidate[l as usize] {
-            members[l as usize].push(p);
-        }
-    }
+    let comp_of = |i: usize| labels[i] as usize;
     let mut taken = vec![false; count];
-    for c in 0..count {
-        if !candidate[c] {
-            continue;
-        }
-        let Some(chain) = witnessed_chain(pts, |i| labels[i] as usize != c, size[c], fine, params)
-        else {
-            continue;
-        };
-        if let Some(l) = small_raw_loop(&members[c], chain, eps, params) {
-            found.push(RawLoop {
-                support: members[c].len(),
-                ..l
-            });
-            taken[c] = true;
-        }
+    for (c, l) in small_loops_among(pts, comp_of, &candidate, fine, eps, params) {
+        found.push(l);
+        taken[c] = true;
     }
     if found.is_empty() {
         return (found, None);
@@ -733,6 +698,45 @@ fn split_small_loops(
         found,
         Some(labels.iter().map(|&l| !taken[l as usize]).collect()),
     )
+}
+
+/// The small closed loops among the `candidate` components of `pts`
+/// (`comp_of(i)`: point i's component), each tested at its
+/// [`witnessed_chain`]: (component, loop) for those that are one.
+fn small_loops_among(
+    pts: &[DVec2],
+    comp_of: impl Fn(usize) -> usize,
+    candidate: &[bool],
+    fine: f64,
+    eps: f64,
+    params: &ExtractParams,
+) -> Vec<(usize, RawLoop)> {
+    let mut members: Vec<Vec<DVec2>> = vec![Vec::new(); candidate.len()];
+    for (i, &p) in pts.iter().enumerate() {
+        let c = comp_of(i);
+        if candidate[c] {
+            members[c].push(p);
+        }
+    }
+    let mut found = Vec::new();
+    for (c, m) in members.iter().enumerate() {
+        if !candidate[c] {
+            continue;
+        }
+        let Some(chain) = witnessed_chain(pts, |i| comp_of(i) != c, m.len(), fine, params) else {
+            continue;
+        };
+        if let Some(l) = small_raw_loop(m, chain, eps, params) {
+            found.push((
+                c,
+                RawLoop {
+                    support: m.len(),
+                    ..l
+                },
+            ));
+        }
+    }
+    found
 }
 
 /// The chain radius a small-loop candidate of `size` of the slice's
