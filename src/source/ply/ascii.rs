@@ -117,6 +117,49 @@ fn skip_list(
     Ok(())
 }
 
+/// Walks record `rec` of `fields` at the tokens: parses the x, y, z it reads
+/// into `vals` (only vertex records read any) and skips the other values.
+/// `record` names the record (for a bad list length), `what` says what is
+/// missing at the end of the file.
+#[inline]
+fn walk_record(
+    path: &Path,
+    t: &mut Tokens<'_>,
+    fields: &[Field],
+    vals: &mut [f64; 3],
+    rec: u64,
+    record: &dyn Fn() -> String,
+    what: &dyn Fn() -> String,
+) -> Result<()> {
+    for f in fields {
+        match *f {
+            Field::Skip(n) => {
+                for _ in 0..n {
+                    next_or_eof(path, t, what)?;
+                }
+            }
+            Field::Read { axis, ty } => {
+                let line = t.line();
+                let tok = next_or_eof(path, t, what)?;
+                let axis = usize::from(axis);
+                vals[axis] = parse_value(tok, ty).ok_or_else(|| {
+                    err_at(
+                        path,
+                        t.line().max(line),
+                        format!(
+                            "malformed number `{}` for `{}` ({ty:?}) in vertex {rec}",
+                            String::from_utf8_lossy(&tok[..tok.len().min(40)]),
+                            ["x", "y", "z"][axis]
+                        ),
+                    )
+                })?;
+            }
+            Field::List { count, .. } => skip_list(path, t, count, record, what)?,
+        }
+    }
+    Ok(())
+}
+
 /// Skips the records of the elements before the vertices; returns the
 /// vertex layout, starting where the vertices do.
 pub fn locate_vertices(path: &Path, bytes: &[u8], h: &PlyHeader) -> Result<VertexLayout> {
@@ -131,19 +174,7 @@ pub fn locate_vertices(path: &Path, bytes: &[u8], h: &PlyHeader) -> Result<Verte
         for rec in 0..count {
             let record = || format!("`{}` record {rec} of {count}", shown(name));
             let what = || format!("missing values in {}", record());
-            for f in fields {
-                match *f {
-                    Field::Skip(n) => {
-                        for _ in 0..n {
-                            next_or_eof(path, &mut t, &what)?;
-                        }
-                    }
-                    Field::Read { .. } => {
-                        next_or_eof(path, &mut t, &what)?;
-                    }
-                    Field::List { count, .. } => skip_list(path, &mut t, count, &record, &what)?,
-                }
-            }
+            walk_record(path, &mut t, fields, &mut [0.0; 3], rec, &record, &what)?;
         }
         Ok(())
     })?;
@@ -173,32 +204,7 @@ pub fn read_vertices(
     for rec in 0..v.count {
         let record = || format!("vertex {rec} of {}", v.count);
         let what = || format!("{} is incomplete", record());
-        for f in &v.fields {
-            match *f {
-                Field::Skip(n) => {
-                    for _ in 0..n {
-                        next_or_eof(path, &mut t, &what)?;
-                    }
-                }
-                Field::Read { axis, ty } => {
-                    let line = t.line();
-                    let tok = next_or_eof(path, &mut t, &what)?;
-                    let axis = usize::from(axis);
-                    vals[axis] = parse_value(tok, ty).ok_or_else(|| {
-                        err_at(
-                            path,
-                            t.line().max(line),
-                            format!(
-                                "malformed number `{}` for `{}` ({ty:?}) in vertex {rec}",
-                                String::from_utf8_lossy(&tok[..tok.len().min(40)]),
-                                ["x", "y", "z"][axis]
-                            ),
-                        )
-                    })?;
-                }
-                Field::List { count, .. } => skip_list(path, &mut t, count, &record, &what)?,
-            }
-        }
+        walk_record(path, &mut t, &v.fields, &mut vals, rec, &record, &what)?;
         em.push(DVec3::from_array(vals))?;
     }
     let mut s = em.finish(true)?;

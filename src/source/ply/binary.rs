@@ -24,28 +24,45 @@ fn truncated(path: &Path, at: usize, what: String) -> Error {
     )
 }
 
-/// Skips one record of fields `fields` (of element `el`) starting at `pos`;
-/// returns the position after it.
-fn skip_record(
+/// Walks one record of `fields` (of element `el`) from `pos`: decodes the
+/// x, y, z it reads into `vals` (only the vertex record reads any) and skips
+/// the rest; returns the position after it, never past the end of `bytes`.
+#[inline]
+fn walk_record(
     path: &Path,
     bytes: &[u8],
     el: &str,
     fields: &[Field],
     mut pos: usize,
     be: bool,
+    vals: &mut [f64; 3],
 ) -> Result<usize> {
+    let ends_inside = || {
+        // (the elements before the vertices are not named `vertex`)
+        let what = if el == "vertex" {
+            "file ends inside a vertex record".into()
+        } else {
+            format!("file ends inside an `{el}` record")
+        };
+        truncated(path, bytes.len(), what)
+    };
     for f in fields {
         match *f {
-            Field::Skip(n) => pos = pos.saturating_add(n as usize),
-            Field::Read { ty, .. } => pos = pos.saturating_add(ty.size()),
+            Field::Skip(n) => {
+                pos = pos.saturating_add(n as usize);
+                if pos > bytes.len() {
+                    return Err(ends_inside());
+                }
+            }
+            Field::Read { axis, ty } => {
+                let Some(b) = bytes.get(pos..).filter(|b| b.len() >= ty.size()) else {
+                    return Err(ends_inside());
+                };
+                vals[usize::from(axis)] = ty.decode(b, be);
+                pos += ty.size();
+            }
+            // never past the end
             Field::List { count, item } => pos = skip_list(path, bytes, el, count, item, pos, be)?,
-        }
-        if pos > bytes.len() {
-            return Err(truncated(
-                path,
-                bytes.len(),
-                format!("file ends inside an `{el}` record"),
-            ));
         }
     }
     Ok(pos)
@@ -120,7 +137,7 @@ fn skip_element(
     }
     let mut p = pos;
     for _ in 0..count {
-        p = skip_record(path, bytes, el, fields, p, be)?;
+        p = walk_record(path, bytes, el, fields, p, be, &mut [0.0; 3])?;
     }
     Ok(p)
 }
@@ -266,32 +283,7 @@ pub fn read_vertices(
     let mut pos = v.start;
     let mut vals = [0.0f64; 3];
     for _ in 0..v.count {
-        for f in &v.fields {
-            match *f {
-                Field::Skip(n) => pos = pos.saturating_add(n as usize),
-                Field::Read { axis, ty } => {
-                    let Some(b) = bytes.get(pos..).filter(|b| b.len() >= ty.size()) else {
-                        return Err(truncated(
-                            path,
-                            bytes.len(),
-                            "file ends inside a vertex record".into(),
-                        ));
-                    };
-                    vals[usize::from(axis)] = ty.decode(b, be);
-                    pos += ty.size();
-                }
-                Field::List { count, item } => {
-                    pos = skip_list(path, bytes, "vertex", count, item, pos, be)?;
-                }
-            }
-        }
-        if pos > bytes.len() {
-            return Err(truncated(
-                path,
-                bytes.len(),
-                "file ends inside a vertex record".into(),
-            ));
-        }
+        pos = walk_record(path, bytes, "vertex", &v.fields, pos, be, &mut vals)?;
         em.push(DVec3::from_array(vals))?;
     }
     let read_bytes = (pos - v.start) as u64;
