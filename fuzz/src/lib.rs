@@ -56,16 +56,6 @@ pub fn journal_dir() -> &'static Path {
     })
 }
 
-/// Every format `xsect export` writes.
-pub const EXPORT_FORMATS: [OutputFormat; 6] = [
-    OutputFormat::Jsonl,
-    OutputFormat::Dxf,
-    OutputFormat::Step,
-    OutputFormat::Iges,
-    OutputFormat::Svg,
-    OutputFormat::Html,
-];
-
 /// Runs `xsect export` (its library function) on `data` as a
 /// `curves.jsonl`, into every format, in the scratch directory.
 pub fn export_curves(data: &[u8]) {
@@ -85,7 +75,7 @@ pub fn export_curves(data: &[u8]) {
         units: "mm".into(),
         feature_polylines: true,
     };
-    let _ = xsect::output::export::export(&input, &out, &EXPORT_FORMATS, &options);
+    let _ = xsect::output::export::export(&input, &out, &OutputFormat::ALL, &options);
 }
 
 /// Lets a panic raised inside the `laz` crate's decoder pass without
