@@ -180,7 +180,7 @@ pub fn locate_vertices(path: &Path, bytes: &[u8], h: &PlyHeader) -> Result<Verte
     })?;
     // Position just before the first vertex token (keep the line count right).
     Ok(VertexLayout {
-        count: h.vertex.as_ref().map_or(0, |v| v.count),
+        count: rec.count,
         types: rec.types,
         start: t.pos,
         start_line: t.line,

@@ -115,14 +115,9 @@ fn skip_element(
     count: u64,
     fields: &[Field],
     pos: usize,
-    be: bool,
+    encoding: Encoding,
 ) -> Result<usize> {
-    let binary = if be {
-        Encoding::BinaryBigEndian
-    } else {
-        Encoding::BinaryLittleEndian
-    };
-    if let Some(size) = fixed_size(fields, binary) {
+    if let Some(size) = fixed_size(fields, encoding) {
         let need = u128::from(count) * u128::from(size);
         if pos as u128 + need > bytes.len() as u128 {
             return Err(truncated(
@@ -135,6 +130,7 @@ fn skip_element(
         }
         return Ok(pos + need as usize);
     }
+    let be = encoding == Encoding::BinaryBigEndian;
     let mut p = pos;
     for _ in 0..count {
         p = walk_record(path, bytes, el, fields, p, be, &mut [0.0; 3])?;
@@ -145,13 +141,12 @@ fn skip_element(
 /// Skips the elements before the vertices; returns the vertex layout and
 /// checks that fixed-stride vertices fit in the file.
 pub fn locate_vertices(path: &Path, bytes: &[u8], h: &PlyHeader) -> Result<VertexLayout> {
-    let be = h.encoding == Encoding::BinaryBigEndian;
     let mut pos = h.body_offset;
     let rec = walk_to_vertices(path, bytes, h, &mut |name, count, fields| {
-        pos = skip_element(path, bytes, &shown(name), count, fields, pos, be)?;
+        pos = skip_element(path, bytes, &shown(name), count, fields, pos, h.encoding)?;
         Ok(())
     })?;
-    let count = h.vertex.as_ref().map_or(0, |v| v.count);
+    let count = rec.count;
     let mut v = VertexLayout {
         count,
         types: rec.types,

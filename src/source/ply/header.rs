@@ -632,6 +632,8 @@ fn push_field(
 /// The vertex element's record as the reader keeps it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct VertexRecord {
+    /// Declared number of vertices.
+    pub count: u64,
     /// The record's fields (reads of x, y, z, skips, lists).
     pub fields: Vec<Field>,
     /// Types of x, y, z.
@@ -715,7 +717,11 @@ pub fn walk_to_vertices(
         }
     }
     fields.shrink_to_fit();
-    Ok(VertexRecord { fields, types })
+    Ok(VertexRecord {
+        count: v.count,
+        fields,
+        types,
+    })
 }
 
 #[cfg(test)]
