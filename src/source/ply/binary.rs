@@ -91,7 +91,7 @@ fn skip_list(
             path,
             Some(Location::Byte(pos as u64)),
             format!("negative list length {n} in element `{el}`"),
-            "the file is corrupt",
+            "the file is corrupt: copy or export it again",
         ));
     }
     let end = pos

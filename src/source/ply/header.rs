@@ -214,7 +214,7 @@ impl<'a> Lines<'a> {
                 path,
                 Some(Location::Byte(0)),
                 "wrong magic: a PLY file starts with the line `ply`",
-                "this is not a PLY file",
+                "this is not a PLY file: give xsect a PLY, LAS, LAZ or XYZ file",
             ));
         }
         // The line-end style of the magic line decides the header's line end.
@@ -232,7 +232,7 @@ impl<'a> Lines<'a> {
                     path,
                     Some(Location::Line(1)),
                     "the first line must be exactly `ply`",
-                    "this is not a PLY file",
+                    "this is not a PLY file: give xsect a PLY, LAS, LAZ or XYZ file",
                 ));
             }
         };
@@ -274,7 +274,7 @@ impl<'a> Lines<'a> {
                     } else {
                         "the header has no `end_header` line (file ends inside the header)".into()
                     },
-                    "the file is truncated or not a PLY file",
+                    "the file is truncated or not a PLY file: copy or export it again",
                 ));
             }
             let rest = &self.bytes[self.pos..self.limit];
@@ -331,7 +331,7 @@ impl<'a> Lines<'a> {
                     if !self.in_element {
                         return Err(self.err(
                             "`property` before any `element`".into(),
-                            "the header is malformed",
+                            "the header is malformed: put each `property` line after its `element` line",
                         ));
                     }
                     let mut w: [&[u8]; 4] = [b""; 4];
@@ -356,7 +356,7 @@ impl<'a> Lines<'a> {
                             if !count.is_integer() {
                                 return Err(self.err(
                                     format!("list count type `{}` is not an integer type", shown(c)),
-                                    "the header is malformed",
+                                    "use an integer count type (uchar, ushort, uint) or export the file again",
                                 ));
                             }
                             Property::List {
@@ -382,7 +382,7 @@ impl<'a> Lines<'a> {
                 other => {
                     return Err(self.err(
                         format!("unexpected header keyword `{}`", shown(other)),
-                        "the header is malformed (or `end_header` is missing)",
+                        "the header is malformed (or `end_header` is missing): fix the header or export the file again",
                     ))
                 }
             }
@@ -603,7 +603,7 @@ fn push_field(
                     "vertex property `{}` is a list, not a number",
                     ["x", "y", "z"][a]
                 ),
-                "x, y and z must be scalar properties",
+                "export the points with x, y and z as scalar properties",
             ))
         }
         (Property::List { count, item, .. }, None) => Field::List { count, item },
@@ -711,7 +711,7 @@ pub fn walk_to_vertices(
                         "the vertex element has no `{want}` property (properties: [{}])",
                         v.properties
                     ),
-                    "xsect needs x, y and z vertex properties",
+                    "export the points with x, y and z vertex properties",
                 ))
             }
         }
