@@ -15,7 +15,8 @@
 //!
 //! Persisted arrays (the plan's counts and edges, see
 //! `pipeline::journal`) are written as little-endian 8-byte values and
-//! mapped back read-only by [`SliceArray::load`].
+//! mapped back copy-on-write by [`SliceArray::load`] (private: a value
+//! changed in memory leaves the file as it is).
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Read, Write};
@@ -69,10 +70,9 @@ impl Elem for f64 {
 
 enum Repr<T> {
     Mem(Vec<T>),
-    /// A shared writable mapping of an unlinked scratch file.
+    /// A writable mapping of `len` values: shared, of an unlinked scratch
+    /// file, or private (copy-on-write), of a persisted little-endian file.
     Map(memmap2::MmapMut, usize),
-    /// A read-only mapping of a persisted little-endian file.
-    Ro(memmap2::Mmap, usize),
 }
 
 /// A fixed-length array of 8-byte values, in memory or mapped from a file
@@ -160,7 +160,7 @@ impl<T: Elem> SliceArray<T> {
     }
 
     /// Reads an array of `len` values saved by [`SliceArray::save`]: mapped
-    /// read-only when large (on little-endian machines), else read.
+    /// copy-on-write when large (on little-endian machines), else read.
     pub fn load(path: &Path, len: usize) -> Result<Self> {
         let err = |e| Error::io(path, e);
         let mut f = File::open(path).map_err(err)?;
@@ -177,10 +177,11 @@ impl<T: Elem> SliceArray<T> {
         }
         if len > IN_MEMORY_MAX && cfg!(target_endian = "little") {
             // SAFETY: a file in xsect's own state directory, not written
-            // while the run holds the OUTDIR lock
-            let map = unsafe { memmap2::Mmap::map(&f) }.map_err(err)?;
+            // while the run holds the OUTDIR lock (and replaced by a rename,
+            // never rewritten in place: `save`)
+            let map = unsafe { memmap2::MmapOptions::new().map_copy(&f) }.map_err(err)?;
             return Ok(SliceArray {
-                repr: Repr::Ro(map, len),
+                repr: Repr::Map(map, len),
             });
         }
         let mut bytes = Vec::with_capacity(len * 8);
@@ -225,29 +226,25 @@ impl<T: Elem> Deref for SliceArray<T> {
             Repr::Map(m, len) => unsafe {
                 std::slice::from_raw_parts(m.as_ptr().cast::<T>(), *len)
             },
-            Repr::Ro(m, len) => unsafe { std::slice::from_raw_parts(m.as_ptr().cast::<T>(), *len) },
         }
     }
 }
 
 impl<T: Elem> DerefMut for SliceArray<T> {
-    /// A read-only (loaded) array is copied first.
     fn deref_mut(&mut self) -> &mut [T] {
-        if let Repr::Ro(..) = self.repr {
-            let copy = Self::copy_of(self).unwrap_or_else(|_| Self::from_vec(self.to_vec()));
-            *self = copy;
-        }
         match &mut self.repr {
             Repr::Mem(v) => v,
             // SAFETY: as in `deref`
             Repr::Map(m, len) => unsafe {
                 std::slice::from_raw_parts_mut(m.as_mut_ptr().cast::<T>(), *len)
             },
-            Repr::Ro(..) => &mut [],
         }
     }
 }
 
+/// A copy mapped like [`SliceArray::zeros`], or in memory when no scratch
+/// file can be made (`clone` cannot fail): the pipeline copies with
+/// [`SliceArray::copy_of`], which reports that.
 impl<T: Elem> Clone for SliceArray<T> {
     fn clone(&self) -> Self {
         Self::copy_of(self).unwrap_or_else(|_| Self::from_vec(self.to_vec()))
@@ -293,9 +290,14 @@ mod tests {
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
         let p = dir.path().join("saved.bin");
         a.save(&p).unwrap();
-        let b = SliceArray::<u64>::load(&p, n).unwrap();
+        let mut b = SliceArray::<u64>::load(&p, n).unwrap();
+        assert!(b.is_mapped());
         assert_eq!(a, b);
         assert_eq!(a.digest(), b.digest());
+        // a loaded array is copy-on-write: changed in memory, not in its file
+        b[1] = 42;
+        assert_eq!(b[1], 42);
+        assert_eq!(SliceArray::<u64>::load(&p, n).unwrap(), a);
         assert!(SliceArray::<u64>::load(&p, n + 1).is_err());
         let small = SliceArray::<f64>::zeros(10).unwrap();
         assert!(!small.is_mapped());
