@@ -16,7 +16,6 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")"
 fuzz_dir=$PWD
 secs="${1:-${XSECT_FUZZ_SECONDS:-15}}"
-targets=(las laz ply xyz journal curves)
 target_dir="${XSECT_FUZZ_TARGET_DIR:-$HOME/.cache/xsect-ci/fuzz-target}"
 
 if ! rustup toolchain list | grep -q '^nightly'; then
@@ -25,6 +24,9 @@ fi
 if ! cargo +nightly fuzz --version >/dev/null 2>&1; then
   cargo install cargo-fuzz --locked
 fi
+# every [[bin]] of fuzz/Cargo.toml
+mapfile -t targets < <(cargo +nightly fuzz list)
+[ "${#targets[@]}" -gt 0 ] || { echo "fuzz: \`cargo fuzz list\` found no targets"; exit 1; }
 
 t0=$(date +%s)
 cargo +nightly fuzz build -O --target-dir "$target_dir" >/dev/null
