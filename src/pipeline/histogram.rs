@@ -86,7 +86,7 @@ impl Histogram {
         // the new end slabs still hold the extreme points: they are the first
         // and last non-empty slabs, and the extension above reached them
         // only if they were the original ends; extend again to be sure.
-        let mut t = tiling.trim(first, last);
+        let mut t = tiling.trim(first, last)?;
         t.extend_to(self.extent[0], self.extent[1]);
         self.counts = SliceArray::copy_of(&self.counts[first..=last])?;
         Ok((t, self.counts))

@@ -1177,13 +1177,12 @@ impl Job {
                 ))
             }
         };
-        let usage = |e: String| Error::usage(e, "choose a larger --thickness or fewer --slices");
         // Without --range, every slab gets the full thickness: the last one
         // ends at or above the highest point instead of being cut there (a
         // cut slab would put its mid-plane just under a top face).
         let whole_cloud = self.range.is_none();
         let uniform = |lo: f64, hi: f64, th: f64| -> Result<Tiling> {
-            let mut t = Tiling::uniform(lo, hi, th).map_err(usage)?;
+            let mut t = Tiling::uniform(lo, hi, th)?;
             if whole_cloud {
                 let end = lo + t.len() as f64 * th;
                 t.extend_to(lo, end);
@@ -1195,7 +1194,7 @@ impl Job {
             Ok(if let Some(t) = self.thickness {
                 (uniform(lo, hi, t)?, format!("thickness {t} (given)"))
             } else if let Some(n) = self.slices {
-                let t = Tiling::with_count(lo, hi, n).map_err(usage)?;
+                let t = Tiling::with_count(lo, hi, n)?;
                 let th = (hi - lo) / n as f64;
                 (t, format!("thickness {th} ({n} slices given)"))
             } else {

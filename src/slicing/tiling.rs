@@ -13,9 +13,16 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::array::SliceArray;
+use crate::{Error, Result};
 
 /// At most this many slices (a guard against `--thickness 1e-9`).
 pub const MAX_SLICES: u64 = 10_000_000;
+
+/// A slicing the parameters cannot give ([`Tiling::uniform`],
+/// [`Tiling::with_count`]).
+fn refused(what: String) -> Error {
+    Error::usage(what, "choose a larger --thickness or fewer --slices")
+}
 
 /// `--range A..B`: an interval along the axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -61,15 +68,17 @@ pub struct Tiling {
 
 impl Tiling {
     /// Slabs of `thickness` from `lo`; the last one ends at `hi` (and is
-    /// thinner when `hi - lo` is not a multiple of the thickness).
-    pub fn uniform(lo: f64, hi: f64, thickness: f64) -> Result<Self, String> {
+    /// thinner when `hi - lo` is not a multiple of the thickness). The
+    /// edges of many slabs are mapped from a scratch file
+    /// ([`SliceArray::from_fn`]), whose I/O error is returned as such.
+    pub fn uniform(lo: f64, hi: f64, thickness: f64) -> Result<Self> {
         if thickness.is_nan() || thickness <= 0.0 || !thickness.is_finite() {
-            return Err(format!(
+            return Err(refused(format!(
                 "thickness must be a positive number, got {thickness}"
-            ));
+            )));
         }
         if !lo.is_finite() || !hi.is_finite() || hi < lo {
-            return Err(format!("bad slicing interval {lo}..{hi}"));
+            return Err(refused(format!("bad slicing interval {lo}..{hi}")));
         }
         let span = hi - lo;
         // ceil with a relative tolerance so 20/1.0 gives 20, not 21
@@ -80,9 +89,9 @@ impl Tiling {
         }
         let n = n.max(1.0);
         if n > MAX_SLICES as f64 {
-            return Err(format!(
+            return Err(refused(format!(
                 "thickness {thickness} over {span} gives {n} slices, more than the limit of {MAX_SLICES}"
-            ));
+            )));
         }
         let n = n as usize;
         let last = hi.max(lo + f64::EPSILON.max(lo.abs() * f64::EPSILON));
@@ -92,12 +101,11 @@ impl Tiling {
             } else {
                 last
             }
-        })
-        .map_err(|e| e.to_string())?;
+        })?;
         if edges.windows(2).any(|w| w[0] >= w[1]) {
-            return Err(format!(
+            return Err(refused(format!(
                 "thickness {thickness} is too small for coordinates near {lo}: slab edges coincide"
-            ));
+            )));
         }
         Ok(Tiling {
             edges,
@@ -105,21 +113,23 @@ impl Tiling {
         })
     }
 
-    /// `count` slabs of equal thickness over `[lo, hi]`.
-    pub fn with_count(lo: f64, hi: f64, count: u64) -> Result<Self, String> {
+    /// `count` slabs of equal thickness over `[lo, hi]` (errors as
+    /// [`Tiling::uniform`]'s).
+    pub fn with_count(lo: f64, hi: f64, count: u64) -> Result<Self> {
         if count == 0 || count > MAX_SLICES {
-            return Err(format!("slice count must be 1..={MAX_SLICES}, got {count}"));
+            return Err(refused(format!(
+                "slice count must be 1..={MAX_SLICES}, got {count}"
+            )));
         }
         let span = (hi - lo).max(f64::EPSILON);
         let t = span / count as f64;
         let n = count as usize;
         let edges =
-            SliceArray::from_fn(n + 1, |i| if i < n { lo + i as f64 * t } else { lo + span })
-                .map_err(|e| e.to_string())?;
+            SliceArray::from_fn(n + 1, |i| if i < n { lo + i as f64 * t } else { lo + span })?;
         if edges.windows(2).any(|w| w[0] >= w[1]) {
-            return Err(format!(
+            return Err(refused(format!(
                 "{count} slices are too many for the interval {lo}..{hi}: slab edges coincide"
-            ));
+            )));
         }
         Ok(Tiling {
             edges,
@@ -213,16 +223,15 @@ impl Tiling {
         }
     }
 
-    /// Keeps slabs `first..=last` only (their edges unchanged).
-    pub fn trim(&self, first: usize, last: usize) -> Tiling {
+    /// Keeps slabs `first..=last` only (their edges unchanged; copied like
+    /// [`SliceArray::copy_of`], whose I/O error is returned).
+    pub fn trim(&self, first: usize, last: usize) -> Result<Tiling> {
         let last = last.min(self.len() - 1);
         let first = first.min(last);
-        let kept = &self.edges[first..=last + 1];
-        Tiling {
-            edges: SliceArray::copy_of(kept)
-                .unwrap_or_else(|_| SliceArray::from_vec(kept.to_vec())),
+        Ok(Tiling {
+            edges: SliceArray::copy_of(&self.edges[first..=last + 1])?,
             uniform: self.uniform.map(|(a, th, s)| (a, th, s + first as i64)),
-        }
+        })
     }
 
     /// The slab holding height `t`, or `None` outside `[e_0, e_n]` (or NaN).
