@@ -748,41 +748,49 @@ impl Job {
         // the source later passes read: the original, or the decoded cache
         let mut reread: Option<RawPointFile> = None;
         let mut part_counts: Option<Vec<SliceArray<u64>>> = None;
-        let plan = match journal.plan.clone() {
-            Some(p) => p,
-            None => {
-                let mut content = None;
-                let p = self.make_plan(
-                    source.as_ref(),
-                    &mut reread,
-                    progress,
-                    &mut stages,
-                    &mut part_counts,
-                    &mut content,
-                )?;
-                // the whole input's hash: from pass 1's threads, or (LAZ,
-                // text, one thread) read now, its pages fresh from pass 1
-                journal.fingerprint.content_hash = Some(match content {
-                    Some(h) => h,
-                    None => {
-                        let t = Instant::now();
-                        let h = content_hash(&self.input, self.threads)?;
-                        stages.push(("input hash".into(), t.elapsed().as_secs_f64()));
-                        h
-                    }
-                });
-                journal.plan = Some(p.clone());
-                if delete.is_none() {
-                    p.save_arrays(&self.state_dir())?;
-                    journal.save(&jpath)?;
+        if journal.plan.is_none() {
+            let mut content = None;
+            let p = self.make_plan(
+                source.as_ref(),
+                &mut reread,
+                progress,
+                &mut stages,
+                &mut part_counts,
+                &mut content,
+            )?;
+            // the whole input's hash: from pass 1's threads, or (LAZ,
+            // text, one thread) read now, its pages fresh from pass 1
+            journal.fingerprint.content_hash = Some(match content {
+                Some(h) => h,
+                None => {
+                    let t = Instant::now();
+                    let h = content_hash(&self.input, self.threads)?;
+                    stages.push(("input hash".into(), t.elapsed().as_secs_f64()));
+                    h
                 }
-                p
+            });
+            if delete.is_none() {
+                p.save_arrays(&self.state_dir())?;
             }
+            journal.plan = Some(p);
+            if delete.is_none() {
+                journal.save(&jpath)?;
+            }
+        }
+        // the plan stays in the journal (every checkpoint records it): the
+        // tiling and the binner get the one copy of its arrays they own
+        let Some(plan) = journal.plan.as_ref() else {
+            return Err(Error::Resume {
+                what: "the run has no slicing plan".into(),
+                hint: "this is a bug; please report it".into(),
+            });
         };
         let tiling =
-            Tiling::from_parts(plan.edges.clone(), plan.uniform).map_err(|e| Error::Resume {
-                what: format!("the journal's slicing plan is unusable: {e}"),
-                hint: "rerun with --force".into(),
+            Tiling::from_parts(SliceArray::copy_of(&plan.edges)?, plan.uniform).map_err(|e| {
+                Error::Resume {
+                    what: format!("the journal's slicing plan is unusable: {e}"),
+                    hint: "rerun with --force".into(),
+                }
             })?;
         let normal = DVec3::from_array(plan.normal);
         let total_slices = plan.counts.len() as u64;
@@ -808,7 +816,7 @@ impl Job {
         let mut bin_plan = BinPlan {
             normal,
             tiling: std::sync::Arc::new(tiling),
-            counts: plan.counts.clone(),
+            counts: SliceArray::copy_of(&plan.counts)?,
             clamp: plan.clamp,
             skip_below: journal.written,
             budget: self.memory,
