@@ -37,12 +37,14 @@ impl Histogram {
     /// Counts a chunk of points.
     pub fn add(&mut self, tiling: &Tiling, normal: DVec3, points: &[DVec3]) {
         let tiling = tiling.locator();
+        // the counts' slice once per chunk, not a dereference per point
+        let counts = &mut *self.counts;
         for p in points {
             let t = p.dot(normal);
             self.extent[0] = self.extent[0].min(t);
             self.extent[1] = self.extent[1].max(t);
             match tiling.slab(t, self.clamp) {
-                Some(i) => self.counts[i] += 1,
+                Some(i) => counts[i] += 1,
                 None => self.outside += 1,
             }
         }
