@@ -226,11 +226,17 @@ impl DxfSink {
         b
     }
 
+    /// How many layers get a handle after every entity's: the feature
+    /// layer, if any, and one per slice.
+    fn layer_handles(&self) -> u64 {
+        u64::from(self.features) + self.st.slices.map_or(0, |(first, last)| last - first + 1)
+    }
+
     /// Writes the TABLES and BLOCKS sections to `out`, a piece at a time
     /// (one layer per slice: millions of slices must not become one string
-    /// in memory); layer handles are allocated from `next` (after every
-    /// entity). Returns the next free handle.
-    fn write_tables(&self, mut next: u64, out: &mut Spool) -> Result<u64> {
+    /// in memory); the [`DxfSink::layer_handles`] layer handles are
+    /// allocated from `next` (after every entity).
+    fn write_tables(&self, mut next: u64, out: &mut Spool) -> Result<()> {
         let mut b = String::new();
         let table = |b: &mut String, name: &str, h: u64, count: usize| {
             tag(b, 0, "TABLE");
@@ -317,14 +323,7 @@ impl DxfSink {
         }
         tag(&mut b, 0, "ENDTAB");
         // LAYER
-        let (first, last) = self.st.slices.unwrap_or((0, 0));
-        let n_slices = if self.st.slices.is_some() {
-            (last - first + 1) as usize
-        } else {
-            0
-        };
-        let n_layers = 1 + usize::from(self.features) + n_slices;
-        table(&mut b, "LAYER", 0x2, n_layers);
+        table(&mut b, "LAYER", 0x2, 1 + self.layer_handles() as usize);
         let layer = |b: &mut String, h: u64, name: &str, colour: u32| {
             entry(b, "LAYER", h, 0x2, "AcDbLayerTableRecord", name);
             tag(b, 62, &colour.to_string());
@@ -337,7 +336,7 @@ impl DxfSink {
             layer(&mut b, next, FEATURE_LAYER, FEATURE_COLOUR);
             next += 1;
         }
-        if self.st.slices.is_some() {
+        if let Some((first, last)) = self.st.slices {
             for i in first..=last {
                 layer(&mut b, next, &slice_layer(i), 7);
                 next += 1;
@@ -440,8 +439,7 @@ impl DxfSink {
             tag(&mut b, 100, "AcDbBlockEnd");
         }
         tag(&mut b, 0, "ENDSEC");
-        out.write(&b)?;
-        Ok(next)
+        out.write(&b)
     }
 
     fn objects() -> String {
@@ -624,12 +622,8 @@ impl CurveSink for DxfSink {
     fn finish(&mut self) -> Result<()> {
         let tmp = with_suffix(&self.path, ".tmp");
         let mut out = Spool::open(&tmp, None)?;
-        let next = self.st.next_handle
-            + u64::from(self.features)
-            + self.st.slices.map_or(0, |(a, b)| b - a + 1);
-        out.write(&self.header(next))?;
-        let written = self.write_tables(self.st.next_handle, &mut out)?;
-        debug_assert_eq!(written, next);
+        out.write(&self.header(self.st.next_handle + self.layer_handles()))?;
+        self.write_tables(self.st.next_handle, &mut out)?;
         let mut b = String::new();
         tag(&mut b, 0, "SECTION");
         tag(&mut b, 2, "ENTITIES");
