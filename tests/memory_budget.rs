@@ -20,6 +20,8 @@
 //! every millisecond, while the child runs; the run's own `summary.json`
 //! figure (sampled inside every 10 ms) is taken into account too.
 
+mod gen_common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -73,6 +75,18 @@ fn run_measured(mut c: Command, limit: Duration) -> (Output, u64) {
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// `xsect info --json ARGS… INPUT`, which must succeed.
+fn info_json(input: &Path, args: &[&str]) -> serde_json::Value {
+    let o = xsect()
+        .args(["info", "--json"])
+        .args(args)
+        .arg(input)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}: {}", input.display(), stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
 }
 
 /// The run's own peak (`summary.json`), 0 when absent.
@@ -173,22 +187,22 @@ fn many_vlr_las(path: &Path, junk: u32) {
     std::fs::write(path, b).unwrap();
 }
 
+/// A LAS file behind a million junk (E)VLRs is read as before (its
+/// `points` points, and the CRS after the junk), and a run of it in
+/// `slices` slices stays under a 16 MiB budget.
+fn junk_las_reads_and_runs(input: &Path, out: &Path, points: u64, slices: &str) {
+    let v = info_json(input, &[]);
+    assert_eq!(v["point_count"], points, "{v}");
+    assert!(v["crs"].to_string().contains("32633"), "{v}");
+    run_within(input, out, 16, &["--slices", slices]);
+}
+
 #[test]
 fn a_million_vlrs_stay_under_the_budget() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("vlrs.las");
     many_vlr_las(&input, 1_000_000);
-    // read as before: same points, and the CRS after the million junk VLRs
-    let info = xsect()
-        .args(["info", "--json"])
-        .arg(&input)
-        .output()
-        .unwrap();
-    assert!(info.status.success(), "{}", stderr(&info));
-    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
-    assert_eq!(v["point_count"], 100_000, "{v}");
-    assert!(v["crs"].to_string().contains("32633"), "{v}");
-    run_within(&input, &dir.path().join("out"), 16, &["--slices", "200"]);
+    junk_las_reads_and_runs(&input, &dir.path().join("out"), 100_000, "200");
 }
 
 /// A LAS 1.4 file (point format 0) of 1 000 points with `junk` empty EVLRs
@@ -255,16 +269,7 @@ fn a_million_evlrs_stay_under_the_budget() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("evlrs.las");
     many_evlr_las(&input, 1_000_000);
-    let info = xsect()
-        .args(["info", "--json"])
-        .arg(&input)
-        .output()
-        .unwrap();
-    assert!(info.status.success(), "{}", stderr(&info));
-    let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
-    assert_eq!(v["point_count"], 1000, "{v}");
-    assert!(v["crs"].to_string().contains("32633"), "{v}");
-    run_within(&input, &dir.path().join("out"), 16, &["--slices", "20"]);
+    junk_las_reads_and_runs(&input, &dir.path().join("out"), 1000, "20");
 }
 
 /// The four heavy PLY headers: 700 000 properties on an element before the
@@ -332,13 +337,7 @@ fn ply_headers_of_700k_properties_or_elements_stay_under_the_budget() {
         let input = dir.path().join(format!("{kind}.ply"));
         heavy_ply(&input, kind);
         // read as before: the vertices, and (info) every vertex property
-        let info = xsect()
-            .args(["info", "--json", "--scan"])
-            .arg(&input)
-            .output()
-            .unwrap();
-        assert!(info.status.success(), "{kind}: {}", stderr(&info));
-        let v: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+        let v = info_json(&input, &["--scan"]);
         let n = if kind == "vertex" { 10 } else { 1000 };
         assert_eq!(v["points_read"], n, "{kind}");
         let attrs = v["attributes"].as_array().unwrap();
@@ -365,20 +364,8 @@ fn suggested_memory(message: &str) -> u64 {
 #[test]
 fn a_refused_budget_names_a_memory_that_is_accepted() {
     let dir = tempfile::tempdir().unwrap();
-    let gen = env!("CARGO_BIN_EXE_xsect-gen");
     let cloud = dir.path().join("plate.las");
-    let st = Command::new(gen)
-        .args([
-            "cloud", "--shape", "plate", "--points", "20000", "--seed", "3", "-o",
-        ])
-        .arg(&cloud)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    gen_common::cloud(&cloud, "plate", 20000, &["--seed", "3"]);
     // one too-large slice; and the bookkeeping of 100 000 slices
     for (input, args, budget) in [
         (sample(), vec!["--slices", "4"], 2u64),
