@@ -330,16 +330,25 @@ impl<'a> Binner<'a> {
         Ok(Ok(o))
     }
 
+    /// Slice `i`'s entry in `open`: `None` before its first point and
+    /// after it is handed over.
+    fn entry(&self, i: usize) -> Option<usize> {
+        match self.slot[i] {
+            0 | HANDED_OVER => None,
+            k => Some(k as usize - 1),
+        }
+    }
+
     /// Takes slice `i`'s entry out (it is handed over).
     fn close_slice(&mut self, i: usize) -> Open {
-        let k = std::mem::replace(&mut self.slot[i], HANDED_OVER);
-        if k == 0 || k == HANDED_OVER {
+        let entry = self.entry(i);
+        self.slot[i] = HANDED_OVER;
+        let Some(o) = entry else {
             return Open {
                 slice: i,
                 ..Open::default()
             };
-        }
-        let o = k as usize - 1;
+        };
         self.free.push(o);
         std::mem::take(&mut self.open[o])
     }
@@ -414,14 +423,13 @@ impl<'a> Binner<'a> {
             }
         }
         let (normal, u, v) = (self.plan.normal, self.u, self.v);
-        let tiling_arc = Arc::clone(&self.plan.tiling);
+        let tiling_ref: &Tiling = &self.plan.tiling;
         let (tiling, clamp, slot, cancel) = (
-            tiling_arc.locator(),
+            tiling_ref.locator(),
             self.plan.clamp,
             &*self.slot,
             self.cancel,
         );
-        let tiling_ref = &*tiling_arc;
         let results: Vec<Result<f64>> = std::thread::scope(|s| {
             let handles: Vec<_> = views
                 .into_iter()
@@ -632,12 +640,11 @@ impl<'a> Binner<'a> {
                         .wait_writer(i as u64 + 1 - self.plan.window, Duration::from_millis(50));
                 }
             }
-            let is_empty = Some(i) == empty && Some(i) != full;
+            // (a ready slice holds points: never also the next empty one)
+            let is_empty = Some(i) == empty;
             let cost = self.plan.inflight_cost(i);
-            let own = match self.slot[i] {
-                0 | HANDED_OVER => 0,
-                k => self.held(k as usize - 1),
-            };
+            let entry = self.entry(i);
+            let own = entry.map_or(0, |o| self.held(o));
             loop {
                 if self.cancel.load(Ordering::Relaxed) {
                     return Ok(Err(Stopped));
@@ -652,11 +659,7 @@ impl<'a> Binner<'a> {
                 // wait for workers
                 if others > 0 && inflight + cost <= self.plan.budget {
                     let before = self.resident;
-                    let keep = match self.slot[i] {
-                        0 | HANDED_OVER => None,
-                        k => Some(k as usize - 1),
-                    };
-                    self.enforce_budget(keep, cost)?;
+                    self.enforce_budget(entry, cost)?;
                     if self.resident < before {
                         continue;
                     }
