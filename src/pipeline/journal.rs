@@ -15,7 +15,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use crate::output::{OutputFormat, SinkState};
-use crate::slicing::array::SliceArray;
+use crate::slicing::array::{Elem, SliceArray};
 use crate::{Error, Result};
 
 /// Journal format version (3: the whole-input content hash, and where the
@@ -371,34 +371,8 @@ struct PlanHead {
 impl PlanHead {
     /// The plan, with its arrays loaded from `state_dir` and checked.
     fn load(self, state_dir: &Path) -> Result<Plan> {
-        let array = |name: &str, len: u64| -> Result<PathBuf> {
-            let p = state_dir.join(name);
-            if usize::try_from(len).is_err() || len < 1 {
-                return Err(Error::Resume {
-                    what: format!("{}: the journal's plan is damaged", p.display()),
-                    hint: "the checkpoint is unusable; rerun with --force to start over".into(),
-                });
-            }
-            Ok(p)
-        };
-        let ep = array(PLAN_EDGES_FILE, self.edges.0)?;
-        let cp = array(PLAN_COUNTS_FILE, self.counts.0)?;
-        let edges = SliceArray::<f64>::load(&ep, self.edges.0 as usize)?;
-        let counts = SliceArray::<u64>::load(&cp, self.counts.0 as usize)?;
-        for (p, want, got) in [
-            (&ep, self.edges.1, edges.digest()),
-            (&cp, self.counts.1, counts.digest()),
-        ] {
-            if want != got {
-                return Err(Error::Resume {
-                    what: format!(
-                        "{}: the slicing plan saved there is not the one the journal recorded (its digest differs)",
-                        p.display()
-                    ),
-                    hint: "the checkpoint is damaged; rerun with --force to start over".into(),
-                });
-            }
-        }
+        let edges = load_array::<f64>(&state_dir.join(PLAN_EDGES_FILE), self.edges)?;
+        let counts = load_array::<u64>(&state_dir.join(PLAN_COUNTS_FILE), self.counts)?;
         Ok(Plan {
             normal: self.normal,
             edges,
@@ -412,6 +386,32 @@ impl PlanHead {
             warnings: self.warnings,
         })
     }
+}
+
+/// One of the plan's arrays from `path` (beside the journal), checked
+/// against the `(length, digest)` the journal recorded. Whatever is wrong
+/// with it (missing, another size, other values) makes the checkpoint
+/// unusable.
+fn load_array<T: Elem>(path: &Path, (len, digest): (u64, u64)) -> Result<SliceArray<T>> {
+    let unusable = |what: String| Error::Resume {
+        what: format!("{}: {what}", path.display()),
+        hint: "the checkpoint is unusable; rerun with --force to start over".into(),
+    };
+    let Some(len) = usize::try_from(len).ok().filter(|&n| n >= 1) else {
+        return Err(unusable("the journal's plan is damaged".into()));
+    };
+    let a = SliceArray::<T>::load(path, len).map_err(|e| {
+        unusable(format!(
+            "cannot read the slicing plan saved beside the journal: {e}"
+        ))
+    })?;
+    if a.digest() != digest {
+        return Err(unusable(
+            "the slicing plan saved there is not the one the journal recorded (its digest differs)"
+                .into(),
+        ));
+    }
+    Ok(a)
 }
 
 /// Running totals over the written slices.
@@ -694,6 +694,10 @@ mod tests {
         assert!(e.contains("digest differs") && e.contains("--force"), "{e}");
         std::fs::write(&counts, &good[..8]).unwrap();
         assert!(Journal::load(&p).is_err());
+        // a missing one says what to do, as a damaged one does
+        std::fs::remove_file(&counts).unwrap();
+        let e = Journal::load(&p).err().unwrap().to_string();
+        assert!(e.contains(PLAN_COUNTS_FILE) && e.contains("--force"), "{e}");
         std::fs::write(&counts, &good).unwrap();
         assert_eq!(Journal::load(&p).unwrap(), Some(j.clone()));
 

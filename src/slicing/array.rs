@@ -160,32 +160,30 @@ impl<T: Elem> SliceArray<T> {
     }
 
     /// Reads an array of `len` values saved by [`SliceArray::save`]: mapped
-    /// copy-on-write when large (on little-endian machines), else read.
-    pub fn load(path: &Path, len: usize) -> Result<Self> {
-        let err = |e| Error::io(path, e);
-        let mut f = File::open(path).map_err(err)?;
-        let size = f.metadata().map_err(err)?.len();
-        if size != (len as u64).saturating_mul(8) {
-            return Err(Error::Resume {
-                what: format!(
-                    "{}: {size} bytes, the journal's plan needs {}",
-                    path.display(),
-                    (len as u64).saturating_mul(8)
-                ),
-                hint: "the checkpoint is damaged; rerun with --force to start over".into(),
-            });
+    /// copy-on-write when large (on little-endian machines), else read. A
+    /// file of another size is an [`std::io::ErrorKind::InvalidData`]
+    /// error; the caller says which file it is and what to do.
+    pub fn load(path: &Path, len: usize) -> std::io::Result<Self> {
+        let mut f = File::open(path)?;
+        let size = f.metadata()?.len();
+        let want = (len as u64).saturating_mul(8);
+        if size != want {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("{size} bytes, not the {want} of {len} 8-byte values"),
+            ));
         }
         if len > IN_MEMORY_MAX && cfg!(target_endian = "little") {
             // SAFETY: a file in xsect's own state directory, not written
             // while the run holds the OUTDIR lock (and replaced by a rename,
             // never rewritten in place: `save`)
-            let map = unsafe { memmap2::MmapOptions::new().map_copy(&f) }.map_err(err)?;
+            let map = unsafe { memmap2::MmapOptions::new().map_copy(&f) }?;
             return Ok(SliceArray {
                 repr: Repr::Map(map, len),
             });
         }
         let mut bytes = Vec::with_capacity(len * 8);
-        f.read_to_end(&mut bytes).map_err(err)?;
+        f.read_to_end(&mut bytes)?;
         Ok(Self::from_vec(
             bytes
                 .chunks_exact(8)
