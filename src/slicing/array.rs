@@ -125,9 +125,11 @@ impl<T: Elem> SliceArray<T> {
         // SAFETY: the mapping is page-aligned and `len * 8` bytes long, and
         // every bit pattern is a valid `T` (u64 or f64)
         let s = unsafe { std::slice::from_raw_parts_mut(map.as_mut_ptr().cast::<T>(), len) };
+        // the file reads as zeros: writing only the other values leaves the
+        // pages of zeros untouched (compared as bits: -0.0 is written)
         for (i, x) in s.iter_mut().enumerate() {
             let v = f(i);
-            if v != T::default() {
+            if v.to_le() != [0; 8] {
                 *x = v;
             }
         }
@@ -297,6 +299,11 @@ mod tests {
         assert_eq!(b[1], 42);
         assert_eq!(SliceArray::<u64>::load(&p, n).unwrap(), a);
         assert!(SliceArray::<u64>::load(&p, n + 1).is_err());
+        // a mapped array holds exactly the values given, -0.0 included
+        set_scratch_dir(Some(dir.path()));
+        let z = SliceArray::<f64>::from_fn(n, |i| if i == 3 { -0.0 } else { 1.0 }).unwrap();
+        set_scratch_dir(None);
+        assert!(z.is_mapped() && z[3].is_sign_negative());
         let small = SliceArray::<f64>::zeros(10).unwrap();
         assert!(!small.is_mapped());
         assert_eq!(&*small, &[0.0; 10]);
