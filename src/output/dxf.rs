@@ -77,7 +77,19 @@ impl DxfSink {
         let unit = LengthUnit::parse(&options.units)?;
         let spool_path = with_suffix(path, ".part");
         let st = match resume {
-            Some(s) => decode_state(&s.state, path)?,
+            Some(s) => {
+                let st: DxfState = decode_state(&s.state, path)?;
+                if st.slices.is_some_and(|(first, last)| first > last) {
+                    return Err(Error::Resume {
+                        what: format!(
+                            "the checkpoint of {} is damaged (its first slice is after its last)",
+                            path.display()
+                        ),
+                        hint: "rerun with --force to start over".into(),
+                    });
+                }
+                st
+            }
             None => DxfState {
                 next_handle: FIRST_ENTITY_HANDLE,
                 slices: None,
@@ -644,5 +656,32 @@ impl CurveSink for DxfSink {
         let _ = std::fs::remove_file(self.entities.path());
         self.finished = true;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A checkpoint whose slice range runs backwards (a damaged journal)
+    /// is refused with the `--force` hint instead of underflowing the
+    /// layer count at the end.
+    #[test]
+    fn a_checkpoint_with_first_after_last_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let st = DxfState {
+            next_handle: FIRST_ENTITY_HANDLE,
+            slices: Some((5, 2)),
+            ext_min: [0.0; 3],
+            ext_max: [1.0; 3],
+        };
+        let state = bincode::encode_to_vec(&st, bincode::config::standard()).unwrap();
+        let resume = SinkState { bytes: 0, state };
+        let path = dir.path().join("curves.dxf");
+        let e = DxfSink::open(&path, &OutputOptions::default(), Some(&resume))
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(e.contains("damaged") && e.contains("--force"), "{e}");
     }
 }
