@@ -3,6 +3,10 @@
 //!
 //! Per pass: points (of the total, when known) and bytes, rate and ETA;
 //! across the run: slices done / total and loops found.
+//!
+//! Nothing written to stderr can stop a command: a closed or full stderr
+//! (`2>&1 | head -1`, `2>/dev/full`) loses the messages, never the run
+//! ([`stderr_line`]; the bars ignore their write errors too).
 
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -104,6 +108,17 @@ impl TermLike for AnsiStderr {
     }
 }
 
+/// Writes `line` and a newline to stderr, ignoring errors: a message or a
+/// progress line must never stop a command (`eprintln!` panics when stderr
+/// is closed or full). One write of the whole line, so lines of several
+/// threads do not interleave.
+pub fn stderr_line(line: &str) {
+    let mut text = String::with_capacity(line.len() + 1);
+    text.push_str(line);
+    text.push('\n');
+    let _ = std::io::stderr().lock().write_all(text.as_bytes());
+}
+
 fn rate(n: f64) -> String {
     if n >= 1e6 {
         format!("{:.1} Mpts/s", n / 1e6)
@@ -186,7 +201,7 @@ impl Progress {
             Kind::Bars { multi, .. } => {
                 let _ = multi.println(line);
             }
-            _ => eprintln!("{line}"),
+            _ => stderr_line(line),
         }
     }
 
@@ -210,10 +225,10 @@ impl Progress {
                 pass.set_length(total.unwrap_or(0));
                 pass.set_position(0);
             }
-            Kind::Log => eprintln!(
+            Kind::Log => stderr_line(&format!(
                 "xsect: {name}: started{}",
                 total.map(|t| format!(" ({t} points)")).unwrap_or_default()
-            ),
+            )),
             Kind::Off => {}
         }
     }
@@ -256,14 +271,14 @@ impl Progress {
             _ => (String::new(), String::new()),
         };
         let mb = done as f64 * p.bytes_per_point / (1 << 20) as f64;
-        eprintln!(
+        stderr_line(&format!(
             "xsect: {}: {done}{pct} points, {mb:.0} MiB, {}{eta}; slices {}/{}, loops {}",
             p.name,
             rate(r),
             self.slices_done.load(Ordering::Relaxed),
             self.slices_total.load(Ordering::Relaxed),
             self.loops.load(Ordering::Relaxed),
-        );
+        ));
     }
 
     /// Ends the current pass.
@@ -279,10 +294,10 @@ impl Progress {
                 pass.set_length(done);
                 pass.set_position(done);
             }
-            Kind::Log => eprintln!(
+            Kind::Log => stderr_line(&format!(
                 "xsect: {name}: done, {done} points in {secs:.1}s ({})",
                 rate(done as f64 / secs.max(1e-9))
-            ),
+            )),
             Kind::Off => {}
         }
     }

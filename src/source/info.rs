@@ -56,6 +56,7 @@ use serde_json::{json, Value};
 use super::spacing::{self, SpacingEstimate};
 use super::{Bounds, PointSource, ReadStats};
 use crate::cli::Outcome;
+use crate::pipeline::progress::stderr_line;
 use crate::Result;
 
 /// Arguments of `xsect info`.
@@ -143,7 +144,7 @@ pub fn report(src: &dyn PointSource, scan: bool) -> Result<Report> {
                 let tol = [0, 1, 2].map(|i| tol[i] + 1e-12 * h.max[i].abs().max(h.min[i].abs()));
                 let d = disagreements(h, s, tol);
                 for w in &d {
-                    eprintln!("xsect: warning: {}: {w}", info.path.display());
+                    stderr_line(&format!("xsect: warning: {}: {w}", info.path.display()));
                 }
                 let ok = d.is_empty();
                 warnings.extend(d);
@@ -155,7 +156,7 @@ pub fn report(src: &dyn PointSource, scan: bool) -> Result<Report> {
             let total = stats.points + stats.skipped_nonfinite;
             if total != n {
                 let w = format!("header declares {n} points but {total} were read");
-                eprintln!("xsect: warning: {}: {w}", info.path.display());
+                stderr_line(&format!("xsect: warning: {}: {w}", info.path.display()));
                 warnings.push(w);
             }
         }
@@ -254,13 +255,41 @@ pub fn human(j: &Value) -> String {
 pub fn main(args: &InfoArgs) -> Result<Outcome> {
     let src = super::open(&args.input)?;
     let r = report(src.as_ref(), args.scan)?;
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&r.json).unwrap_or_default()
-        );
+    let text = if args.json {
+        let mut t = serde_json::to_string_pretty(&r.json).unwrap_or_default();
+        t.push('\n');
+        t
     } else {
-        print!("{}", human(&r.json));
-    }
+        human(&r.json)
+    };
+    write_stdout(&text)?;
     Ok(Outcome::Done)
+}
+
+/// Writes the report to stdout. A reader that went away (`| head -1`,
+/// EPIPE) ends the process quietly, as other Unix tools do: by SIGPIPE (no
+/// message; the shell sees 128 + 13). Any other failure (`>/dev/full`) is an
+/// error naming stdout.
+fn write_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            // SAFETY: resetting SIGPIPE to its default action and raising it
+            // terminates the process as a write to a closed pipe does in C;
+            // no memory is touched.
+            unsafe {
+                libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+                libc::raise(libc::SIGPIPE);
+            }
+            // not reached; should the signal be blocked, a quiet success
+            Ok(())
+        }
+        Err(e) => Err(crate::Error::Io {
+            path: PathBuf::from("<stdout>"),
+            source: e,
+            hint: "the standard output cannot be written (a full disk or device?): send the report somewhere else".into(),
+        }),
+    }
 }
