@@ -23,9 +23,9 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 
 use super::cad::{cad_form, real, Curve3};
-use super::spool::{decode_state, rename_into_place, with_suffix, Spool};
+use super::spool::{decode_state, discard_files, rename_into_place, with_suffix, Spool};
 use super::units::LengthUnit;
-use super::{CurveSink, OutputOptions, SinkState};
+use super::{invalid_loop, CurveSink, OutputOptions, SinkState};
 use crate::record::{LoopKind, SliceRecord};
 use crate::{Error, Result};
 
@@ -600,12 +600,7 @@ impl CurveSink for DxfSink {
         let layer = slice_layer(record.slice);
         self.buf.clear();
         for (li, l) in record.loops.iter().enumerate() {
-            let curve = Curve3::from_loop(l).map_err(|e| {
-                Error::usage(
-                    format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
-                    "the record is malformed; check curves.jsonl with the validator",
-                )
-            })?;
+            let curve = Curve3::from_loop(l).map_err(|e| invalid_loop(record, li, &e))?;
             let (c, closed) = cad_form(&curve);
             let colour = match l.kind() {
                 LoopKind::Outer => OUTER_COLOUR,
@@ -656,6 +651,14 @@ impl CurveSink for DxfSink {
         let _ = std::fs::remove_file(self.entities.path());
         self.finished = true;
         Ok(())
+    }
+
+    /// Removes the entity spool and the assembly temporary (unless finished).
+    fn discard(&mut self) {
+        if !self.finished {
+            let tmp = with_suffix(&self.path, ".tmp");
+            discard_files(&[self.entities.path(), &tmp]);
+        }
     }
 }
 

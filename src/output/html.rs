@@ -13,7 +13,17 @@
 //! as cubic Bézier chains, points as plane coordinates), and the viewer
 //! script and the closing tags in `finish`. Coordinates are written relative
 //! to the first slice's origin (`XO`) with single precision, which keeps the
-//! file small and exact to about 1e-7 of the model size.
+//! file small and exact to about 1e-7 of the model size; a relative
+//! coordinate beyond the single-precision range (about 3.4e38: a cloud
+//! spanning more than that, or rounding noise of coordinates near 1e300) is
+//! written in double precision instead, so every number in the page is a
+//! finite JavaScript number (never `inf` or `NaN`). A value that is not
+//! finite at all is refused with an error naming the slice.
+//!
+//! The page streams into `curves.html.part`, renamed over `curves.html` by
+//! `finish` ([`super::spool::Staged`]): a failed or interrupted command
+//! never leaves a page without its viewer under the final name, nor
+//! replaces a previous one.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -21,9 +31,9 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 
 use super::cad::{cubic_chain, Curve3};
-use super::spool::{decode_state, Spool};
+use super::spool::{decode_state, Staged};
 use super::units::LengthUnit;
-use super::{CurveSink, SinkState};
+use super::{invalid_loop, CurveSink, SinkState};
 use crate::record::SliceRecord;
 use crate::{Error, Result};
 
@@ -39,19 +49,20 @@ struct HtmlState {
 /// The HTML viewer writer (see the module doc).
 pub struct HtmlSink {
     path: PathBuf,
-    out: Spool,
+    out: Staged,
     st: HtmlState,
     buf: String,
 }
 
 impl HtmlSink {
-    /// Creates `path` and writes the page head, or resumes at a checkpoint.
+    /// Starts `path` (streaming into `path.part`) with the page head, or
+    /// resumes at a checkpoint.
     pub fn open(path: &Path, unit: LengthUnit, resume: Option<&SinkState>) -> Result<Self> {
         let st = match resume {
             Some(s) => decode_state(&s.state, path)?,
             None => HtmlState { offset: None },
         };
-        let mut out = Spool::open(path, resume.map(|s| s.bytes))?;
+        let mut out = Staged::open(path, resume.map(|s| s.bytes))?;
         if resume.is_none() {
             out.write(&head(unit))?;
         }
@@ -91,59 +102,95 @@ window.addEventListener("error",function(e){{var d=document.getElementById("err"
     )
 }
 
-/// A coordinate in single precision, the shortest form JavaScript reads back.
-fn js(x: f64) -> String {
-    format!("{:?}", x as f32)
+/// A coordinate as JavaScript source: in single precision (the shortest
+/// form that reads back) when it is within the single-precision range, else
+/// in double precision (the shortest form that reads back; e.g. `-4e38`).
+/// `None` for a value that is not finite (no JavaScript literal).
+fn js(x: f64) -> Option<String> {
+    if !x.is_finite() {
+        return None;
+    }
+    let single = x as f32;
+    Some(if single.is_finite() {
+        format!("{single:?}")
+    } else {
+        format!("{x:?}")
+    })
 }
 
-impl CurveSink for HtmlSink {
-    fn path(&self) -> &Path {
-        &self.path
-    }
+/// Why a slice cannot be written into the page.
+enum Unwritable {
+    /// The loop with this index has an invalid B-spline (the text says why).
+    Invalid(usize, String),
+    /// This value (described by the text) is not a finite number.
+    NotFinite(&'static str, f64),
+}
 
-    fn write_slice(&mut self, record: &SliceRecord, preview_points: &[DVec2]) -> Result<()> {
-        if record.loops.is_empty() && preview_points.is_empty() {
-            return Ok(());
+/// Appends `values` to `b` as comma-separated JavaScript numbers ([`js`]),
+/// a comma first unless `first`; a value that is not finite is refused as
+/// `what`.
+fn push_js(
+    b: &mut String,
+    first: bool,
+    values: &[f64],
+    what: &'static str,
+) -> std::result::Result<(), Unwritable> {
+    for (i, &x) in values.iter().enumerate() {
+        if i > 0 || !first {
+            b.push(',');
         }
-        self.buf.clear();
+        b.push_str(&js(x).ok_or(Unwritable::NotFinite(what, x))?);
+    }
+    Ok(())
+}
+
+impl HtmlSink {
+    /// Appends slice `record`'s block to `b`, its coordinates relative to
+    /// `offset`; with `first`, the `XO` line that sets the offset before it.
+    fn render(
+        b: &mut String,
+        record: &SliceRecord,
+        preview_points: &[DVec2],
+        offset: DVec3,
+        first: bool,
+    ) -> std::result::Result<(), Unwritable> {
+        let exact = [
+            &record.range[..],
+            &record.plane.origin[..],
+            &record.plane.u[..],
+            &record.plane.v[..],
+        ];
+        if let Some(&x) = exact.iter().copied().flatten().find(|x| !x.is_finite()) {
+            return Err(Unwritable::NotFinite("the slice's plane or range", x));
+        }
         let origin = DVec3::from_array(record.plane.origin);
-        let offset = match self.st.offset {
-            Some(o) => DVec3::from_array(o),
-            None => {
-                self.st.offset = Some(record.plane.origin);
-                let _ = writeln!(
-                    self.buf,
-                    "<script>XO=[{},{},{}]</script>",
-                    origin.x, origin.y, origin.z
-                );
-                origin
-            }
-        };
-        let b = &mut self.buf;
-        let o = origin - offset;
+        if first {
+            let _ = writeln!(
+                b,
+                "<script>XO=[{},{},{}]</script>",
+                origin.x, origin.y, origin.z
+            );
+        }
         let _ = write!(
             b,
-            "<script>XS.push({{s:{},r:[{},{}],o:[{},{},{}],u:[{},{},{}],v:[{},{},{}],L:[",
-            record.slice,
-            record.range[0],
-            record.range[1],
-            js(o.x),
-            js(o.y),
-            js(o.z),
-            record.plane.u[0],
-            record.plane.u[1],
-            record.plane.u[2],
-            record.plane.v[0],
-            record.plane.v[1],
-            record.plane.v[2],
+            "<script>XS.push({{s:{},r:[{},{}],o:[",
+            record.slice, record.range[0], record.range[1],
+        );
+        let o = origin - offset;
+        push_js(
+            b,
+            true,
+            &o.to_array(),
+            "the plane origin relative to the first slice's",
+        )?;
+        let [u, v] = [record.plane.u, record.plane.v];
+        let _ = write!(
+            b,
+            "],u:[{},{},{}],v:[{},{},{}],L:[",
+            u[0], u[1], u[2], v[0], v[1], v[2],
         );
         for (li, l) in record.loops.iter().enumerate() {
-            let curve = Curve3::from_loop(l).map_err(|e| {
-                Error::usage(
-                    format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
-                    "the record is malformed; check curves.jsonl with the validator",
-                )
-            })?;
+            let curve = Curve3::from_loop(l).map_err(|e| Unwritable::Invalid(li, e))?;
             if li > 0 {
                 b.push(',');
             }
@@ -154,24 +201,54 @@ impl CurveSink for HtmlSink {
             b.push_str("b:[");
             for (i, p) in cubic_chain(&curve).iter().enumerate() {
                 let q = *p - offset;
-                if i > 0 {
-                    b.push(',');
-                }
-                let _ = write!(b, "{},{},{}", js(q.x), js(q.y), js(q.z));
+                let what = "a curve coordinate relative to the first slice's origin";
+                push_js(b, i == 0, &q.to_array(), what)?;
             }
             b.push_str("]}");
         }
         b.push_str("],P:[");
         for (i, p) in preview_points.iter().filter(|p| p.is_finite()).enumerate() {
-            if i > 0 {
-                b.push(',');
-            }
-            let _ = write!(b, "{},{}", js(p.x), js(p.y));
+            push_js(b, i == 0, &[p.x, p.y], "a preview point")?;
         }
         b.push_str("]})</script>\n");
-        let text = std::mem::take(&mut self.buf);
-        self.out.write(&text)?;
-        self.buf = text;
+        Ok(())
+    }
+}
+
+impl CurveSink for HtmlSink {
+    /// The temporary (`curves.html.part`) while the page is written,
+    /// `curves.html` once finished.
+    fn path(&self) -> &Path {
+        self.out.path()
+    }
+
+    fn write_slice(&mut self, record: &SliceRecord, preview_points: &[DVec2]) -> Result<()> {
+        if record.loops.is_empty() && preview_points.is_empty() {
+            return Ok(());
+        }
+        let (offset, first) = match self.st.offset {
+            Some(o) => (DVec3::from_array(o), false),
+            None => (DVec3::from_array(record.plane.origin), true),
+        };
+        let mut b = std::mem::take(&mut self.buf);
+        b.clear();
+        let result = match Self::render(&mut b, record, preview_points, offset, first) {
+            Ok(()) => self.out.write(&b),
+            Err(Unwritable::Invalid(li, e)) => Err(invalid_loop(record, li, &e)),
+            Err(Unwritable::NotFinite(what, x)) => Err(Error::usage(
+                format!(
+                    "{}: slice {}: {what} is {x}, not a finite number: the HTML viewer cannot draw it (the coordinates overflow)",
+                    self.path.display(),
+                    record.slice
+                ),
+                "the cloud holds points with absurd coordinates (near ±1e308): remove them from the input, or leave html out of the formats",
+            )),
+        };
+        self.buf = b;
+        result?;
+        if first {
+            self.st.offset = Some(record.plane.origin);
+        }
         Ok(())
     }
 
@@ -183,7 +260,11 @@ impl CurveSink for HtmlSink {
         self.out.write("<script>\n")?;
         self.out.write(VIEWER_JS)?;
         self.out.write("</script>\n</body></html>\n")?;
-        self.out.sync()
+        self.out.finish()
+    }
+
+    fn discard(&mut self) {
+        self.out.discard();
     }
 
     fn wants_points(&self) -> bool {

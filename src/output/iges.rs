@@ -20,9 +20,11 @@ use std::path::{Path, PathBuf};
 use glam::{DVec2, DVec3};
 
 use super::cad::{ascii_name, cad_form, real, Curve3};
-use super::spool::{decode_state, encode_state, rename_into_place, with_suffix, Spool};
+use super::spool::{
+    decode_state, discard_files, encode_state, rename_into_place, with_suffix, Spool,
+};
 use super::units::LengthUnit;
-use super::{CurveSink, SinkState};
+use super::{invalid_loop, CurveSink, SinkState};
 use crate::record::SliceRecord;
 use crate::{Error, Result};
 
@@ -246,12 +248,7 @@ impl CurveSink for IgesSink {
     fn write_slice(&mut self, record: &SliceRecord, _preview_points: &[DVec2]) -> Result<()> {
         let normal = DVec3::from_array(record.plane.normal);
         for (li, l) in record.loops.iter().enumerate() {
-            let curve = Curve3::from_loop(l).map_err(|e| {
-                Error::usage(
-                    format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
-                    "the record is malformed; check curves.jsonl with the validator",
-                )
-            })?;
+            let curve = Curve3::from_loop(l).map_err(|e| invalid_loop(record, li, &e))?;
             let (c, closed) = cad_form(&curve);
             self.entity_126(&c, closed, normal, record.slice, l.hole)?;
         }
@@ -295,6 +292,14 @@ impl CurveSink for IgesSink {
         let _ = std::fs::remove_file(self.p.path());
         self.finished = true;
         Ok(())
+    }
+
+    /// Removes the D and P spools and the assembly temporary (unless finished).
+    fn discard(&mut self) {
+        if !self.finished {
+            let tmp = with_suffix(&self.path, ".tmp");
+            discard_files(&[self.d.path(), self.p.path(), &tmp]);
+        }
     }
 }
 

@@ -21,7 +21,9 @@
 //! [`cad`] converts xsect's (often unclamped) B-splines exactly into the
 //! clamped and Bézier forms the formats need; [`spool`] holds the resumable
 //! append files (DXF and IGES stream their sections into spools and assemble
-//! the final file in `finish`, since their tables come first); [`units`]
+//! the final file in `finish`, since their tables come first; STEP and HTML
+//! stream into a temporary renamed into place in `finish`: no single-file
+//! writer leaves a truncated file under its final name); [`units`]
 //! names the length units. No writer keeps anything per slice: their resume
 //! state is a few counters (bincode 2), and no file holds a wall-clock time.
 
@@ -76,7 +78,30 @@ pub trait CurveSink: Send {
     fn wants_points(&self) -> bool {
         false
     }
+
+    /// After an error, before [`CurveSink::finish`]: removes the spools and
+    /// temporaries this sink created, so a failed `xsect export` leaves its
+    /// directory as it was (best effort; never fails). A finished sink keeps
+    /// its file; writers that only write whole files under their final
+    /// names (JSONL, SVG) have nothing to remove.
+    fn discard(&mut self) {}
 }
+
+/// The error of a loop whose B-spline is not valid (`what`, from
+/// [`cad::Curve3::from_loop`]): names the slice, the loop and the fields of
+/// the record involved, and where the format is described.
+pub fn invalid_loop(record: &SliceRecord, loop_index: usize, what: &str) -> crate::Error {
+    crate::Error::usage(
+        format!(
+            "slice {} loop {loop_index}: invalid B-spline: {what}",
+            record.slice
+        ),
+        INVALID_LOOP_HINT,
+    )
+}
+
+/// What to do about an invalid loop of a curves.jsonl record.
+pub const INVALID_LOOP_HINT: &str = "the loop's \"degree\", \"knots\" and \"control_points\" must form a valid B-spline (docs/formats.md describes the curves.jsonl record); fix the record, or rerun `xsect run` to regenerate the file";
 
 /// The output formats.
 #[derive(

@@ -6,6 +6,13 @@
 //! (`curves.dxf.part`, …) and assemble the final file from the spools in
 //! `finish` (a sequential copy: memory stays bounded). A spool is truncated to
 //! its checkpoint on resume, exactly like a direct output file.
+//!
+//! STEP and HTML are written front to back, but not under their final names
+//! either: a [`Staged`] file streams into `curves.step.part` (…) and is
+//! renamed over `curves.step` only once its trailer is written, so a failed
+//! or interrupted command never leaves a truncated file under the final name
+//! (nor replaces a previous good one), and [`Staged::discard`] removes the
+//! temporary after an error.
 
 use std::fs::File;
 use std::io::{BufWriter, Read, Write};
@@ -120,6 +127,106 @@ impl Spool {
     }
 }
 
+/// The suffix of the temporary a [`Staged`] file streams into
+/// (`curves.step` → `curves.step.part`), as DXF's entity spool.
+pub const PART: &str = ".part";
+
+/// A file streamed into a temporary beside its final name
+/// (`path` + [`PART`]) and renamed into place by [`Staged::finish`]. It
+/// resumes like a [`Spool`]: the temporary is reopened truncated to the
+/// checkpoint.
+pub struct Staged {
+    path: PathBuf,
+    part: Spool,
+    finished: bool,
+}
+
+impl Staged {
+    /// Creates `path.part`, or (with `resume_bytes`) reopens it truncated to
+    /// its checkpoint. When the temporary is gone but `path` exists, the
+    /// command that wrote it stopped after [`Staged::finish`] renamed it but
+    /// before the run recorded that it was done (or the run was begun by an
+    /// xsect that wrote `path` directly): `path` holds the checkpointed
+    /// bytes followed by the trailer, so it is moved back to the temporary
+    /// name and truncated there.
+    pub fn open(path: &Path, resume_bytes: Option<u64>) -> Result<Self> {
+        let part_path = with_suffix(path, PART);
+        if resume_bytes.is_some() && !part_path.exists() && path.exists() {
+            rename_into_place(path, &part_path)?;
+        }
+        Ok(Staged {
+            path: path.to_path_buf(),
+            part: Spool::open(&part_path, resume_bytes)?,
+            finished: false,
+        })
+    }
+
+    /// Appends `s`.
+    pub fn write(&mut self, s: &str) -> Result<()> {
+        self.part.write(s)
+    }
+
+    /// Syncs the temporary and returns the writer's resume point (see
+    /// [`Spool::checkpoint`]).
+    pub fn checkpoint<T: bincode::Encode>(&mut self, state: &T) -> Result<super::SinkState> {
+        self.part.checkpoint(state)
+    }
+
+    /// The temporary while the file is written, the final path once
+    /// [`Staged::finish`] has renamed it.
+    pub fn path(&self) -> &Path {
+        if self.finished {
+            &self.path
+        } else {
+            self.part.path()
+        }
+    }
+
+    /// Syncs the complete temporary to disk and renames it over the final
+    /// path (atomic: a reader sees the old file or the whole new one), then
+    /// syncs the directory (best effort).
+    pub fn finish(&mut self) -> Result<()> {
+        if self.finished {
+            return Ok(());
+        }
+        self.part.sync()?;
+        rename_into_place(self.part.path(), &self.path)?;
+        sync_parent(&self.path);
+        self.finished = true;
+        Ok(())
+    }
+
+    /// Removes the temporary of an unfinished file (after an error; best
+    /// effort). The final file, if any, is left as it was.
+    pub fn discard(&mut self) {
+        if !self.finished {
+            let _ = self.part.flush();
+            let _ = std::fs::remove_file(self.part.path());
+        }
+    }
+}
+
+/// Removes the spools and temporaries `paths` of an unfinished writer after
+/// an error (best effort: a file that is already gone is fine).
+pub fn discard_files(paths: &[&Path]) {
+    for p in paths {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// Syncs the directory holding `path` (after a rename into it), so the new
+/// name survives a crash. Best effort: a directory that cannot be opened
+/// for the sync is not an error.
+fn sync_parent(path: &Path) {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
 /// Encodes a writer's counters for [`SinkState::state`] (bincode 2).
 pub fn encode_state<T: bincode::Encode>(state: &T) -> Vec<u8> {
     // Encoding plain integers into a Vec cannot fail.
@@ -153,9 +260,7 @@ pub fn replace_durably(path: &Path, tmp: &Path, bytes: &[u8]) -> Result<()> {
         .map_err(|e| Error::io(tmp, e))?;
     drop(f);
     rename_into_place(tmp, path)?;
-    if let Some(d) = path.parent().and_then(|d| std::fs::File::open(d).ok()) {
-        let _ = d.sync_all();
-    }
+    sync_parent(path);
     Ok(())
 }
 

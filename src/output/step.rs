@@ -11,20 +11,25 @@
 //! * Length unit: the input unit (`--units`, default mm) — SI units, or a
 //!   conversion-based unit for inches and feet.
 //!
+//! Streaming: the file is written front to back into `curves.step.part`
+//! and renamed over `curves.step` by `finish`, once the trailer is written
+//! ([`super::spool::Staged`]): a failed or interrupted command never leaves
+//! a truncated `curves.step`, nor replaces a previous one.
+//!
 //! No wall-clock time is written (the header's time stamp is fixed), so a
 //! resumed run is byte-identical to an uninterrupted one.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::DVec2;
 
 use super::cad::{ascii_name, cad_form, knot_multiplicities, real, Curve3};
-use super::spool::{decode_state, Spool};
+use super::spool::{decode_state, Staged};
 use super::units::LengthUnit;
-use super::{CurveSink, SinkState};
+use super::{invalid_loop, CurveSink, SinkState};
 use crate::record::SliceRecord;
-use crate::{Error, Result};
+use crate::Result;
 
 /// Entity id of the product definition shape every slice attaches to.
 const PDS: u64 = 9;
@@ -40,15 +45,14 @@ struct StepState {
 
 /// The STEP writer (see the module doc).
 pub struct StepSink {
-    path: PathBuf,
-    out: Spool,
+    out: Staged,
     st: StepState,
     buf: String,
 }
 
 impl StepSink {
-    /// Creates `path` and writes the header and the context entities, or
-    /// resumes at a checkpoint.
+    /// Starts `path` (streaming into `path.part`) with the header and the
+    /// context entities, or resumes at a checkpoint.
     pub fn open(path: &Path, unit: LengthUnit, resume: Option<&SinkState>) -> Result<Self> {
         let st = match resume {
             Some(s) => decode_state(&s.state, path)?,
@@ -56,7 +60,7 @@ impl StepSink {
                 next_id: FIRST_SLICE_ID,
             },
         };
-        let mut out = Spool::open(path, resume.map(|s| s.bytes))?;
+        let mut out = Staged::open(path, resume.map(|s| s.bytes))?;
         if resume.is_none() {
             // a STEP string: ASCII, quotes doubled
             let name = path
@@ -66,7 +70,6 @@ impl StepSink {
             out.write(&preamble(&name, unit))?;
         }
         Ok(StepSink {
-            path: path.to_path_buf(),
             out,
             st,
             buf: String::new(),
@@ -169,8 +172,10 @@ fn preamble(file_name: &str, unit: LengthUnit) -> String {
 }
 
 impl CurveSink for StepSink {
+    /// The temporary (`curves.step.part`) while the file is written,
+    /// `curves.step` once finished.
     fn path(&self) -> &Path {
-        &self.path
+        self.out.path()
     }
 
     fn write_slice(&mut self, record: &SliceRecord, _preview_points: &[DVec2]) -> Result<()> {
@@ -180,12 +185,7 @@ impl CurveSink for StepSink {
         self.buf.clear();
         let mut curves = Vec::with_capacity(record.loops.len());
         for (li, l) in record.loops.iter().enumerate() {
-            let curve = Curve3::from_loop(l).map_err(|e| {
-                Error::usage(
-                    format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
-                    "the record is malformed; check curves.jsonl with the validator",
-                )
-            })?;
+            let curve = Curve3::from_loop(l).map_err(|e| invalid_loop(record, li, &e))?;
             let (c, closed) = cad_form(&curve);
             let kind = if l.hole { "hole" } else { "outer" };
             let name = format!("slice {} loop {li} {kind}", record.slice);
@@ -215,6 +215,10 @@ impl CurveSink for StepSink {
 
     fn finish(&mut self) -> Result<()> {
         self.out.write("ENDSEC;\nEND-ISO-10303-21;\n")?;
-        self.out.sync()
+        self.out.finish()
+    }
+
+    fn discard(&mut self) {
+        self.out.discard();
     }
 }

@@ -18,7 +18,7 @@ use glam::{DVec2, DVec3};
 use super::cad::{cubic_chain, Curve3};
 use super::spool::rename_into_place;
 use super::units::LengthUnit;
-use super::{CurveSink, SinkState};
+use super::{invalid_loop, CurveSink, SinkState};
 use crate::record::{LoopKind, SliceRecord};
 use crate::{Error, Result};
 
@@ -72,12 +72,7 @@ pub fn render_slice(
     let frame = record.plane.frame();
     let mut loops: Vec<Drawn> = Vec::new();
     for (li, l) in record.loops.iter().enumerate() {
-        let curve = Curve3::from_loop(l).map_err(|e| {
-            Error::usage(
-                format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
-                "the record is malformed; check curves.jsonl with the validator",
-            )
-        })?;
+        let curve = Curve3::from_loop(l).map_err(|e| invalid_loop(record, li, &e))?;
         let chain: Vec<DVec2> = cubic_chain(&curve)
             .into_iter()
             .map(|p| frame.project(p))
