@@ -1,22 +1,34 @@
 //! `xsect export`: convert an existing `curves.jsonl` through the same
 //! streaming writers as `xsect run` (one record in memory at a time).
+//!
+//! A failed export leaves its directory as it was: the single-file writers
+//! stream into temporaries renamed into place only when complete, and their
+//! temporaries are removed on an error; when SVG or JSONL (written under
+//! their final names) are among the formats, the whole file is checked
+//! first. The curves.jsonl of an unfinished run (its journal in
+//! `DIR/.xsect` says so: killed, or still running) is refused unless
+//! `--partial` is given, which exports the slices its last checkpoint holds.
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use crate::cli::Outcome;
 use crate::error::Location;
 use crate::output::cad::Curve3;
-use crate::output::{create, CurveSink, OutputFormat, OutputOptions};
+use crate::output::{create, CurveSink, OutputFormat, OutputOptions, INVALID_LOOP_HINT};
 use crate::pipeline::journal::{journal_path, Journal};
 use crate::pipeline::outdir::{self, OutdirLock, Ownership};
+use crate::pipeline::progress::stderr_line;
 use crate::record::SliceRecord;
 use crate::{Error, Result};
 
 /// Arguments of `xsect export`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "The curves.jsonl of an unfinished run (killed, or still running: the journal in DIR/.xsect says it is not finished) is refused: finish the run first with `xsect run INPUT -o DIR --resume` (same options), or give --partial to export the slices it has written so far."
+)]
 pub struct ExportArgs {
-    /// The `curves.jsonl` of a finished run.
+    /// The `curves.jsonl` of a finished run (an unfinished one needs --partial).
     pub curves: PathBuf,
     /// Formats to write (comma-separated): dxf, step, iges, svg, html.
     #[arg(long = "format", short = 'f', value_delimiter = ',', required = true)]
@@ -30,6 +42,11 @@ pub struct ExportArgs {
     /// DXF: also write each loop's feature points as a 3D polyline (layer FEATURES).
     #[arg(long)]
     pub feature_polylines: bool,
+    /// Export the curves.jsonl of an unfinished run (killed, or still
+    /// running) anyway: only the slices of its last checkpoint, with a
+    /// warning. Without it such an export is refused.
+    #[arg(long)]
+    pub partial: bool,
 }
 
 /// Runs `xsect export`.
@@ -53,15 +70,164 @@ pub fn main(args: &ExportArgs) -> Result<Outcome> {
     };
     // options first: nothing is created for a command that cannot run
     crate::output::units::LengthUnit::parse(&options.units)?;
+    let limit = match Unfinished::of(&args.curves) {
+        None => None,
+        Some(run) if args.partial => {
+            stderr_line(&format!("xsect export: warning: {}", run.describe()));
+            stderr_line(&format!(
+                "xsect export: warning: exporting only those {} slices (--partial); {}",
+                run.written,
+                run.how_to_finish()
+            ));
+            Some(run.jsonl_bytes)
+        }
+        Some(run) => {
+            return Err(Error::bad_input(
+                &args.curves,
+                None,
+                run.describe(),
+                format!(
+                    "{}, then export; or give --partial to export the {} slices written so far",
+                    run.how_to_finish(),
+                    run.written
+                ),
+            ))
+        }
+    };
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     // held until the files are written: no run or export writes here meanwhile
     let _lock = OutdirLock::acquire(&dir, "export")?;
     claim(&dir, &args.formats)?;
-    let written = export(&args.curves, &dir, &args.formats, &options)?;
+    let written = export_prefix(&args.curves, limit, &dir, &args.formats, &options)?;
     for (path, slices) in written {
-        eprintln!("xsect export: {} ({slices} slices)", path.display());
+        stderr_line(&format!(
+            "xsect export: {} ({slices} slices)",
+            path.display()
+        ));
     }
     Ok(Outcome::Done)
+}
+
+/// The run a curves.jsonl belongs to when that run is not finished: the
+/// file is `DIR/curves.jsonl` and the journal `DIR/.xsect/journal.bin`
+/// (whose formats include jsonl) says the run has not finished.
+#[derive(Debug)]
+struct Unfinished {
+    /// The run's output directory.
+    dir: PathBuf,
+    /// The input, as the run was given it.
+    input: String,
+    /// Slices written at the last checkpoint.
+    written: u64,
+    /// Slices planned (None before the plan is made).
+    planned: Option<u64>,
+    /// Bytes of the curves.jsonl at the last checkpoint.
+    jsonl_bytes: u64,
+    /// Who holds the run's lock, when it is still running.
+    running: Option<String>,
+}
+
+impl Unfinished {
+    /// The unfinished run `curves` belongs to, if any (an unreadable
+    /// journal is reported as a warning and otherwise ignored).
+    fn of(curves: &Path) -> Option<Unfinished> {
+        if curves.file_name()? != OutputFormat::Jsonl.file_name() {
+            return None;
+        }
+        let dir = match curves.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let jpath = journal_path(&dir);
+        let journal = match Journal::load(&jpath) {
+            Ok(Some(j)) => j,
+            Ok(None) => return None,
+            Err(e) => {
+                stderr_line(&format!(
+                    "xsect export: warning: cannot tell whether the run in {} is finished: {e}",
+                    dir.display()
+                ));
+                return None;
+            }
+        };
+        let k = journal
+            .params
+            .formats
+            .iter()
+            .position(|f| *f == OutputFormat::Jsonl)?;
+        if journal.finished {
+            return None;
+        }
+        let jsonl_bytes = if journal.sinks.len() == journal.params.formats.len() {
+            journal.sinks.get(k).map_or(0, |s| s.bytes)
+        } else {
+            0
+        };
+        Some(Unfinished {
+            running: lock_holder(&dir),
+            input: journal.params.input.clone(),
+            written: journal.written,
+            planned: journal.plan.as_ref().map(|p| p.counts.len() as u64),
+            jsonl_bytes,
+            dir,
+        })
+    }
+
+    /// What is unfinished, for the message.
+    fn describe(&self) -> String {
+        let planned = match self.planned {
+            Some(n) => format!("{} of its {n} planned slices", self.written),
+            None => "no slices yet (its slices are not planned yet)".to_string(),
+        };
+        let state = match &self.running {
+            Some(who) => format!("is still running ({who})"),
+            None => "did not finish (it was stopped or killed)".to_string(),
+        };
+        format!(
+            "the run in {} {state}: its journal {} holds {planned}, so its curves.jsonl is incomplete",
+            self.dir.display(),
+            journal_path(&self.dir).display()
+        )
+    }
+
+    /// How the user gets the whole set.
+    fn how_to_finish(&self) -> String {
+        match &self.running {
+            Some(_) => "wait until the run finishes".to_string(),
+            None => format!(
+                "finish it with `xsect run {} -o {} --resume` (with the options it was started with)",
+                self.input,
+                self.dir.display()
+            ),
+        }
+    }
+}
+
+/// Who holds the lock of the run in `dir` (`DIR/.xsect/lock`), when a
+/// process does; None when it is free, absent, or locking is unsupported.
+/// Takes the lock shared for a moment to find out, and never creates it.
+fn lock_holder(dir: &Path) -> Option<String> {
+    use std::os::fd::AsRawFd;
+    let path = outdir::lock_path(dir);
+    let mut file = std::fs::File::open(&path).ok()?;
+    // SAFETY: flock takes a file descriptor that `file` keeps open for the
+    // duration of the calls; it touches no memory.
+    let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) };
+    if r == 0 {
+        // SAFETY: as above.
+        unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_UN) };
+        return None;
+    }
+    if std::io::Error::last_os_error().raw_os_error() != Some(libc::EWOULDBLOCK) {
+        return None;
+    }
+    let mut text = String::new();
+    let _ = (&mut file).take(256).read_to_string(&mut text);
+    let holder = text.split_whitespace().collect::<Vec<_>>();
+    Some(match holder.as_slice() {
+        [pid, cmd, ..] => format!("xsect {cmd}, PID {pid}, holds {}", path.display()),
+        _ => format!("a process holds {}", path.display()),
+    })
 }
 
 /// Makes sure the files `formats` write into `dir` are xsect's to
@@ -135,9 +301,23 @@ impl SliceSpan {
 }
 
 /// Streams every record of `curves` into a writer per format in `dir`.
-/// Returns each writer's main path and the number of slices written.
+/// Returns each writer's main path and the number of slices written. On
+/// an error, the writers' temporaries are removed and no file of `dir` has
+/// changed (see the module doc).
 pub fn export(
     curves: &Path,
+    dir: &Path,
+    formats: &[OutputFormat],
+    options: &OutputOptions,
+) -> Result<Vec<(PathBuf, u64)>> {
+    export_prefix(curves, None, dir, formats, options)
+}
+
+/// [`export`] of the first `limit` bytes of `curves` (all of it with None;
+/// an unfinished run's curves.jsonl up to its checkpoint).
+pub fn export_prefix(
+    curves: &Path,
+    limit: Option<u64>,
     dir: &Path,
     formats: &[OutputFormat],
     options: &OutputOptions,
@@ -157,12 +337,59 @@ pub fn export(
             ));
         }
     }
-    let file = std::fs::File::open(curves).map_err(|e| Error::io(curves, e))?;
-    let mut sinks: Vec<Box<dyn CurveSink>> = formats
+    // a missing or unreadable input fails before any writer starts
+    std::fs::File::open(curves).map_err(|e| Error::io(curves, e))?;
+    // SVG and JSONL write under their final names as they go: check every
+    // record before anything is written
+    if formats
         .iter()
-        .map(|f| create(*f, dir, options, None))
-        .collect::<Result<_>>()?;
-    let mut reader = BufReader::with_capacity(1 << 20, file);
+        .any(|f| matches!(f, OutputFormat::Svg | OutputFormat::Jsonl))
+    {
+        for_each_record(curves, limit, |_| Ok(()))?;
+    }
+    let mut sinks: Vec<Box<dyn CurveSink>> = Vec::with_capacity(formats.len());
+    let written = formats
+        .iter()
+        .try_for_each(|f| {
+            sinks.push(create(*f, dir, options, None)?);
+            Ok(())
+        })
+        .and_then(|()| {
+            for_each_record(curves, limit, |record| {
+                sinks
+                    .iter_mut()
+                    .try_for_each(|s| s.write_slice(record, &[]))
+            })
+        })
+        .and_then(|slices| {
+            sinks.iter_mut().try_for_each(|s| s.finish())?;
+            Ok(slices)
+        });
+    match written {
+        Ok(slices) => Ok(sinks
+            .iter()
+            .map(|s| (s.path().to_path_buf(), slices))
+            .collect()),
+        Err(e) => {
+            for s in sinks.iter_mut() {
+                s.discard();
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Reads the records of `curves` (its first `limit` bytes), checks each
+/// (JSON, the slice span, every loop's B-spline) and hands it to `f`;
+/// returns the number of records. The first bad record is an error naming
+/// the file, the line and the field.
+fn for_each_record(
+    curves: &Path,
+    limit: Option<u64>,
+    mut f: impl FnMut(&SliceRecord) -> Result<()>,
+) -> Result<u64> {
+    let file = std::fs::File::open(curves).map_err(|e| Error::io(curves, e))?;
+    let mut reader = BufReader::with_capacity(1 << 20, file.take(limit.unwrap_or(u64::MAX)));
     let mut line = String::new();
     let mut line_no = 0u64;
     let mut slices = 0u64;
@@ -184,7 +411,7 @@ pub fn export(
                 curves,
                 Some(Location::Line(line_no)),
                 format!("not a curves.jsonl record: {e}"),
-                "the file must be a curves.jsonl (one JSON object per line), as `xsect run` writes it",
+                "the file must be a curves.jsonl (one JSON object per line, described in docs/formats.md), as `xsect run` writes it",
             )
         };
         let record = parse_record(&line).map_err(bad)?;
@@ -201,20 +428,16 @@ pub fn export(
                 Error::bad_input(
                     curves,
                     Some(Location::Line(line_no)),
-                    format!("slice {} loop {li}: invalid B-spline: {e}", record.slice),
-                    "check the file with ../shared/eval/validate.py; rerun `xsect run` to regenerate it",
+                    format!(
+                        "slice {} loop {li} (field \"loops\"[{li}]): invalid B-spline: {e}",
+                        record.slice
+                    ),
+                    INVALID_LOOP_HINT,
                 )
             })?;
         }
-        for s in sinks.iter_mut() {
-            s.write_slice(&record, &[])?;
-        }
+        f(&record)?;
         slices += 1;
     }
-    let mut out = Vec::with_capacity(sinks.len());
-    for mut s in sinks {
-        s.finish()?;
-        out.push((s.path().to_path_buf(), slices));
-    }
-    Ok(out)
+    Ok(slices)
 }
