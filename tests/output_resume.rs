@@ -187,7 +187,7 @@ fn resuming_from_a_shortened_file_is_refused_clearly() {
     sink.write_slice(&s[0].0, &s[0].1).unwrap();
     let state = sink.checkpoint().unwrap();
     drop(sink);
-    let path = dir.path().join("curves.step");
+    let path = dir.path().join("curves.step.part");
     let f = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
     f.set_len(state.bytes / 2).unwrap();
     let err = create(OutputFormat::Step, dir.path(), &options(), Some(&state))
