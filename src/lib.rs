@@ -19,6 +19,7 @@ pub mod cli;
 pub mod error;
 pub mod geometry;
 mod hint;
+pub mod numfmt;
 pub mod output;
 pub mod pipeline;
 pub mod record;

@@ -16,6 +16,7 @@ use glam::{DVec2, DVec3};
 
 use crate::cli::Outcome;
 use crate::geometry::{extract_outline_slab, ExtractParams};
+use crate::numfmt::num;
 use crate::output::svg::render_slice;
 use crate::output::units::LengthUnit;
 use crate::record::SliceRecord;
@@ -77,14 +78,15 @@ pub fn parse_axis(text: &str) -> Result<DVec3> {
             DVec3::new(nums[0], nums[1], nums[2])
         }
     };
-    let len = v.length();
-    if !len.is_finite() || len < 1e-12 {
+    // scaled by the largest component first: 1e300,0,1 is a direction
+    let u = crate::slicing::direction::unit(v);
+    if !u.is_finite() {
         return Err(Error::usage(
             format!("--axis {text:?} has no direction (zero or non-finite length)"),
             "give a non-zero vector, e.g. --axis 0,0,1",
         ));
     }
-    Ok(v / len)
+    Ok(u)
 }
 
 /// Extent `[min, max]` of `t = p · n` over a box.
@@ -158,7 +160,7 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
         Some(w) if w.is_finite() && w > 0.0 => w,
         Some(w) => {
             return Err(Error::usage(
-                format!("--thickness {w} must be a positive number"),
+                format!("--thickness {} must be a positive number", num(w)),
                 "e.g. --thickness 0.5",
             ))
         }
@@ -202,7 +204,10 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
                     "give --thickness, or choose another --axis",
                 ));
             }
-            eprintln!("xsect preview: thickness {w} (1/100 of the extent along the axis)");
+            eprintln!(
+                "xsect preview: thickness {} (1/100 of the extent along the axis)",
+                num(w)
+            );
             w
         }
     };
@@ -226,7 +231,7 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
         return Err(Error::bad_input(
             &args.input,
             None,
-            format!("the slab t in [{t0}, {t1}): {what}"),
+            format!("the slab t in [{}, {}): {what}", num(t0), num(t1)),
             "remove the points with absurd coordinates, or preview a slab without them",
         ));
     }
@@ -244,8 +249,10 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
     std::fs::write(&args.out, svg).map_err(|e| Error::io(&args.out, e))?;
     let holes = record.loops.iter().filter(|l| l.hole).count();
     eprintln!(
-        "xsect preview: {} of {total} points in t in [{t0}, {t1}); {} loops ({holes} holes) -> {}",
+        "xsect preview: {} of {total} points in t in [{}, {}); {} loops ({holes} holes) -> {}",
         pts.len(),
+        num(t0),
+        num(t1),
         record.loops.len(),
         args.out.display()
     );

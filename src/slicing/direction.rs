@@ -31,9 +31,17 @@ impl Axis {
             Axis::Y => Some(DVec3::Y),
             Axis::Z => Some(DVec3::Z),
             Axis::Pca => None,
-            Axis::Vector(v) => Some(v.normalize()),
+            Axis::Vector(v) => Some(unit(*v)),
         }
     }
+}
+
+/// `v` scaled to unit length, divided by its largest component first so
+/// that neither huge components (1e300: the length overflows) nor tiny ones
+/// (1e-300: it underflows) lose the direction; NaN for a zero vector.
+pub fn unit(v: DVec3) -> DVec3 {
+    let m = v.abs().max_element();
+    (v / m).normalize()
 }
 
 impl fmt::Display for Axis {
@@ -43,7 +51,10 @@ impl fmt::Display for Axis {
             Axis::Y => write!(f, "y"),
             Axis::Z => write!(f, "z"),
             Axis::Pca => write!(f, "pca"),
-            Axis::Vector(v) => write!(f, "{},{},{}", v.x, v.y, v.z),
+            Axis::Vector(v) => {
+                let n = crate::numfmt::num;
+                write!(f, "{},{},{}", n(v.x), n(v.y), n(v.z))
+            }
         }
     }
 }
@@ -74,8 +85,7 @@ impl FromStr for Axis {
             }
         }
         let v = DVec3::from_array(c);
-        let len = v.length();
-        if len.is_nan() || len <= 1e-12 || !len.is_finite() {
+        if !unit(v).is_finite() {
             return Err(format!("axis vector '{s}' has zero length"));
         }
         Ok(Axis::Vector(v))
@@ -222,6 +232,28 @@ mod tests {
         assert_eq!(a, Axis::Vector(DVec3::new(0.0, 0.5, 1.0)));
         let n = a.fixed_normal().unwrap();
         assert!((n.length() - 1.0).abs() < 1e-12);
+        // huge and tiny components keep their direction
+        let n = "1e300,0,1e300"
+            .parse::<Axis>()
+            .unwrap()
+            .fixed_normal()
+            .unwrap();
+        assert!(
+            (n - DVec3::new(1.0, 0.0, 1.0).normalize()).length() < 1e-12,
+            "{n}"
+        );
+        let n = "1e300,0,1".parse::<Axis>().unwrap().fixed_normal().unwrap();
+        assert!((n - DVec3::X).length() < 1e-12, "{n}");
+        let n = "0,-1e-300,0"
+            .parse::<Axis>()
+            .unwrap()
+            .fixed_normal()
+            .unwrap();
+        assert_eq!(n, -DVec3::Y);
+        assert_eq!(
+            "1e300,0,1".parse::<Axis>().unwrap().to_string(),
+            "1e300,0,1"
+        );
         for bad in [
             "w", "1,2", "1,2,3,4", "0,0,0", "a,b,c", "nan,0,1", "inf,0,0",
         ] {

@@ -13,6 +13,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::array::SliceArray;
+use crate::numfmt::num;
 use crate::{Error, Result};
 
 /// At most this many slices (a guard against `--thickness 1e-9`).
@@ -50,7 +51,12 @@ impl FromStr for AxisRange {
 
 impl fmt::Display for AxisRange {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}..{}", self.lo, self.hi)
+        write!(
+            f,
+            "{}..{}",
+            crate::numfmt::num(self.lo),
+            crate::numfmt::num(self.hi)
+        )
     }
 }
 
@@ -74,11 +80,16 @@ impl Tiling {
     pub fn uniform(lo: f64, hi: f64, thickness: f64) -> Result<Self> {
         if thickness.is_nan() || thickness <= 0.0 || !thickness.is_finite() {
             return Err(refused(format!(
-                "thickness must be a positive number, got {thickness}"
+                "thickness must be a positive number, got {}",
+                num(thickness)
             )));
         }
         if !lo.is_finite() || !hi.is_finite() || hi < lo {
-            return Err(refused(format!("bad slicing interval {lo}..{hi}")));
+            return Err(refused(format!(
+                "bad slicing interval {}..{}",
+                num(lo),
+                num(hi)
+            )));
         }
         let span = hi - lo;
         // ceil with a relative tolerance so 20/1.0 gives 20, not 21
@@ -90,7 +101,10 @@ impl Tiling {
         let n = n.max(1.0);
         if n > MAX_SLICES as f64 {
             return Err(refused(format!(
-                "thickness {thickness} over {span} gives {n} slices, more than the limit of {MAX_SLICES}"
+                "thickness {} over {} gives {} slices, more than the limit of {MAX_SLICES}",
+                num(thickness),
+                num(span),
+                crate::numfmt::approx(n, 3)
             )));
         }
         let n = n as usize;
@@ -104,7 +118,9 @@ impl Tiling {
         })?;
         if edges.windows(2).any(|w| w[0] >= w[1]) {
             return Err(refused(format!(
-                "thickness {thickness} is too small for coordinates near {lo}: slab edges coincide"
+                "thickness {} is too small for coordinates near {}: slab edges coincide",
+                num(thickness),
+                num(lo)
             )));
         }
         Ok(Tiling {
@@ -128,7 +144,9 @@ impl Tiling {
             SliceArray::from_fn(n + 1, |i| if i < n { lo + i as f64 * t } else { lo + span })?;
         if edges.windows(2).any(|w| w[0] >= w[1]) {
             return Err(refused(format!(
-                "{count} slices are too many for the interval {lo}..{hi}: slab edges coincide"
+                "{count} slices are too many for the interval {}..{}: slab edges coincide",
+                num(lo),
+                num(hi)
             )));
         }
         Ok(Tiling {
