@@ -1,5 +1,8 @@
 //! Format detection from the file's content (magic bytes, header lines); the
-//! extension only breaks ties between text formats.
+//! extension only breaks ties between text formats, and names a mesh
+//! (`.off`, `.obj`, `.stl`) whose content has no keyword to tell (a
+//! headerless OFF is rows of numbers, like XYZ text) unless the content is
+//! clearly a point cloud format (LAS/LAZ, PLY).
 //!
 //! Known formats xsect does not read (PCD, OBJ, OFF, STL, E57) are named in the
 //! error, with a way to convert them.
@@ -85,6 +88,22 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Result<Detected> {
     if is_binary_stl(bytes) || (keyword == Some(b"solid") && looks_like_ascii_stl(bytes)) {
         return Err(unsupported(path, "STL mesh", mesh_hint));
     }
+    // a mesh's extension, when the content is no point cloud format either
+    // (checked last: the content's own keywords name the mesh better)
+    let mesh_by_ext = || {
+        let e = ext(path);
+        let name = match e.as_str() {
+            "off" => "OFF mesh",
+            "obj" => "OBJ mesh",
+            "stl" => "STL mesh",
+            _ => return None,
+        };
+        Some(unsupported(
+            path,
+            &format!("{name} (by its .{e} extension: the content is not LAS, LAZ or PLY)"),
+            &format!("{mesh_hint}; if the file really holds x y z text, rename it to .xyz"),
+        ))
+    };
     if looks_like_text(bytes) {
         let e = ext(path);
         if e == "pcd" {
@@ -96,6 +115,9 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Result<Detected> {
         }
         if looks_like_obj(bytes) {
             return Err(unsupported(path, "OBJ mesh", mesh_hint));
+        }
+        if let Some(e) = mesh_by_ext() {
+            return Err(e);
         }
         if super::xyz::has_numeric_data(bytes) {
             return Ok(Detected::Xyz);
@@ -110,6 +132,9 @@ pub fn detect(path: &Path, bytes: &[u8]) -> Result<Detected> {
             "unrecognized text format: no line with three numeric columns near the start",
             "xsect reads LAS, LAZ, PLY and XYZ text (x y z per line)",
         ));
+    }
+    if let Some(e) = mesh_by_ext() {
+        return Err(e);
     }
     Err(Error::bad_input(
         path,
@@ -142,12 +167,16 @@ fn first_keyword(bytes: &[u8]) -> Option<&[u8]> {
         .and_then(|l| l.split(|b| b.is_ascii_whitespace()).next())
 }
 
-/// `OFF` and its variants (`COFF`, `NOFF`, `STCNOFF`, `4OFF`, `nOFF`, …).
+/// `OFF` and its variants (`COFF`, `NOFF`, `STCNOFF`, `4OFF`, `nOFF`, …),
+/// also run together with the counts that follow (`OFF8`, as in `OFF8 6 12`).
 fn is_off_keyword(word: &[u8]) -> bool {
-    word.len() <= 9
-        && word
-            .strip_suffix(b"OFF")
-            .is_some_and(|pre| pre.iter().all(|b| b"STCN4n".contains(b)))
+    let Some(at) = word.windows(3).position(|w| w == b"OFF") else {
+        return false;
+    };
+    let (pre, post) = (&word[..at], &word[at + 3..]);
+    pre.len() <= 6
+        && pre.iter().all(|b| b"STCN4n".contains(b))
+        && post.iter().all(u8::is_ascii_digit)
 }
 
 fn trim_ascii(s: &[u8]) -> &[u8] {
@@ -220,5 +249,18 @@ mod tests {
         assert!(e.to_string().contains("OBJ"), "{e}");
         let e = detect(Path::new("m.off"), b"OFF\n3 1 0\n0 0 0\n").unwrap_err();
         assert!(e.to_string().contains("OFF"), "{e}");
+        // the keyword run into the counts, after indentation
+        let e = detect(Path::new("m.txt"), b"\t   OFF8 6 12 # x\n1 2 3\n").unwrap_err();
+        assert!(e.to_string().contains("OFF mesh"), "{e}");
+        assert!(!is_off_keyword(b"OFFSET") && !is_off_keyword(b"XOFF"));
+        // a headerless OFF (numbers only) by its extension; a cloud by its magic
+        for name in ["m.off", "m.OBJ", "m.stl"] {
+            let e = detect(Path::new(name), b"4 1 0\n0 0 0\n1 0 0\n").unwrap_err();
+            assert!(e.to_string().contains("mesh (by its"), "{e}");
+        }
+        assert_eq!(
+            detect(Path::new("m.off"), b"LASF....").unwrap(),
+            Detected::Las
+        );
     }
 }
