@@ -63,6 +63,8 @@ pub struct LazSource {
     /// chunk table whose offset is at the start of the point data: each chunk
     /// then decodes on its own ([`LazSource::decode_chunks`]).
     chunks: Option<(laz::LazVlr, Vec<ChunkSpan>)>,
+    /// True for the layered compressor (3: point formats 6–10).
+    layered: bool,
 }
 
 /// Where one compressed chunk lies and how many points it holds.
@@ -351,6 +353,7 @@ impl LazSource {
             chunk_size: chunk_size.max(1),
             parallel_ok,
             chunks,
+            layered: compressor == 3,
         })
     }
 
@@ -484,10 +487,10 @@ impl LazSource {
             let (mut raw, mut buf) = (Vec::new(), Vec::new());
             for (c, span) in spans.iter().enumerate() {
                 let sought = job.seek(&mut dec, span);
-                for n in job.pieces(span) {
-                    let got = sought
-                        .clone()
-                        .and_then(|()| job.decode(&mut dec, n, &mut raw, std::mem::take(&mut buf)));
+                for (n, last) in job.pieces(span) {
+                    let got = sought.clone().and_then(|()| {
+                        job.decode(&mut dec, n, last, &mut raw, std::mem::take(&mut buf))
+                    });
                     buf = emit(c, got)?;
                 }
             }
@@ -510,11 +513,11 @@ impl LazSource {
                         let mut raw = Vec::new();
                         for span in spans.iter().skip(t).step_by(threads) {
                             let sought = job.seek(&mut dec, span);
-                            for n in job.pieces(span) {
+                            for (n, last) in job.pieces(span) {
                                 let buf = back_rx.try_recv().unwrap_or_default();
                                 let r = sought
                                     .clone()
-                                    .and_then(|()| job.decode(&mut dec, n, &mut raw, buf));
+                                    .and_then(|()| job.decode(&mut dec, n, last, &mut raw, buf));
                                 let failed = r.is_err();
                                 // a closed channel: the reader stopped
                                 if tx.send(r).is_err() || failed {
@@ -574,9 +577,9 @@ impl LazSource {
                 };
                 job.seek(&mut dec, span)
                     .map_err(|e| fail(job.error(span, c, &e)))?;
-                for n in job.pieces(span) {
+                for (n, last) in job.pieces(span) {
                     let Piece { mut pts, probe } = job
-                        .decode(&mut dec, n, &mut raw, std::mem::take(&mut buf))
+                        .decode(&mut dec, n, last, &mut raw, std::mem::take(&mut buf))
                         .map_err(|e| fail(job.error(span, c, &e)))?;
                     let kept = st.take_probed(&mut pts, &probe);
                     if kept > 0 {
@@ -651,6 +654,9 @@ struct ChunkDecoding<'a> {
     raw: &'a super::raw::RawHeader,
     /// Where decoded points must lie ([`header_box`]).
     bounds: Option<(DVec3, DVec3)>,
+    /// True for the layered compressor (point formats 6–10), whose chunks
+    /// are read whole by their layer sizes.
+    layered: bool,
 }
 
 impl<'a> ChunkDecoding<'a> {
@@ -666,6 +672,7 @@ impl<'a> ChunkDecoding<'a> {
             piece: chunk_points.clamp(1, 1 << 24) as u64,
             raw: &src.layout.raw,
             bounds: header_box(&src.layout.raw),
+            layered: src.layered,
         }
     }
 
@@ -693,12 +700,18 @@ impl<'a> ChunkDecoding<'a> {
             .map_err(|e| e.to_string())
     }
 
-    /// The point counts of a chunk's pieces.
-    fn pieces(&self, span: &ChunkSpan) -> impl Iterator<Item = usize> {
+    /// The pieces of a chunk: each one's point count, and for the last one
+    /// the chunk itself, whose byte count [`ChunkDecoding::decode`] checks
+    /// once its points are decoded.
+    fn pieces<'s>(
+        &self,
+        span: &'s ChunkSpan,
+    ) -> impl Iterator<Item = (usize, Option<&'s ChunkSpan>)> + use<'s> {
         let (n, piece) = (span.entry.point_count, self.piece);
-        (0..n)
-            .step_by(piece as usize)
-            .map(move |a| (n - a).min(piece) as usize)
+        (0..n).step_by(piece as usize).map(move |a| {
+            let k = (n - a).min(piece);
+            (k as usize, (a + k == n).then_some(span))
+        })
     }
 
     /// The next `n` points of the chunk being decoded: decompressed into the
@@ -706,10 +719,19 @@ impl<'a> ChunkDecoding<'a> {
     /// reused from piece to piece (a fresh buffer per piece costs a page
     /// fault per 4 KiB, and its release an unmap that stalls the other
     /// threads' faults).
+    ///
+    /// After the last piece of a chunk (`last`), the decoder must have read
+    /// the chunk's bytes as the chunk table counts them: a layered chunk
+    /// (point formats 6–10) exactly, a point-wise one up to the few bytes
+    /// the arithmetic coder pads its end with ([`CHUNK_END_SLACK`]). Corrupt
+    /// compressed data derails the decoder, which then reads more or fewer
+    /// bytes than were written, even when every point it makes up lies
+    /// inside the header's bounds (or the bounds are unusable).
     fn decode(
         &self,
         dec: &mut std::result::Result<ChunkDecoder<'a>, String>,
         n: usize,
+        last: Option<&ChunkSpan>,
         raw: &mut Vec<u8>,
         mut pts: Vec<DVec3>,
     ) -> std::result::Result<Piece, String> {
@@ -722,6 +744,29 @@ impl<'a> ChunkDecoding<'a> {
         let probe = kernels::las_xyz(raw, self.rl, self.scale, self.offset, &mut pts);
         if let Some(what) = outside_bounds(self.bounds, &probe, &pts, self.raw) {
             return Err(what);
+        }
+        if let Some(span) = last {
+            let read = dec
+                .as_ref()
+                .map_or(0, |d| d.get().position())
+                .saturating_sub(span.start);
+            let want = span.entry.byte_count;
+            let slack = if self.layered { 0 } else { CHUNK_END_SLACK };
+            if read > want || want - read > slack {
+                // the last chunk's count is what the header's count leaves
+                let count = if span.first + span.entry.point_count == self.raw.point_count() {
+                    format!(
+                        ", or the header's point count ({}, which leaves this chunk {} points) is wrong",
+                        self.raw.point_count(),
+                        span.entry.point_count
+                    )
+                } else {
+                    String::new()
+                };
+                return Err(format!(
+                    "decoding its points read {read} bytes, but the chunk table says the chunk holds {want}: the compressed data is corrupt{count}"
+                ));
+            }
         }
         Ok(Piece { pts, probe })
     }
@@ -759,6 +804,12 @@ fn pieces_ahead(spans: &[ChunkSpan], piece: u64, threads: usize) -> usize {
     let cap = AHEAD_BYTES / threads as u64 / (piece * std::mem::size_of::<DVec3>() as u64);
     want.min(cap).max(2) as usize
 }
+
+/// At most this many bytes at the end of a point-wise compressed chunk
+/// (point formats 0–5) are left unread by the decoder: the arithmetic
+/// encoder ends a chunk with up to a few bytes that only keep the decoder
+/// from reading past it.
+const CHUNK_END_SLACK: u64 = 4;
 
 /// The sequential laszip decoder over the mapped file.
 type ChunkDecoder<'a> = laz::LasZipDecompressor<'a, Cursor<&'a [u8]>>;
