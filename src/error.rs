@@ -119,6 +119,47 @@ where
         })
 }
 
+/// True when `e` says the file system is full (`ENOSPC`) or the user's disk
+/// quota is used up (`EDQUOT`).
+pub fn is_disk_full(e: &std::io::Error) -> bool {
+    matches!(e.raw_os_error(), Some(libc::ENOSPC | libc::EDQUOT))
+}
+
+/// The mount point of the file system that holds `path` (or its nearest
+/// existing ancestor): the last ancestor on the same device. `None` when
+/// nothing of the path exists.
+pub fn mount_point(path: &Path) -> Option<PathBuf> {
+    use std::os::unix::fs::MetadataExt;
+    let abs = std::path::absolute(path).ok()?;
+    let existing = abs.ancestors().find_map(|a| a.canonicalize().ok())?;
+    let dev = std::fs::metadata(&existing).ok()?.dev();
+    let mut mount = existing.clone();
+    for a in existing.ancestors().skip(1) {
+        match std::fs::metadata(a) {
+            Ok(m) if m.dev() == dev => mount = a.to_path_buf(),
+            _ => break,
+        }
+    }
+    Some(mount)
+}
+
+/// The hint of a disk-full error ([`is_disk_full`]) on `path`: which file
+/// system to free space on, and to rerun with `--resume`.
+pub fn disk_full_hint(path: &Path, e: &std::io::Error) -> String {
+    let fs = match mount_point(path) {
+        Some(m) => format!("the file system mounted at {}", m.display()),
+        None => "its file system".to_string(),
+    };
+    let what = if e.raw_os_error() == Some(libc::EDQUOT) {
+        format!("your disk quota on {fs} is used up")
+    } else {
+        format!("the disk is full ({fs})")
+    };
+    format!(
+        "{what}: free space there (or choose another -o OUTDIR on another disk) and rerun with --resume"
+    )
+}
+
 /// Shorthand for results with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -141,17 +182,17 @@ impl Error {
     /// An I/O error on `path`, with a hint chosen from the error kind unless given.
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         let hint = match source.kind() {
-            std::io::ErrorKind::NotFound => "check the path; the file or directory does not exist",
-            std::io::ErrorKind::PermissionDenied => "check the file permissions",
-            _ if source.raw_os_error() == Some(28) => {
-                "the disk is full: free space (or choose another output directory) and rerun with --resume"
+            _ if is_disk_full(&source) => disk_full_hint(path, &source),
+            std::io::ErrorKind::NotFound => {
+                "check the path; the file or directory does not exist".into()
             }
-            _ => "check that the path is a readable regular file / writable directory",
+            std::io::ErrorKind::PermissionDenied => "check the file permissions".into(),
+            _ => "check that the path is a readable regular file / writable directory".into(),
         };
         Error::Io {
             path: path.to_path_buf(),
             source,
-            hint: hint.to_string(),
+            hint,
         }
     }
 

@@ -20,8 +20,10 @@ use crate::{Error, Result};
 
 /// Journal format version (3: the whole-input content hash, and where the
 /// plan's extent came from; 4: the plan's per-slice arrays in files of
-/// their own; journals of older versions are refused with a hint).
-pub const VERSION: u32 = 4;
+/// their own; 5: a content hash of every output file once the run is
+/// finished, and `--formats` in a canonical order; journals of older
+/// versions are refused with a hint).
+pub const VERSION: u32 = 5;
 /// Bytes hashed at each end of the input for the fingerprint.
 pub const HASH_BYTES: u64 = 64 * 1024;
 
@@ -227,7 +229,9 @@ impl Fingerprint {
 /// The parameters that determine the outputs; a resume must match them.
 #[derive(Debug, Clone, PartialEq, bincode::Encode, bincode::Decode)]
 pub struct JobParams {
-    /// The input path as given.
+    /// The input path as given (informative: a resume is matched to its
+    /// input by the [`Fingerprint`] and the whole file's content hash, not
+    /// by how the path is spelled).
     pub input: String,
     /// `--axis` as given.
     pub axis: String,
@@ -239,7 +243,8 @@ pub struct JobParams {
     pub range: Option<[f64; 2]>,
     /// `--adaptive`.
     pub adaptive: bool,
-    /// `--formats`, in order.
+    /// `--formats`, in the order the sinks' states are kept (compared as a
+    /// set: `--formats dxf,jsonl` resumes a run of `jsonl,dxf`).
     pub formats: Vec<OutputFormat>,
     /// The geometry parameters, as JSON.
     pub extract: String,
@@ -250,7 +255,8 @@ pub struct JobParams {
 }
 
 impl JobParams {
-    /// What differs from `older`, in words (empty when equal).
+    /// What differs from `older`, in words (empty when equal): each flag by
+    /// its command-line name with the old and the new value.
     pub fn changes(&self, older: &JobParams) -> Vec<String> {
         let mut c = Vec::new();
         let mut cmp = |name: &str, a: String, b: String| {
@@ -258,7 +264,8 @@ impl JobParams {
                 c.push(format!("{name} changed: {b} → {a}"));
             }
         };
-        let opt = |v: Option<f64>| v.map_or("unset".to_string(), |x| x.to_string());
+        let num = crate::numfmt::num;
+        let opt = |v: Option<f64>| v.map_or("unset".to_string(), num);
         cmp("--axis", self.axis.clone(), older.axis.clone());
         cmp("--thickness", opt(self.thickness), opt(older.thickness));
         cmp(
@@ -266,7 +273,11 @@ impl JobParams {
             self.slices.map_or("unset".into(), |x| x.to_string()),
             older.slices.map_or("unset".into(), |x| x.to_string()),
         );
-        let r = |v: Option<[f64; 2]>| v.map_or("unset".to_string(), |[a, b]| format!("{a}..{b}"));
+        let r = |v: Option<[f64; 2]>| {
+            v.map_or("unset".to_string(), |[a, b]| {
+                format!("{}..{}", num(a), num(b))
+            })
+        };
         cmp("--range", r(self.range), r(older.range));
         cmp(
             "--adaptive",
@@ -275,19 +286,130 @@ impl JobParams {
         );
         cmp(
             "--formats",
-            format!("{:?}", self.formats),
-            format!("{:?}", older.formats),
+            format_set(&self.formats),
+            format_set(&older.formats),
         );
-        cmp(
-            "geometry parameters",
-            self.extract.clone(),
-            older.extract.clone(),
-        );
-        cmp("output options", self.output.clone(), older.output.clone());
-        cmp("hole continuation", self.carry.clone(), older.carry.clone());
-        cmp("input path", self.input.clone(), older.input.clone());
+        c.extend(json_changes(
+            &self.extract,
+            &older.extract,
+            EXTRACT_FLAGS,
+            "geometry parameter",
+        ));
+        c.extend(json_changes(
+            &self.output,
+            &older.output,
+            OUTPUT_FLAGS,
+            "output option",
+        ));
+        c.extend(json_changes(
+            &self.carry,
+            &older.carry,
+            CARRY_FLAGS,
+            "hole continuation parameter",
+        ));
         c
     }
+}
+
+/// The command-line name of `f` (`jsonl`, `dxf`, …).
+pub fn format_name(f: OutputFormat) -> String {
+    clap::ValueEnum::to_possible_value(&f)
+        .map_or_else(|| format!("{f:?}"), |v| v.get_name().to_string())
+}
+
+/// `formats` as a set, by their command-line names in a fixed order
+/// (`jsonl,dxf`), for comparing and printing.
+fn format_set(formats: &[OutputFormat]) -> String {
+    let mut v: Vec<OutputFormat> = formats.to_vec();
+    v.sort_by_key(|f| OutputFormat::ALL.iter().position(|a| a == f));
+    v.dedup();
+    v.into_iter().map(format_name).collect::<Vec<_>>().join(",")
+}
+
+/// How a JSON key of a parameter group is set on the command line: the
+/// key, the flag, and whether the flag says the opposite of the value
+/// (`--no-carry-holes` sets `enabled` to false).
+type Flag = (&'static str, &'static str, bool);
+
+/// [`crate::geometry::ExtractParams`]' keys that a flag sets.
+const EXTRACT_FLAGS: &[Flag] = &[("max_points", "--max-slice-points", false)];
+/// [`crate::output::OutputOptions`]' keys that a flag sets.
+const OUTPUT_FLAGS: &[Flag] = &[
+    ("units", "--units", false),
+    ("feature_polylines", "--feature-polylines", false),
+];
+/// The hole continuation's keys that a flag sets.
+const CARRY_FLAGS: &[Flag] = &[("enabled", "--no-carry-holes", true)];
+
+/// A JSON value of a parameter, as a message shows it (numbers through
+/// [`crate::numfmt::num`], strings without quotes).
+fn json_value(v: Option<&serde_json::Value>) -> String {
+    match v {
+        None => "unset".into(),
+        Some(serde_json::Value::String(s)) => s.clone(),
+        Some(serde_json::Value::Number(n)) => match (n.as_u64(), n.as_i64(), n.as_f64()) {
+            (Some(u), _, _) => u.to_string(),
+            (_, Some(i), _) => i.to_string(),
+            (_, _, Some(x)) => crate::numfmt::num(x),
+            _ => n.to_string(),
+        },
+        Some(other) => other.to_string(),
+    }
+}
+
+/// The keys of two JSON objects (`new`, `old`: one parameter group) whose
+/// values differ, each as "FLAG changed: OLD → NEW" (by the flag that sets
+/// it, from `flags`; else "`what` KEY changed"); a group that is not an
+/// object is compared whole.
+fn json_changes(new: &str, old: &str, flags: &[Flag], what: &str) -> Vec<String> {
+    if new == old {
+        return Vec::new();
+    }
+    let parse = |s: &str| serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(s);
+    let (Ok(a), Ok(b)) = (parse(new), parse(old)) else {
+        return vec![format!("{what}s changed: {old} → {new}")];
+    };
+    let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+    let mut out = Vec::new();
+    for k in keys {
+        let (va, vb) = (a.get(k), b.get(k));
+        if va == vb {
+            continue;
+        }
+        out.push(match flags.iter().find(|f| f.0 == k.as_str()) {
+            Some(&(_, flag, true)) => {
+                let given = |v: Option<&serde_json::Value>| {
+                    if v == Some(&serde_json::Value::Bool(false)) {
+                        "given"
+                    } else {
+                        "not given"
+                    }
+                };
+                format!("{flag} changed: {} → {}", given(vb), given(va))
+            }
+            Some(&(_, flag, false)) => {
+                format!("{flag} changed: {} → {}", json_value(vb), json_value(va))
+            }
+            None => format!(
+                "{what} {k} changed: {} → {}",
+                json_value(vb),
+                json_value(va)
+            ),
+        });
+    }
+    out
+}
+
+/// The content hash of one output file, recorded when the run finished: a
+/// `--resume` of the finished run checks every output against it.
+#[derive(Debug, Clone, PartialEq, Eq, bincode::Encode, bincode::Decode)]
+pub struct OutputHash {
+    /// The file's path relative to OUTDIR (`curves.jsonl`, `svg/slice_000000.svg`).
+    pub name: String,
+    /// Its length in bytes.
+    pub len: u64,
+    /// Its [`content_hash`].
+    pub hash: u64,
 }
 
 /// The slicing decided by passes 0 and 1.
@@ -472,6 +594,10 @@ pub struct Journal {
     pub carry_state: Vec<u8>,
     /// True once every sink is finished.
     pub finished: bool,
+    /// Every output file's hash, recorded once the run is finished (empty
+    /// before, and after a crash between the last checkpoint and the
+    /// hashing: the first `--resume` then records them).
+    pub outputs: Vec<OutputHash>,
 }
 
 /// [`Journal`] as stored: the plan by its head only.
@@ -486,6 +612,7 @@ struct JournalDisk {
     totals: Totals,
     carry_state: Vec<u8>,
     finished: bool,
+    outputs: Vec<OutputHash>,
 }
 
 /// The journal's location inside `OUTDIR`.
@@ -599,6 +726,7 @@ impl Journal {
             totals: j.totals,
             carry_state: j.carry_state,
             finished: j.finished,
+            outputs: j.outputs,
         })
     }
 
@@ -615,6 +743,7 @@ impl Journal {
             totals: self.totals.clone(),
             carry_state: self.carry_state.clone(),
             finished: self.finished,
+            outputs: self.outputs.clone(),
         };
         let bytes = bincode::encode_to_vec(&disk, bincode::config::standard()).map_err(|e| {
             Error::Resume {
@@ -675,6 +804,11 @@ mod tests {
             totals: Totals::default(),
             carry_state: Vec::new(),
             finished: false,
+            outputs: vec![OutputHash {
+                name: "curves.jsonl".into(),
+                len: 12,
+                hash: 7,
+            }],
         };
         let p = dir.path().join("journal.bin");
         assert_eq!(Journal::load(&p).unwrap(), None);

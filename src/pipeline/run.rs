@@ -14,8 +14,8 @@ use super::cache::{open_input, RawPointFile, RawPointWriter};
 use super::carry::{CarryParams, HoleCarry};
 use super::histogram::Histogram;
 use super::journal::{
-    combine_digests, content_hash, journal_path, Fingerprint, JobParams, Journal, Plan,
-    ShareHasher, Totals, VERSION,
+    combine_digests, content_hash, content_hash_of, journal_path, Fingerprint, JobParams, Journal,
+    OutputHash, Plan, ShareHasher, Totals, VERSION,
 };
 use super::memory::{
     default_budget, human_bytes, parse_size, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
@@ -298,6 +298,69 @@ impl Failure {
     }
 }
 
+/// The header's bounds plan the slices unless the points, counted over
+/// them, span less than this fraction of the header's extent along the
+/// slicing axis (x, y or z: along an oblique one, the corners of the
+/// header's box reach beyond any cloud): then the plan is made again from the measured extent (a
+/// header widened to −1000..1000 around data in 0..100 would otherwise give
+/// `--slices 20` one occupied slice).
+pub const HEADER_NARROWER: f64 = 0.9;
+
+/// A cloud whose extent is below this many units in the last place of its
+/// coordinates' magnitude has lost its shape to rounding ([`precision_lost`]).
+pub const PRECISION_ULPS: f64 = 4096.0;
+
+/// Why the cloud in `b` cannot be sliced for lack of precision, if so: its
+/// largest extent spans fewer than [`PRECISION_ULPS`] steps between
+/// adjacent doubles at the coordinates' magnitude (e.g. a part 100 units
+/// wide offset by 1e39, where adjacent doubles are 1.4e23 apart). A cloud
+/// whose points all coincide counts only at magnitudes of 1e15 and more
+/// (nearer the origin it is simply a single point).
+pub fn precision_lost(b: &crate::source::Bounds) -> Option<String> {
+    if b.is_empty() {
+        return None;
+    }
+    let mag = (0..3)
+        .map(|i| b.min[i].abs().max(b.max[i].abs()))
+        .fold(0.0, f64::max);
+    let size = (0..3).map(|i| b.max[i] - b.min[i]).fold(0.0, f64::max);
+    let step = mag * f64::EPSILON;
+    let lost = size < PRECISION_ULPS * step && (size > 0.0 || mag >= crate::numfmt::EXP_ABOVE);
+    if !lost || !mag.is_finite() {
+        return None;
+    }
+    let num = crate::numfmt::approx;
+    let ext = ["x", "y", "z"]
+        .iter()
+        .enumerate()
+        .map(|(i, a)| format!("{a} {}", num(b.max[i] - b.min[i], 3)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    Some(format!(
+        "the coordinates lie near {}, where adjacent doubles are about {} apart, but the cloud spans only {ext}: rounding has erased its shape (fewer than {PRECISION_ULPS} representable steps across it)",
+        num(mag, 3),
+        num(step, 2)
+    ))
+}
+
+/// A slice with more than this many times the points of each neighbour
+/// holds a face across the slicing axis: the memory hint does not suggest
+/// thinner slices for it (they would not make it smaller).
+pub const FACE_SLICE_RATIO: u64 = 4;
+
+/// `x` (> 0) rounded down to `digits` significant digits, so that a
+/// suggested thickness is never above the one computed.
+fn round_down(x: f64, digits: i32) -> f64 {
+    let e = x.abs().log10().floor() as i32 - (digits - 1);
+    let p = 10f64.powi(e);
+    let r = (x / p).floor() * p;
+    if r > 0.0 && r.is_finite() {
+        r
+    } else {
+        x
+    }
+}
+
 /// The least `--memory` a plan runs under: the per-slice bookkeeping of
 /// its `occupied` slices ([`super::binning::reserved_bytes`], at most half of
 /// the budget) plus room for its largest slice in flight (`largest`, bytes).
@@ -323,6 +386,19 @@ impl ScratchDir {
 impl Drop for ScratchDir {
     fn drop(&mut self) {
         crate::slicing::array::set_scratch_dir(None);
+    }
+}
+
+/// Removes a directory (and everything in it) and a file when dropped.
+struct RemoveOnDrop {
+    dir: PathBuf,
+    file: PathBuf,
+}
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = std::fs::remove_file(&self.file);
     }
 }
 
@@ -484,14 +560,40 @@ impl Job {
                 source: e,
             })?;
         }
-        // prove it is writable now rather than after an hour of reading
+        Ok(())
+    }
+
+    /// Under the lock: removes what an earlier run that failed or was killed
+    /// left in the state directory that no later run reads (its temporary
+    /// directory: spill files, the decoded-point cache, scratch arrays; a
+    /// journal temporary that was never renamed), then proves OUTDIR is
+    /// writable now rather than after an hour of reading. A full disk is
+    /// told as such, with the file system to free space on.
+    fn clear_and_probe(&self) -> Result<()> {
+        let tmp = self.tmp_dir();
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        }
+        let jtmp = journal_path(&self.outdir).with_extension("bin.tmp");
+        match std::fs::remove_file(&jtmp) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(Error::io(&jtmp, e)),
+            _ => {}
+        }
         let probe = self.state_dir().join("write-test");
         std::fs::write(&probe, b"ok")
             .and_then(|_| std::fs::remove_file(&probe))
-            .map_err(|e| Error::Io {
-                path: self.outdir.clone(),
-                hint: "the output directory is not writable; fix its permissions or choose another -o OUTDIR".into(),
-                source: e,
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&probe);
+                let hint = if crate::error::is_disk_full(&e) {
+                    crate::error::disk_full_hint(&self.outdir, &e)
+                } else {
+                    "the output directory is not writable; fix its permissions or choose another -o OUTDIR".into()
+                };
+                Error::Io {
+                    path: self.outdir.clone(),
+                    hint,
+                    source: e,
+                }
             })
     }
 
@@ -523,6 +625,7 @@ impl Job {
             totals: Totals::default(),
             carry_state: Vec::new(),
             finished: false,
+            outputs: Vec::new(),
         };
         // an unreadable journal is an error even without --resume: never
         // clobber silently; --force discards it (its outputs then count as
@@ -567,6 +670,30 @@ impl Job {
                         ),
                         hint: "resume with the same input and parameters, or use --force to start over".into(),
                     });
+                }
+                if j.params.formats != params.formats {
+                    // [`Job::run`] adopts the journal's order first; it
+                    // changed in between (another command finished a run here)
+                    return Err(Error::Resume {
+                        what: format!(
+                            "the checkpoint in {} changed while this command started",
+                            self.outdir.display()
+                        ),
+                        hint: "run the same command again".into(),
+                    });
+                }
+                let same_file = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+                    (Ok(a), Ok(b)) => a == b,
+                    _ => false,
+                };
+                if j.params.input != params.input
+                    && !same_file(&self.input, Path::new(&j.params.input))
+                {
+                    progress.message(&format!(
+                        "xsect: note: resuming with {}: the run read {}, a file of the same size, modification time and content",
+                        self.input.display(),
+                        j.params.input
+                    ));
                 }
                 // the whole input, read before any output is touched: a
                 // change that kept the size, the mtime and both ends shows here
@@ -615,10 +742,11 @@ impl Job {
         }
     }
 
-    /// Checks that a finished run's outputs are still what it wrote: every
-    /// file present, `curves.jsonl` at its recorded length with one line per
+    /// The checks of a finished run whose journal has no output hashes (a
+    /// crash between the last checkpoint and the hashing): every file
+    /// present, `curves.jsonl` at its recorded length with one line per
     /// slice, one drawing per slice in `svg/`.
-    fn verify_finished(&self, j: &Journal) -> Result<()> {
+    fn verify_finished_sizes(&self, j: &Journal) -> Result<()> {
         let slices = j.plan.as_ref().map_or(0, |p| p.counts.len() as u64);
         let recorded = |k: usize| {
             (j.sinks.len() == self.formats.len())
@@ -675,21 +803,135 @@ impl Job {
                 _ => {}
             }
         }
+        self.outputs_changed(problems)
+    }
+
+    /// `Ok` when `problems` is empty, else the refusal that lists them.
+    fn outputs_changed(&self, problems: Vec<String>) -> Result<()> {
         if problems.is_empty() {
             return Ok(());
+        }
+        const LISTED: usize = 8;
+        let more = problems.len().saturating_sub(LISTED);
+        let mut listed = problems.into_iter().take(LISTED).collect::<Vec<_>>();
+        if more > 0 {
+            listed.push(format!("and {more} more"));
         }
         Err(Error::Resume {
             what: format!(
                 "the run in {} is finished, but its outputs were deleted or changed since: {}",
                 self.outdir.display(),
-                problems.join("; ")
+                listed.join("; ")
             ),
             hint: "rerun with --force to make them again (it deletes only the files xsect wrote), or restore them".into(),
         })
     }
 
+    /// The files a finished run wrote, relative to OUTDIR: each format's
+    /// file, and one drawing per slice for SVG.
+    fn output_names(&self, j: &Journal) -> Vec<String> {
+        let slices = j.plan.as_ref().map_or(0, |p| p.counts.len() as u64);
+        let mut names = Vec::new();
+        for f in &self.formats {
+            if *f == OutputFormat::Svg {
+                names.extend(
+                    (0..slices)
+                        .map(|i| format!("{}/{}", f.file_name(), output::svg::slice_file_name(i))),
+                );
+            } else {
+                names.push(f.file_name().to_string());
+            }
+        }
+        names
+    }
+
+    /// The length and [`content_hash`] of the file at `path` (a small one
+    /// read whole, a large one a block at a time on the job's threads: the
+    /// same hash either way).
+    fn file_hash(&self, path: &Path) -> Result<(u64, u64)> {
+        let len = std::fs::metadata(path)
+            .map_err(|e| Error::io(path, e))?
+            .len();
+        let hash = if len <= 4 << 20 {
+            content_hash_of(&std::fs::read(path).map_err(|e| Error::io(path, e))?, 1)
+        } else {
+            content_hash(path, self.threads)?
+        };
+        Ok((len, hash))
+    }
+
+    /// Hashes every output of the finished run `j` (read once, right after
+    /// the sinks are finished and synced), for [`Job::verify_finished`].
+    fn hash_outputs(&self, j: &Journal) -> Result<Vec<OutputHash>> {
+        self.output_names(j)
+            .into_iter()
+            .map(|name| {
+                let (len, hash) = self.file_hash(&self.outdir.join(&name))?;
+                Ok(OutputHash { name, len, hash })
+            })
+            .collect()
+    }
+
+    /// Checks that a finished run's outputs are still what it wrote: each
+    /// file present, at its recorded length and with its recorded content
+    /// hash (journals from before the hashing fall back to
+    /// [`Job::verify_finished_sizes`]).
+    fn verify_finished(&self, j: &Journal) -> Result<()> {
+        if j.outputs.is_empty() {
+            return self.verify_finished_sizes(j);
+        }
+        let mut problems = Vec::new();
+        for o in &j.outputs {
+            let path = self.outdir.join(&o.name);
+            match std::fs::metadata(&path) {
+                Ok(m) if m.is_file() => {
+                    if m.len() != o.len {
+                        problems.push(format!(
+                            "{} is {} bytes long, the run wrote {}",
+                            path.display(),
+                            m.len(),
+                            o.len
+                        ));
+                    } else if self.file_hash(&path)?.1 != o.hash {
+                        problems.push(format!(
+                            "{} changed in content (same length, but its hash differs from the one recorded when the run finished)",
+                            path.display()
+                        ));
+                    }
+                }
+                _ => problems.push(format!("{} is missing", path.display())),
+            }
+        }
+        self.outputs_changed(problems)
+    }
+
+    /// The order of `--formats` in the checkpoint this `--resume` continues,
+    /// when it holds the same formats in another order (their sinks' states
+    /// are kept in that order); `None` otherwise.
+    fn resumed_formats_order(&self) -> Option<Vec<OutputFormat>> {
+        if !self.resume {
+            return None;
+        }
+        let j = Journal::load(&journal_path(&self.outdir)).ok()??;
+        let theirs = &j.params.formats;
+        let same_set =
+            theirs.len() == self.formats.len() && theirs.iter().all(|f| self.formats.contains(f));
+        (same_set && *theirs != self.formats).then(|| theirs.clone())
+    }
+
     /// Runs the job with `processor` for the per-slice work.
     pub fn run(&self, processor: &dyn SliceProcessor, progress: &Progress) -> Result<RunReport> {
+        if let Some(formats) = self.resumed_formats_order() {
+            let job = Job {
+                formats,
+                ..self.clone()
+            };
+            return job.run_job(processor, progress);
+        }
+        self.run_job(processor, progress)
+    }
+
+    fn run_job(&self, processor: &dyn SliceProcessor, progress: &Progress) -> Result<RunReport> {
         let t_start = Instant::now();
         let sampler = AnonPeakSampler::start(Duration::from_millis(10));
         if self.formats.is_empty() {
@@ -711,6 +953,7 @@ impl Job {
         // held until this function returns: nobody else writes here meanwhile
         let _lock = OutdirLock::acquire(&self.outdir, "run")?;
         self.check_input_outside_state_dir()?;
+        self.clear_and_probe()?;
         let fp = Fingerprint::of(&self.input)?;
         let params = self.params();
         let (mut journal, delete) = match self.open_journal(&fp, &params, progress)? {
@@ -720,6 +963,11 @@ impl Job {
         let jpath = journal_path(&self.outdir);
         if journal.finished {
             self.verify_finished(&journal)?;
+            if journal.outputs.is_empty() {
+                // finished before its outputs were hashed: from now on
+                journal.outputs = self.hash_outputs(&journal)?;
+                journal.save(&jpath)?;
+            }
             progress.message(&format!(
                 "xsect: the run in {} is already finished; nothing to do",
                 self.outdir.display()
@@ -741,6 +989,13 @@ impl Job {
             });
         }
         std::fs::create_dir_all(self.tmp_dir()).map_err(|e| Error::io(&self.tmp_dir(), e))?;
+        // whatever ends the run (an error, a full disk, a signal), the
+        // temporary files go (and a journal temporary a failed save left):
+        // no later run reads them
+        let _tmp = RemoveOnDrop {
+            dir: self.tmp_dir(),
+            file: jpath.with_extension("bin.tmp"),
+        };
         // large per-slice arrays are mapped from scratch files there
         let _scratch = ScratchDir::set(&self.tmp_dir());
 
@@ -801,8 +1056,8 @@ impl Job {
                 normal.y,
                 normal.z,
                 total_slices,
-                tiling.span()[0],
-                tiling.span()[1],
+                crate::numfmt::num(tiling.span()[0]),
+                crate::numfmt::num(tiling.span()[1]),
                 plan.thickness_note
             ));
         }
@@ -834,16 +1089,41 @@ impl Job {
             let what = if cost > self.memory.saturating_sub(reserve) {
                 let th = bin_plan.tiling.range(big);
                 let room = self.memory.saturating_sub(reserve).max(1);
+                let counts = &bin_plan.counts;
+                let n = counts[big];
+                // thinner slices help only when the slice's points spread
+                // along the axis; a slice far fuller than both neighbours
+                // holds a face across it (all its points at one height),
+                // which stays whole in a slice however thin
+                let neighbours = [big.checked_sub(1), Some(big + 1)]
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|k| counts.get(k).copied())
+                    .max()
+                    .unwrap_or(0);
+                let face = n > FACE_SLICE_RATIO * neighbours.max(1);
                 let suggest = (th[1] - th[0]) * room as f64 / cost as f64 * 0.8;
+                let thinner = if face {
+                    format!(
+                        " (thinner slices would not help: slice {big} holds {}× the points of its neighbours, a face across the axis)",
+                        n / neighbours.max(1)
+                    )
+                } else if suggest.is_finite() && suggest > 0.0 {
+                    format!(
+                        ", or thinner slices (e.g. --thickness {})",
+                        crate::numfmt::approx(round_down(suggest, 2), 2)
+                    )
+                } else {
+                    String::new()
+                };
                 (
                     format!(
-                        "slice {big} holds {} points and needs about {} while it is processed, more than --memory {} leaves after {} of per-slice bookkeeping for the {occupied} slices that hold points",
-                        bin_plan.counts[big],
+                        "slice {big} holds {n} points and needs about {} while it is processed, more than --memory {} leaves after {} of per-slice bookkeeping for the {occupied} slices that hold points",
                         human_bytes(cost),
                         human_bytes(self.memory),
                         human_bytes(reserve)
                     ),
-                    format!("use --memory {enough}MiB or more (enough for this plan), or thinner slices (e.g. --thickness {suggest:.4})"),
+                    format!("use --memory {enough}MiB or more (enough for this plan){thinner}"),
                 )
             } else {
                 (
@@ -915,7 +1195,7 @@ impl Job {
         } else {
             self.memory - reserve
         };
-        let (journal, bin) = self.bin_and_extract(
+        let (mut journal, bin) = self.bin_and_extract(
             pass_source,
             part_counts,
             bin_plan,
@@ -931,6 +1211,11 @@ impl Job {
             "pass 2 total (bin + extract + write)".into(),
             t_pass.elapsed().as_secs_f64(),
         ));
+        // what a --resume of the finished run checks the outputs against
+        let t = Instant::now();
+        journal.outputs = self.hash_outputs(&journal)?;
+        journal.save(&jpath)?;
+        stages.push(("output hashes".into(), t.elapsed().as_secs_f64()));
         let _ = std::fs::remove_dir_all(self.tmp_dir());
         progress.clear();
         let mut summary = self.summary(&journal, &bin, t_start, stages, sampler.stop());
@@ -1107,6 +1392,21 @@ impl Job {
         content: &mut Option<u64>,
     ) -> Result<Plan> {
         let info = source.info().clone();
+        let num = crate::numfmt::num;
+        // warnings about the input found while planning (summarised)
+        let mut warnings = Vec::new();
+        if self.range.is_none() && info.bounds.is_none() {
+            // a LAS header whose bounds no point can match: said, then scanned
+            let unusable = source
+                .details()
+                .warnings
+                .into_iter()
+                .find(|w| w.starts_with(crate::source::las::UNUSABLE_BOUNDS));
+            if let Some(w) = unusable {
+                progress.message(&format!("xsect: warning: {}: {w}", self.input.display()));
+                warnings.push(w);
+            }
+        }
         let decode_once = matches!(info.format, Format::Laz | Format::Xyz)
             && !super::cache::is_raw_point_file(&self.input);
         let cache_path = self.tmp_dir().join("decoded.pts");
@@ -1159,6 +1459,14 @@ impl Job {
                 "the file holds points with absurd coordinates (e.g. ±1e308): remove them, or fix the file's scale/offset",
             ));
         }
+        if let Some(what) = bounds.as_ref().and_then(precision_lost) {
+            return Err(Error::bad_input(
+                &self.input,
+                None,
+                what,
+                "shift the coordinates towards the origin (subtract a common offset from every point) and run again; a double holds about 16 significant digits, so a cloud far from the origin must be stored relative to a nearby offset",
+            ));
+        }
         let (lo, hi) = match (self.range, bounds) {
             (Some(r), _) => (r.lo, r.hi),
             (None, Some(b)) if !b.is_empty() => {
@@ -1200,11 +1508,11 @@ impl Job {
         let mut sample = None;
         let mut tiling_over = |lo: f64, hi: f64| -> Result<(Tiling, String)> {
             Ok(if let Some(t) = self.thickness {
-                (uniform(lo, hi, t)?, format!("thickness {t} (given)"))
+                (uniform(lo, hi, t)?, format!("thickness {} (given)", num(t)))
             } else if let Some(n) = self.slices {
                 let t = Tiling::with_count(lo, hi, n)?;
                 let th = (hi - lo) / n as f64;
-                (t, format!("thickness {th} ({n} slices given)"))
+                (t, format!("thickness {} ({n} slices given)", num(th)))
             } else {
                 // the estimator and factor of `xsect info`'s suggested thickness
                 // drawn once, also when the plan is made again
@@ -1223,9 +1531,9 @@ impl Job {
                         (
                             th,
                             format!(
-                                "default: {} × estimated point spacing {:.4} as `xsect info` suggests, at most {MAX_DEFAULT_SLICES} slices",
+                                "default: {} × estimated point spacing {} as `xsect info` suggests, at most {MAX_DEFAULT_SLICES} slices",
                                 crate::source::spacing::THICKNESS_FACTOR,
-                                e.spacing
+                                crate::numfmt::fixed(e.spacing, 4)
                             ),
                         )
                     }
@@ -1237,7 +1545,10 @@ impl Job {
                 let th = th.max(span * 1e-12).max(f64::MIN_POSITIVE);
                 (
                     uniform(lo, hi, th)?,
-                    format!("thickness {th:.6} ({why}; set --thickness or --slices to choose)"),
+                    format!(
+                        "thickness {} ({why}; set --thickness or --slices to choose)",
+                        crate::numfmt::fixed(th, 6)
+                    ),
                 )
             })
         };
@@ -1268,7 +1579,6 @@ impl Job {
             (false, true) => "scanned",
             (false, false) => "header",
         };
-        let mut warnings = Vec::new();
         if extent_from == "header" && h.total() > 0 {
             let scale = info.scale.unwrap_or([0.0; 3]);
             let tol: f64 = (0..3)
@@ -1276,10 +1586,24 @@ impl Job {
                 .sum::<f64>()
                 + 1e-12 * lo.abs().max(hi.abs());
             let [min, max] = h.extent;
-            if min < lo - tol || max > hi + tol {
-                let w = format!(
-                    "points lie outside the header's bounds: along the slicing axis they span [{min}, {max}], the header says [{lo}, {hi}]; the slices are planned from the scanned extent instead"
-                );
+            // along an oblique axis the box's corners reach beyond the points
+            let axis_aligned = normal.to_array().iter().filter(|c| c.abs() == 1.0).count() == 1;
+            let (was, now) = (
+                format!("[{}, {}]", num(lo), num(hi)),
+                format!("[{}, {}]", num(min), num(max)),
+            );
+            let w = if min < lo - tol || max > hi + tol {
+                Some(format!(
+                    "points lie outside the header's bounds: along the slicing axis they span {now}, the header says {was}; the slices are planned from the scanned extent instead"
+                ))
+            } else if axis_aligned && max - min < HEADER_NARROWER * (hi - lo) - tol {
+                Some(format!(
+                    "the header's bounds are much wider than the points: along the slicing axis the points span {now}, the header says {was}; the slices are planned from the scanned extent instead"
+                ))
+            } else {
+                None
+            };
+            if let Some(w) = w {
                 progress.message(&format!(
                     "xsect: warning: {}: {w} (one more counting pass)",
                     self.input.display()

@@ -50,6 +50,54 @@ pub struct LasLayout {
     pub attributes: Vec<String>,
 }
 
+/// How the warning of a header whose bounds cannot be used begins
+/// ([`bounds_problem`]); `xsect run` repeats it when it plans the slices
+/// from a scan of the points instead.
+pub const UNUSABLE_BOUNDS: &str = "the header's bounds are unusable";
+
+/// What is wrong with the header's bounds, if anything: a NaN or infinite
+/// value, a minimum above its maximum (inverted), or a value the header's
+/// scale and offset cannot produce (a stored coordinate is `offset + scale
+/// × i32`, so no point can lie there). Such bounds are ignored: the extent
+/// is scanned from the points.
+pub fn bounds_problem(raw: &RawHeader) -> Option<String> {
+    let num = crate::numfmt::num;
+    let axes = ["x", "y", "z"];
+    for (i, ax) in axes.iter().enumerate() {
+        let (lo, hi) = (raw.min[i], raw.max[i]);
+        if !lo.is_finite() || !hi.is_finite() {
+            return Some(format!(
+                "{ax} minimum {} and maximum {} are not both finite numbers",
+                num(lo),
+                num(hi)
+            ));
+        }
+        if lo > hi {
+            return Some(format!(
+                "{ax} minimum {} is larger than the maximum {} (inverted bounds)",
+                num(lo),
+                num(hi)
+            ));
+        }
+        // a scale factor of rounding on top of the i32 range
+        let s = raw.scale[i].abs();
+        let reach = s * 2_147_483_649.0;
+        let (can_lo, can_hi) = (raw.offset[i] - reach, raw.offset[i] + reach);
+        if lo < can_lo || hi > can_hi {
+            return Some(format!(
+                "{ax} from {} to {} lies beyond the coordinates the header's {ax} scale {} and offset {} can store ({} to {})",
+                num(lo),
+                num(hi),
+                num(raw.scale[i]),
+                num(raw.offset[i]),
+                crate::numfmt::approx(can_lo, 6),
+                crate::numfmt::approx(can_hi, 6)
+            ));
+        }
+    }
+    None
+}
+
 /// True for the records xsect reads: the laszip VLR, the CRS records
 /// (`LASF_Projection` 2112, 34735, 34737) and the Extra Bytes VLR.
 pub fn is_used_vlr(v: &RawVlr) -> bool {
@@ -137,6 +185,11 @@ impl LasLayout {
             }
         }
         let mut warnings = Vec::new();
+        if let Some(p) = bounds_problem(&raw) {
+            warnings.push(format!(
+                "{UNUSABLE_BOUNDS}: {p}; the extent is scanned from the points instead"
+            ));
+        }
         if raw.version_minor >= 4 && raw.header_size < raw::HEADER_SIZE_14 {
             warnings.push(format!(
                 "LAS 1.4 header is only {} bytes (375 expected); 64-bit counts and EVLRs are not read",
@@ -224,12 +277,11 @@ impl LasLayout {
     /// The [`SourceInfo`] for this header.
     pub fn source_info(&self, path: &Path, file_size: u64) -> SourceInfo {
         let r = &self.raw;
-        let bounds = (0..3)
-            .all(|i| r.min[i].is_finite() && r.max[i].is_finite())
-            .then_some(Bounds {
-                min: r.min,
-                max: r.max,
-            });
+        // bounds that no point can match are no bounds (a scan finds them)
+        let bounds = bounds_problem(r).is_none().then_some(Bounds {
+            min: r.min,
+            max: r.max,
+        });
         SourceInfo {
             path: path.to_path_buf(),
             format: if self.compressed {
