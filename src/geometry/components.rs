@@ -10,7 +10,7 @@
 
 use glam::DVec2;
 
-use super::grid::SortedGrid;
+use super::grid::{Grid, SortedGrid};
 
 /// Points reduced to one centroid per grid cell, with the number of input
 /// points each stands for.
@@ -102,9 +102,94 @@ impl UnionFind {
     }
 }
 
+/// Cell side of [`components`]' grid, × ε: just under 1/√2, so that any
+/// two points of one cell are less than ε apart (the margin covers the
+/// rounding of the cell assignment).
+const SAME_CELL: f64 = std::f64::consts::FRAC_1_SQRT_2 * (1.0 - 1e-6);
+
 /// Connected components of the ε-graph over `points`: a label per point
 /// (`0..count`, in order of first appearance) and the number of components.
+///
+/// On a grid of cells [`SAME_CELL`] ε wide, the points of a cell are all
+/// neighbours, so each cell is joined at once; a pair of cells up to two
+/// apart is then searched for one neighbour pair only while the two are
+/// not joined yet. The partition is the ε-graph's (it does not depend on
+/// which edges join it), at a cost that no longer grows with the number of
+/// points per ε-disc. A grid the cell cap of [`Grid::new`] had to coarsen
+/// (far outliers) takes the pairwise search instead.
 pub fn components(points: &[DVec2], eps: f64) -> (Vec<u32>, usize) {
+    let want = eps * SAME_CELL;
+    if want > 0.0 && want.is_finite() && points.len() > 1 {
+        let grid = Grid::new(points, want);
+        if grid.cell() <= want {
+            return components_by_cell(points, eps, &grid);
+        }
+    }
+    components_pairwise(points, eps)
+}
+
+/// [`components`] over a grid of cells at most [`SAME_CELL`] ε wide.
+fn components_by_cell(points: &[DVec2], eps: f64, grid: &Grid) -> (Vec<u32>, usize) {
+    let mut uf = UnionFind::new(points.len());
+    let r2 = eps * eps;
+    let (nx, ny) = grid.dims();
+    for c in 0..nx * ny {
+        let m = grid.cell_members(c);
+        for &j in m.iter().skip(1) {
+            uf.union(m[0] as usize, j as usize);
+        }
+    }
+    // the cells after this one within two in either direction (ε is
+    // 1.414 cells, so no neighbour pair lies farther apart)
+    const AHEAD: [(isize, isize); 12] = [
+        (1, 0),
+        (2, 0),
+        (-2, 1),
+        (-1, 1),
+        (0, 1),
+        (1, 1),
+        (2, 1),
+        (-2, 2),
+        (-1, 2),
+        (0, 2),
+        (1, 2),
+        (2, 2),
+    ];
+    for cy in 0..ny {
+        for cx in 0..nx {
+            let a = grid.cell_members(cy * nx + cx);
+            let Some(&a0) = a.first() else {
+                continue;
+            };
+            for (dx, dy) in AHEAD {
+                let (bx, by) = (cx as isize + dx, cy as isize + dy);
+                if bx < 0 || bx >= nx as isize || by >= ny as isize {
+                    continue;
+                }
+                let b = grid.cell_members(by as usize * nx + bx as usize);
+                let Some(&b0) = b.first() else {
+                    continue;
+                };
+                if uf.find(a0 as usize) == uf.find(b0 as usize) {
+                    continue;
+                }
+                'pair: for &i in a {
+                    let p = points[i as usize];
+                    for &j in b {
+                        if p.distance_squared(points[j as usize]) <= r2 {
+                            uf.union(i as usize, j as usize);
+                            break 'pair;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    relabel(&mut uf, points.len())
+}
+
+/// [`components`] by a radius query around every point.
+fn components_pairwise(points: &[DVec2], eps: f64) -> (Vec<u32>, usize) {
     // the partition does not depend on the order in which pairs are joined
     let grid = SortedGrid::new(points, eps);
     let mut uf = UnionFind::new(points.len());
@@ -116,6 +201,80 @@ pub fn components(points: &[DVec2], eps: f64) -> (Vec<u32>, usize) {
         });
     }
     relabel(&mut uf, points.len())
+}
+
+/// Most cells [`encloses_empty_cells`] rasterises before it coarsens the
+/// cell, per point and in all.
+const HOLLOW_CELLS_PER_POINT: usize = 64;
+const HOLLOW_CELLS_MIN: usize = 1 << 16;
+
+/// The cells of side `cell` that `points` occupy, and the empty cells
+/// they enclose: those that a walk from outside the points' bounding box
+/// along empty cells (4-connected) cannot reach, as (occupied, enclosed).
+/// Points chained by links no longer than `cell` occupy an 8-connected set
+/// of cells, which a 4-connected walk cannot cross, so a closed chain
+/// encloses its inside, while an open arc or a filled patch encloses at
+/// most the odd empty cell between its points. The raster is coarsened to
+/// at most `HOLLOW_CELLS_PER_POINT` cells per point (and at least
+/// `HOLLOW_CELLS_MIN`); a coarser raster only closes more gaps. `(0, 0)`
+/// for fewer than 4 points or a cell that is not positive.
+pub fn enclosed_cells(points: &[DVec2], cell: f64) -> (usize, usize) {
+    if points.len() < 4 || cell.is_nan() || cell <= 0.0 {
+        return (0, 0);
+    }
+    let (lo, hi) = super::grid::bounds(points);
+    let ext = hi - lo;
+    let cap = (HOLLOW_CELLS_PER_POINT * points.len()).max(HOLLOW_CELLS_MIN);
+    let mut cell = cell;
+    // one empty cell of margin on each side
+    let dims = |cell: f64| {
+        (
+            (ext.x / cell).floor() as usize + 3,
+            (ext.y / cell).floor() as usize + 3,
+        )
+    };
+    let (mut nx, mut ny) = dims(cell);
+    while nx as f64 * ny as f64 > cap as f64 {
+        cell *= ((nx as f64 * ny as f64) / cap as f64).sqrt().max(1.01);
+        (nx, ny) = dims(cell);
+        if !cell.is_finite() {
+            return (0, 0);
+        }
+    }
+    // 0 empty, 1 occupied, 2 reached from outside
+    let mut raster = vec![0u8; nx * ny];
+    for &p in points {
+        let q = (p - lo) / cell;
+        let x = (q.x.max(0.0) as usize + 1).min(nx - 2);
+        let y = (q.y.max(0.0) as usize + 1).min(ny - 2);
+        raster[y * nx + x] = 1;
+    }
+    let mut stack = vec![0usize];
+    raster[0] = 2;
+    while let Some(c) = stack.pop() {
+        let (x, y) = (c % nx, c / nx);
+        let mut visit = |n: usize, raster: &mut Vec<u8>| {
+            if raster[n] == 0 {
+                raster[n] = 2;
+                stack.push(n);
+            }
+        };
+        if x > 0 {
+            visit(c - 1, &mut raster);
+        }
+        if x + 1 < nx {
+            visit(c + 1, &mut raster);
+        }
+        if y > 0 {
+            visit(c - nx, &mut raster);
+        }
+        if y + 1 < ny {
+            visit(c + nx, &mut raster);
+        }
+    }
+    let occupied = raster.iter().filter(|&&c| c == 1).count();
+    let enclosed = raster.iter().filter(|&&c| c == 0).count();
+    (occupied, enclosed)
 }
 
 /// Dense labels `0..count` for the sets of `uf`, in order of first element.
@@ -188,5 +347,75 @@ mod tests {
         assert!(is_outlier(500, 1.5, 1000, 1.0, 10, 0.001));
         assert!(!is_outlier(500, 30.0, 1000, 1.0, 10, 0.001));
         assert!(is_outlier(500, 30.0, 1_000_000, 1.0, 10, 0.001));
+    }
+    /// The cell-wise search gives the same labels as the pairwise one, on
+    /// clumps, curves and scattered points, at radii around their spacing
+    /// (pairs at exactly ε included: points on a lattice of step ε).
+    #[test]
+    fn the_cell_search_is_the_pairwise_partition() {
+        let mut rng = crate::geometry::tests::Rng::new(3);
+        let mut by_cell = 0;
+        for case in 0..40 {
+            let n = 50 + 40 * case;
+            let mut pts: Vec<DVec2> = (0..n)
+                .map(|i| {
+                    let t = i as f64 / n as f64 * std::f64::consts::TAU;
+                    match case % 4 {
+                        0 => DVec2::new(rng.uniform(), rng.uniform()) * 100.0,
+                        1 => DVec2::new(t.cos(), t.sin()) * 30.0 + DVec2::splat(rng.normal() * 0.3),
+                        2 => DVec2::new((i % 7) as f64, (i / 7) as f64) * 1.5,
+                        _ => DVec2::new(t * 10.0, (3.0 * t).sin() * 5.0 + rng.normal()),
+                    }
+                })
+                .collect();
+            pts.push(DVec2::new(1e6, -1e6));
+            for eps in [0.3, 1.0, 1.5, 2.5, 7.0] {
+                assert_eq!(
+                    components(&pts, eps),
+                    components_pairwise(&pts, eps),
+                    "case {case} eps {eps}"
+                );
+            }
+            pts.pop();
+            for eps in [0.3, 1.0, 1.5, 2.5, 7.0] {
+                let grid = Grid::new(&pts, eps * SAME_CELL);
+                if grid.cell() > eps * SAME_CELL {
+                    continue;
+                }
+                by_cell += 1;
+                assert_eq!(
+                    components_by_cell(&pts, eps, &grid),
+                    components_pairwise(&pts, eps),
+                    "case {case} eps {eps}"
+                );
+            }
+        }
+        assert!(by_cell > 120, "only {by_cell} grids of the cell search");
+    }
+    #[test]
+    fn a_closed_chain_encloses_its_inside_and_an_arc_does_not() {
+        let ring: Vec<DVec2> = (0..200)
+            .map(|i| {
+                let a = i as f64 / 200.0 * std::f64::consts::TAU;
+                DVec2::new(a.cos(), a.sin()) * 10.0
+            })
+            .collect();
+        // links of 0.31: closed at cells of 0.4 (about π 25² cells inside),
+        // an arc of 0.9 of it encloses nothing
+        let (occ, inside) = enclosed_cells(&ring, 0.4);
+        assert!(
+            occ > 100 && inside > 1500 && inside < 2000,
+            "{occ} {inside}"
+        );
+        assert_eq!(enclosed_cells(&ring[..180], 0.4).1, 0);
+        // a filled square has no inside
+        let patch: Vec<DVec2> = (0..400)
+            .map(|i| DVec2::new((i % 20) as f64, (i / 20) as f64) * 0.3)
+            .collect();
+        assert_eq!(enclosed_cells(&patch, 0.4).1, 0);
+        // degenerate input
+        assert_eq!(enclosed_cells(&ring[..3], 0.4), (0, 0));
+        assert_eq!(enclosed_cells(&ring, 0.0), (0, 0));
+        assert_eq!(enclosed_cells(&ring, f64::NAN), (0, 0));
     }
 }

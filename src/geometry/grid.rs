@@ -59,6 +59,16 @@ impl Grid {
         self.cell
     }
 
+    /// Cells along x and along y (cell `c` is column `c % nx`, row `c / nx`).
+    pub fn dims(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// The point indices in cell `c` (ascending).
+    pub fn cell_members(&self, c: usize) -> &[u32] {
+        &self.order[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+
     fn cell_xy(&self, p: DVec2) -> (usize, usize) {
         let q = (p - self.origin) / self.cell;
         let cx = (q.x.max(0.0) as usize).min(self.nx - 1);
