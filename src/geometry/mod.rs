@@ -68,7 +68,7 @@ use serde::{Deserialize, Serialize};
 pub use bridge::GapFill;
 pub use spline::BSpline2;
 
-use grid::Grid;
+use grid::{Grid, SortedGrid};
 use loops::RawLoop;
 
 /// Tuning of the feature-point extraction. `Default` serves every scene;
@@ -356,7 +356,35 @@ pub fn extract_outline(points: &[DVec2], params: &ExtractParams) -> SliceOutline
 /// The extraction, with optional heights (finite, one per point) for the
 /// centring step.
 fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) -> SliceOutline {
-    let mut out = SliceOutline::default();
+    let r = extract_raw(points, heights, params, true);
+    SliceOutline {
+        loops: loops::assemble(r.loops),
+        outlier_points: r.outlier_points,
+        epsilon: r.epsilon,
+        notes: r.notes,
+    }
+}
+
+/// A slice's loops before nesting ([`extract_raw`]), with the rest of what
+/// [`SliceOutline`] reports.
+#[derive(Debug, Default)]
+struct RawOutline {
+    loops: Vec<RawLoop>,
+    outlier_points: usize,
+    epsilon: f64,
+    notes: Vec<String>,
+}
+
+/// The extraction up to the loops' nesting. `split_parts`: whether an
+/// ε-component may be split into the parts it joins ([`split_parts`];
+/// off inside that split, which runs this on each part).
+fn extract_raw(
+    points: &[DVec2],
+    heights: Option<&[f64]>,
+    params: &ExtractParams,
+    split_parts: bool,
+) -> RawOutline {
+    let mut out = RawOutline::default();
     // the input itself unless some point must go
     let (pts, heights): (Cow<[DVec2]>, Option<Cow<[f64]>>) = match heights {
         Some(h) if h.len() == points.len() => {
@@ -404,8 +432,31 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         ),
     };
     let heights = heights.as_deref();
+    // closed curves that ε joins to others but the sampling keeps apart
+    // (`split_closed_parts`): parts side by side, a hole near an edge, the
+    // two skins of a thin wall; found on their own points, which leave
+    let (pts, heights): (Cow<[DVec2]>, Option<Cow<[f64]>>) = if split_parts {
+        let (found, rest) = split_closed_parts(&pts, heights, eps, fine, params);
+        for n in found.notes {
+            if !out.notes.contains(&n) {
+                out.notes.push(n);
+            }
+        }
+        out.outlier_points += found.outlier_points;
+        small_loops.extend(found.loops);
+        match rest {
+            None => (pts, heights.map(Cow::Borrowed)),
+            Some(keep) => (
+                Cow::Owned(select(&pts, &keep)),
+                heights.map(|h| Cow::Owned(select(h, &keep))),
+            ),
+        }
+    } else {
+        (pts, heights.map(Cow::Borrowed))
+    };
+    let heights = heights.as_deref();
     if pts.is_empty() {
-        out.loops = loops::assemble(small_loops);
+        out.loops = small_loops;
         return out;
     }
 
@@ -457,7 +508,10 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
             taken[c] = true;
         }
     }
-    out.outlier_points = (0..count).filter(|&c| outlier[c]).map(|c| weight[c]).sum();
+    out.outlier_points += (0..count)
+        .filter(|&c| outlier[c])
+        .map(|c| weight[c])
+        .sum::<usize>();
 
     // keep the non-outlier centroids, grouped by component
     let keep: Vec<usize> = (0..thinned.points.len())
@@ -650,8 +704,163 @@ fn extract(points: &[DVec2], heights: Option<&[f64]>, params: &ExtractParams) ->
         params.closure_roundness,
         eps,
     ));
-    out.loops = loops::assemble(raw_loops);
+    out.loops = raw_loops;
     out
+}
+
+/// Closed curves that one ε-component joins to other points although the
+/// sampling keeps them apart: their loops, and which points of `pts`
+/// remain (`None`: all).
+///
+/// ε is about 18 along-curve spacings, so two parts (two legs of a figure,
+/// parts side by side, a hole near an edge, the two skins of a thin wall)
+/// closer than that share one ε-component, and one outline is drawn around
+/// both. At a chain radius near the sampling scale (from `fine`, the chain
+/// radius of [`small`], down by [`PART_SCALES`] steps of √2) they are apart
+/// when no sample pair across the gap is closer than that. That alone also
+/// splits a wall at a sampling gap, so a piece is taken out only on the
+/// evidence that it is a closed curve of its own: it holds at least
+/// [`small::MIN_SAMPLES`] points, and extracted on its own points it closes
+/// into loops on measured points alone (no open piece, no bridged gap, and
+/// every stretch of each loop within the chain radius of one of its points)
+/// around a hollow (its outline encloses at least
+/// [`ExtractParams::hollow_fraction`] of its area outside the cells its
+/// points occupy at the sampling scale, the chain radius over
+/// [`small::FINE_SCALE`]: a section of a surface, not a blob of clutter or
+/// a remnant of a face). A closed curve is an r-sample of itself at its own
+/// chain radius, so the sampling separates it from a neighbour farther away
+/// than that, as curve reconstruction needs; pieces that fail stay with
+/// the rest of their component for the ε-scale steps (which chain a wall
+/// across its gaps).
+fn split_closed_parts(
+    pts: &[DVec2],
+    heights: Option<&[f64]>,
+    eps: f64,
+    fine: f64,
+    params: &ExtractParams,
+) -> (RawOutline, Option<Vec<bool>>) {
+    let mut found = RawOutline::default();
+    if pts.len() < 2 * small::MIN_SAMPLES
+        || fine.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+    {
+        return (found, None);
+    }
+    // the ε-components as the later steps see them: over the thinning
+    // centroids (a raw point's ε-disc holds dozens of others)
+    let thinned = components::thin(pts, eps * params.thin_cell);
+    let (labels, count) = components::components(&thinned.points, eps);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
+    for (i, &c) in thinned.centroid.iter().enumerate() {
+        members[labels[c as usize] as usize].push(i);
+    }
+    let mut keep = vec![true; pts.len()];
+    let mut any = false;
+    for m in members.iter().filter(|m| m.len() >= 2 * small::MIN_SAMPLES) {
+        let sub: Vec<DVec2> = m.iter().map(|&i| pts[i]).collect();
+        let sub_h: Option<Vec<f64>> = heights.map(|h| m.iter().map(|&i| h[i]).collect());
+        for step in 0..PART_SCALES {
+            let chain = fine * std::f64::consts::FRAC_1_SQRT_2.powi(step as i32);
+            let taken = closed_parts_at(&sub, sub_h.as_deref(), chain, params, &mut found);
+            if !taken.is_empty() {
+                for j in taken {
+                    keep[m[j]] = false;
+                }
+                any = true;
+                break;
+            }
+        }
+    }
+    (found, any.then_some(keep))
+}
+
+/// Chain radii [`split_closed_parts`] tries, from `fine` down by √2 each
+/// (to half of it, about three along-curve spacings): two curves closer
+/// than `fine` are apart at a smaller radius while each one's own samples
+/// still chain at it.
+pub const PART_SCALES: usize = 3;
+
+/// The pieces of `sub` at chain radius `chain` that are closed curves of
+/// their own ([`split_closed_parts`]): their loops go to `found`, and the
+/// indices of their points are returned.
+fn closed_parts_at(
+    sub: &[DVec2],
+    heights: Option<&[f64]>,
+    chain: f64,
+    params: &ExtractParams,
+    found: &mut RawOutline,
+) -> Vec<usize> {
+    let (labels, k) = components::components(sub, chain);
+    let mut taken = Vec::new();
+    if k < 2 {
+        return taken;
+    }
+    let mut size = vec![0usize; k];
+    for &l in &labels {
+        size[l as usize] += 1;
+    }
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); k];
+    for (j, &l) in labels.iter().enumerate() {
+        if size[l as usize] >= small::MIN_SAMPLES {
+            members[l as usize].push(j);
+        }
+    }
+    if members.iter().filter(|m| !m.is_empty()).count() < 2 {
+        return taken;
+    }
+    for idx in members.iter().filter(|m| !m.is_empty()) {
+        let pp: Vec<DVec2> = idx.iter().map(|&j| sub[j]).collect();
+        let ph: Option<Vec<f64>> = heights.map(|h| idx.iter().map(|&j| h[j]).collect());
+        // hollow at the chain scale, the cheap test first: a closed chain
+        // encloses its inside (an open arc, or a noisy band, only the odd
+        // cell between its points)
+        let (occupied, inside) = components::enclosed_cells(&pp, chain);
+        if (inside as f64) < params.hollow_fraction * (inside + occupied) as f64 {
+            continue;
+        }
+        let r = extract_raw(&pp, ph.as_deref(), params, false);
+        if r.loops.is_empty() || r.loops.iter().any(|l| !l.closed || !l.gaps.is_empty()) {
+            continue;
+        }
+        // on measured points: every stretch of every loop within `chain`
+        // of one of the piece's points
+        let grid = SortedGrid::new(&pp, chain);
+        if !r.loops.iter().all(|l| supported(&l.points, &grid, chain)) {
+            continue;
+        }
+        // hollow: the outline's area against the points' thinning cells
+        let area = r
+            .loops
+            .iter()
+            .map(|l| hull::signed_area(&l.points).abs())
+            .fold(0.0, f64::max);
+        let cell = chain / small::FINE_SCALE;
+        let material = components::thin(&pp, cell).points.len() as f64 * cell * cell;
+        let hollow = area - material >= params.hollow_fraction * area;
+        if !hollow {
+            continue;
+        }
+        found.loops.extend(r.loops);
+        found.outlier_points += r.outlier_points;
+        found.notes.extend(r.notes);
+        taken.extend_from_slice(idx);
+    }
+    taken
+}
+
+/// True when every point of the closed polygon `poly` (tested every `r/2`
+/// along its edges) has one of `grid`'s points within `r`.
+fn supported(poly: &[DVec2], grid: &SortedGrid, r: f64) -> bool {
+    let n = poly.len();
+    (0..n).all(|i| {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let steps = (a.distance(b) / (0.5 * r)).ceil().clamp(1.0, 1e6) as usize;
+        (0..steps).all(|k| {
+            let q = a.lerp(b, k as f64 / steps as f64);
+            let mut hit = false;
+            grid.for_each_within(q, r, |_, _| hit = true);
+            hit
+        })
+    })
 }
 
 /// The small closed loops ([`small`]) among the components of `pts` at the

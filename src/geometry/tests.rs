@@ -419,3 +419,89 @@ fn small_holes_below_epsilon_and_near_an_edge_are_holes() {
         }
     }
 }
+
+/// Points at random along a closed polygon, one per `step` of its length
+/// on average, with noise σ.
+fn random_along(poly: &[DVec2], step: f64, sigma: f64, rng: &mut Rng) -> Vec<DVec2> {
+    sample_polygon(poly, 1.0 / step, sigma, rng)
+}
+
+/// A square beside a circle and a second square, each gap 8 along-curve
+/// spacings (under ε, about 18): three outlines, each at its own place
+/// (`split_closed_parts`); before, the ε-graph joined the two nearest into
+/// one outline drawn around both. The same at scales 1e-3 and 1e3.
+#[test]
+fn parts_closer_than_epsilon_but_apart_at_the_sampling_scale_stay_apart() {
+    let mut rng = Rng::new(5);
+    let sq = |x: f64, y: f64, s: f64| {
+        [
+            DVec2::new(x, y),
+            DVec2::new(x + s, y),
+            DVec2::new(x + s, y + s),
+            DVec2::new(x, y + s),
+        ]
+    };
+    let mut pts = random_along(&sq(0.0, 0.0, 60.0), 1.0, 0.05, &mut rng);
+    pts.extend(random_along(&sq(68.0, 0.0, 60.0), 1.0, 0.05, &mut rng));
+    let ring = circle(DVec2::new(98.0, 98.0), 30.0, 64);
+    pts.extend(random_along(&ring, 1.0, 0.05, &mut rng));
+    for k in [1e-3, 1.0, 1e3] {
+        let p: Vec<DVec2> = pts.iter().map(|&q| q * k).collect();
+        let out = extract_outline(&p, &ExtractParams::default());
+        assert!(
+            out.epsilon > 8.0 * k,
+            "ε {} does not join the parts",
+            out.epsilon
+        );
+        let outer: Vec<&Loop2> = out.loops.iter().filter(|l| !l.hole).collect();
+        assert_eq!(
+            (outer.len(), out.loops.len()),
+            (3, 3),
+            "scale {k}: {:?}",
+            out.notes
+        );
+        for c in [
+            DVec2::new(30.0, 30.0),
+            DVec2::new(98.0, 30.0),
+            DVec2::new(98.0, 98.0),
+        ] {
+            assert!(
+                outer
+                    .iter()
+                    .any(|l| hull::contains(&l.feature_points, c * k)
+                        && l.feature_points
+                            .iter()
+                            .all(|q| q.distance(c * k) < 45.0 * k)),
+                "scale {k}: no outline of its own around {c}"
+            );
+        }
+    }
+}
+
+/// One circle sampled with gaps of a few spacings (more than the chain
+/// radii the split tries): its arcs are apart at the sampling scale, but
+/// none closes on its own points, so it stays one loop.
+#[test]
+fn a_ring_broken_by_sampling_gaps_is_not_split_into_closed_pieces() {
+    let mut rng = Rng::new(9);
+    let mut pts = Vec::new();
+    let r = 50.0;
+    for arc in 0..6 {
+        let a0 = arc as f64 / 6.0 * std::f64::consts::TAU;
+        // 0.8 of each sixth measured, one point per unit of length
+        for _ in 0..(0.8 * std::f64::consts::TAU * r / 6.0) as usize {
+            let a = a0 + rng.uniform() * 0.8 * std::f64::consts::TAU / 6.0;
+            pts.push(DVec2::new(a.cos(), a.sin()) * (r + 0.05 * rng.normal()));
+        }
+    }
+    let out = extract_outline(&pts, &ExtractParams::default());
+    assert_eq!(out.loops.len(), 1, "{:?}", out.notes);
+    assert!(!out.loops[0].hole);
+    for q in &out.loops[0].feature_points {
+        assert!(
+            (q.length() - r).abs() < 2.0,
+            "{} off the circle",
+            q.length()
+        );
+    }
+}
