@@ -403,6 +403,52 @@ def cmd_check(a):
     return 1 if bad else 0
 
 
+def cmd_compare(a):
+    """A/B of two runs of the same draw (two xsect builds): the cases whose
+    right-loop count or IoU median changed, then per sampling mode the
+    pooled scored slices' right loops, IoU median and IoU p5 (``MODE`` is
+    noise <= 0.1 % and outliers <= 1 %, ``MODE-any`` the rest)."""
+
+    def load(d):
+        with open(os.path.join(d, "cases.jsonl")) as f:
+            return {r["index"]: r for r in map(json.loads, f)}
+
+    def stats(rows):
+        xs = [s["x"] for s in rows]
+        loops = sum(x["loops_ok"] for x in xs) / max(1, len(xs))
+        ious = sorted(x["iou"] for x in xs if x.get("iou") is not None)
+        med = ious[len(ious) // 2] if ious else float("nan")
+        p5 = ious[int(0.05 * len(ious))] if ious else float("nan")
+        return loops, med, p5, len(xs)
+
+    A, B = load(a.a), load(a.b)
+    pools, better, worse = {}, 0, 0
+    for i in sorted(A):
+        ra, rb = A[i], B.get(i)
+        if rb is None or "rows" not in ra or "rows" not in rb:
+            continue
+        la = sum(s["x"]["loops_ok"] for s in ra["rows"])
+        lb = sum(s["x"]["loops_ok"] for s in rb["rows"])
+        ia, ib = stats(ra["rows"])[1], stats(rb["rows"])[1]
+        if la != lb or abs(ia - ib) > 0.01:
+            print(f"case {i:3d} {ra['family']:8s} {ra['mode']:8s} right loops {la} -> {lb} of {len(ra['rows'])}"
+                  f"  IoU median {ia:.3f} -> {ib:.3f}")
+            if lb > la or (lb == la and ib > ia):
+                better += 1
+            else:
+                worse += 1
+        quiet = ra["noise_rel"] <= 0.001 and ra["outliers"] <= 0.01
+        for k in (ra["mode"] if quiet else ra["mode"] + "-any", "everything"):
+            pa, pb = pools.setdefault(k, ([], []))
+            pa.extend(ra["rows"])
+            pb.extend(rb["rows"])
+    print(f"cases better {better}, worse {worse}")
+    for k, (pa, pb) in sorted(pools.items()):
+        sa, sb = stats(pa), stats(pb)
+        print(f"{k:14s} slices {sa[3]:5d}  right loops {sa[0]:.3f} -> {sb[0]:.3f}  "
+              f"IoU median {sa[1]:.4f} -> {sb[1]:.4f}  IoU p5 {sa[2]:.3f} -> {sb[2]:.3f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -429,6 +475,9 @@ def main(argv=None):
     k.add_argument("--out", required=True)
     k.add_argument("--record", action="store_true")
     k.add_argument("--xsect", default=default_xsect())
+    m = sub.add_parser("compare", help="A/B of two runs of one draw (two builds)")
+    m.add_argument("a")
+    m.add_argument("b")
     p = sub.add_parser("report")
     p.add_argument("dirs", nargs="+")
     p.add_argument("--md", default=None)
@@ -439,6 +488,8 @@ def main(argv=None):
         cmd_case(a)
     elif a.cmd == "check":
         sys.exit(cmd_check(a))
+    elif a.cmd == "compare":
+        cmd_compare(a)
     else:
         import tables
 
