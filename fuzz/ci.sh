@@ -58,8 +58,13 @@ failed=()
 for t in "${targets[@]}"; do
   log="$work/$t.log"
   rc=0
+  # a LAZ input decodes its points through the instrumented `laz` crate,
+  # about 150x slower than a release build (a 33 KB input: 4-7 s here, 0.04 s
+  # released), so its per-input limit is longer; a hang is still caught
+  timeout=10
+  [ "$t" = laz ] && timeout=60
   cargo +nightly fuzz run -O --target-dir "$target_dir" "$t" "$work/corpus/$t" "corpus/$t" -- \
-    -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+    -max_total_time="$secs" -timeout="$timeout" -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$work/artifacts/$t/" >"$log" 2>&1 || rc=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   # (no final stats after a crash: the last status line's count)
