@@ -329,3 +329,140 @@ fn absurd_thread_counts_are_capped_with_a_warning() {
         std::fs::read(o2.join("curves.jsonl")).unwrap()
     );
 }
+
+/// `xsect run` of `input` into `out` as the kill test runs it: many thin
+/// slices of jsonl, step and html, checkpointing every 15 ms.
+fn tube_run(input: &Path, out: &Path, args: &[&str]) -> Command {
+    let mut c = xsect();
+    c.arg("run")
+        .arg(input)
+        .args(["--axis", "z", "--thickness", "0.25", "-o"])
+        .arg(out)
+        .args(["--progress", "never", "--threads", "1"])
+        .args(args)
+        .env("XSECT_CHECKPOINT_MS", "15")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped());
+    c
+}
+
+fn jsonl_lines(p: &Path) -> usize {
+    std::fs::read(p)
+        .map(|b| b.iter().filter(|&&c| c == b'\n').count())
+        .unwrap_or(0)
+}
+
+/// A run killed by SIGKILL in pass 2, once `curves.jsonl` holds 20 records:
+/// what it leaves is an unfinished journal and the `.part` spool of STEP.
+fn killed_run(input: &Path, out: &Path) {
+    let mut child = tube_run(input, out, &["--formats", "jsonl,step,html"])
+        .spawn()
+        .unwrap();
+    let t = std::time::Instant::now();
+    while jsonl_lines(&out.join("curves.jsonl")) < 20 {
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(120),
+            "no checkpoint after 120 s"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it could be killed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "the run finished before the kill landed");
+    assert!(
+        out.join("curves.step.part").is_file() && !out.join("curves.step").exists(),
+        "a killed run leaves curves.step.part"
+    );
+}
+
+#[test]
+fn a_killed_runs_part_spools_are_xsects_and_foreign_ones_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("tube.pts");
+    xsect::pipeline::cache::write_raw_points(&input, &common::waisted_tube(200_000)).unwrap();
+
+    // --force (here without STEP or HTML) deletes the killed run's spools
+    let out = dir.path().join("forced");
+    killed_run(&input, &out);
+    let o = tube_run(&input, &out, &["--force", "--formats", "jsonl"])
+        .output()
+        .unwrap();
+    ok(&o);
+    for f in [
+        "curves.step.part",
+        "curves.step",
+        "curves.html.part",
+        "curves.html",
+    ] {
+        assert!(!out.join(f).exists(), "--force left {f}");
+    }
+    assert_eq!(jsonl_lines(&out.join("curves.jsonl")), 400);
+
+    // --resume carries on from it and renames it at the end
+    let out = dir.path().join("resumed");
+    killed_run(&input, &out);
+    let o = tube_run(&input, &out, &["--resume", "--formats", "jsonl,step,html"])
+        .output()
+        .unwrap();
+    ok(&o);
+    assert!(out.join("curves.step").is_file() && out.join("curves.html").is_file());
+    assert!(!out.join("curves.step.part").exists() && !out.join("curves.html.part").exists());
+    let reference = dir.path().join("reference");
+    ok(
+        &tube_run(&input, &reference, &["--formats", "jsonl,step,html"])
+            .output()
+            .unwrap(),
+    );
+    for f in ["curves.jsonl", "curves.step", "curves.html"] {
+        assert!(
+            std::fs::read(out.join(f)).unwrap() == std::fs::read(reference.join(f)).unwrap(),
+            "{f} differs from an uninterrupted run's"
+        );
+    }
+
+    // the same names in a fresh OUTDIR, from no xsect run: refused, intact
+    let victim = dir.path().join("victim");
+    std::fs::create_dir_all(&victim).unwrap();
+    std::fs::write(victim.join("curves.step.part"), b"ISO-10303-21; theirs").unwrap();
+    std::fs::write(victim.join("curves.html.part"), b"<html>theirs").unwrap();
+    let before = snapshot(&victim);
+    for flags in [&[][..], &["--force"][..], &["--resume"][..]] {
+        let mut args = flags.to_vec();
+        args.extend_from_slice(&["--formats", "jsonl,step,html"]);
+        let o = run(&sample(), &victim, &args);
+        assert_eq!(o.status.code(), Some(1), "{flags:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("did not write")
+                && e.contains("curves.step.part")
+                && e.contains("curves.html.part"),
+            "{flags:?}: {e}"
+        );
+        assert_eq!(snapshot(&victim), before, "{flags:?} changed the directory");
+    }
+    // whatever the formats (like any file with one of xsect's names)
+    let o = run(&sample(), &victim, &["--force", "--formats", "jsonl"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("curves.step.part"), "{}", stderr(&o));
+    // and an export of STEP into it
+    let o = xsect()
+        .arg("export")
+        .arg(dir.path().join("forced/curves.jsonl"))
+        .args(["--format", "step", "--out"])
+        .arg(&victim)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("curves.step.part"), "{}", stderr(&o));
+    assert_eq!(snapshot(&victim), before);
+    for (f, theirs) in [
+        ("curves.step.part", &b"ISO-10303-21; theirs"[..]),
+        ("curves.html.part", &b"<html>theirs"[..]),
+    ] {
+        assert_eq!(std::fs::read(victim.join(f)).unwrap(), theirs, "{f}");
+    }
+}

@@ -67,9 +67,8 @@ pub fn format_names(format: OutputFormat) -> Vec<String> {
             with(".p.part"),
             with(".tmp"),
         ],
-        OutputFormat::Jsonl | OutputFormat::Step | OutputFormat::Html => {
-            vec![format.file_name().into()]
-        }
+        OutputFormat::Step | OutputFormat::Html => vec![format.file_name().into(), with(".part")],
+        OutputFormat::Jsonl => vec![format.file_name().into()],
     }
 }
 
