@@ -61,9 +61,9 @@ pub fn main() -> ExitCode {
         Ok(Outcome::FailedSlices) => ExitCode::from(EXIT_FAILED_SLICES),
         Err(e) => {
             if matches!(e, crate::Error::Interrupted { .. }) {
-                eprintln!("xsect: {e}");
+                crate::pipeline::progress::stderr_line(&format!("xsect: {e}"));
             } else {
-                eprintln!("xsect: error: {e}");
+                crate::pipeline::progress::stderr_line(&format!("xsect: error: {e}"));
             }
             match e {
                 crate::Error::Usage { .. } => ExitCode::from(2),

@@ -168,18 +168,56 @@ fn a_run_with_a_full_or_closed_stderr_finishes_its_outputs() {
     }
 }
 
-/// The whole promise, exit status included: needs the summary and error
-/// lines printed by `pipeline/run.rs` (`eprintln!` at the summary and the
-/// --threads warning) and `cli.rs` (the error line) to go through
-/// `xsect::pipeline::progress::stderr_line` as well.
+/// The whole promise, exit status included: the summary lines and the
+/// --threads warning (`pipeline/run.rs`) go through
+/// `xsect::pipeline::progress::stderr_line` as well, so `2>/dev/full` and
+/// `2>&1 | head -1` exit 0 with complete outputs.
 #[test]
-#[ignore = "needs run.rs and cli.rs to print through progress::stderr_line"]
 fn a_run_with_a_full_or_closed_stderr_exits_as_usual() {
     let dir = tempfile::tempdir().unwrap();
     for (name, stderr) in [("full", full()), ("closed", broken_pipe())] {
         let out = dir.path().join(name);
         let o = run_with_stderr(&out, stderr);
+        assert_no_panic(&o);
         assert_eq!(o.status.code(), Some(0), "{name}: {:?}", o.status);
         assert_finished(&out);
+    }
+    // the --threads warning is printed before anything else
+    for (name, stderr) in [("threads-full", full()), ("threads-closed", broken_pipe())] {
+        let out = dir.path().join(name);
+        let o = xsect()
+            .arg("run")
+            .arg(sample())
+            .arg("-o")
+            .arg(&out)
+            .args(["--formats", "jsonl,step,html", "--threads", "100000"])
+            .stdout(Stdio::null())
+            .stderr(stderr)
+            .output()
+            .unwrap();
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(0), "{name}: {:?}", o.status);
+        assert_finished(&out);
+    }
+}
+
+/// The error line (`cli.rs`) on a stderr that cannot be written: the exit
+/// code is still the error's (1), not a panic's (101).
+#[test]
+fn an_error_on_a_full_or_closed_stderr_keeps_its_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-cloud.las");
+    for (name, stderr) in [("full", full()), ("closed", broken_pipe())] {
+        let o = xsect()
+            .arg("run")
+            .arg(&missing)
+            .arg("-o")
+            .arg(dir.path().join(name))
+            .stdout(Stdio::null())
+            .stderr(stderr)
+            .output()
+            .unwrap();
+        assert_no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{name}: {:?}", o.status);
     }
 }

@@ -19,6 +19,7 @@ use crate::geometry::{extract_outline_slab, ExtractParams};
 use crate::numfmt::num;
 use crate::output::svg::render_slice;
 use crate::output::units::LengthUnit;
+use crate::pipeline::progress::stderr_line;
 use crate::record::SliceRecord;
 use crate::slicing::SliceFrame;
 use crate::source::Bounds;
@@ -204,10 +205,10 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
                     "give --thickness, or choose another --axis",
                 ));
             }
-            eprintln!(
+            stderr_line(&format!(
                 "xsect preview: thickness {} (1/100 of the extent along the axis)",
                 num(w)
-            );
+            ));
             w
         }
     };
@@ -248,14 +249,14 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
     let svg = render_slice(&record, &shown, unit)?;
     std::fs::write(&args.out, svg).map_err(|e| Error::io(&args.out, e))?;
     let holes = record.loops.iter().filter(|l| l.hole).count();
-    eprintln!(
+    stderr_line(&format!(
         "xsect preview: {} of {total} points in t in [{}, {}); {} loops ({holes} holes) -> {}",
         pts.len(),
         num(t0),
         num(t1),
         record.loops.len(),
         args.out.display()
-    );
+    ));
     Ok(Outcome::Done)
 }
 

@@ -390,10 +390,10 @@ impl OutdirLock {
                     Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP)
                 ) =>
             {
-                eprintln!(
+                crate::pipeline::progress::stderr_line(&format!(
                     "xsect: warning: the file system of {} does not support locking; make sure no other xsect writes into it meanwhile",
                     outdir.display()
-                );
+                ));
             }
             Err(e) => return Err(Error::io(&path, e)),
         }

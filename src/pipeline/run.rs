@@ -137,11 +137,11 @@ pub fn main(args: &RunArgs) -> Result<Outcome> {
     let job = Job::from_args(args);
     if let Some(asked) = args.threads.filter(|&t| t > job.threads) {
         if !args.quiet {
-            eprintln!(
+            super::progress::stderr_line(&format!(
                 "xsect: warning: --threads {asked} is more than this machine can run usefully; using {} ({MAX_THREADS_PER_CORE} × its {} cores)",
                 job.threads,
                 cores()
-            );
+            ));
         }
     }
     super::memory::configure_allocator(job.cloud_fits_hint());
@@ -1223,7 +1223,7 @@ impl Job {
         summary.write(&self.outdir)?;
         if !progress.is_quiet() {
             for l in summary.lines() {
-                eprintln!("{l}");
+                super::progress::stderr_line(&l);
             }
         }
         Ok(RunReport { summary, bin })
