@@ -234,8 +234,12 @@ proptest! {
         let ca: Vec<DVec2> = curves(&a)[0].iter().map(|&q| rot.rotate(q) * scale + t).collect();
         let cb = &curves(&b)[0];
         let h = hausdorff(&ca, cb);
-        // the thinning grid is not moved with the points: equal up to ε/2
-        prop_assert!(h < 0.5 * b.epsilon, "Hausdorff {} at scale {}", h, scale);
+        // the thinning grid is not moved with the points: each run's
+        // centroids sit up to half a cell diagonal (0.24 ε) from where the
+        // other's would, and a sharp star tip is cut by up to ε/3 depending
+        // on where the cells fall (`stars_come_back`), so the two curves
+        // agree up to about 0.6 ε (a recorded case: 0.53 ε, scale 0.2)
+        prop_assert!(h < 0.6 * b.epsilon, "Hausdorff {} at scale {} (ε {})", h, scale, b.epsilon);
     }
 
     #[test]
