@@ -432,11 +432,18 @@ fn extract_raw(
         ),
     };
     let heights = heights.as_deref();
+    if pts.is_empty() {
+        out.loops = small_loops;
+        return out;
+    }
+    // thin, then components of the ε-graph over the centroids
+    let mut graph = EpsComponents::of(&pts, eps, params);
     // closed curves that ε joins to others but the sampling keeps apart
     // (`split_closed_parts`): parts side by side, a hole near an edge, the
     // two skins of a thin wall; found on their own points, which leave
+    // (and the rest's components are taken again)
     let (pts, heights): (Cow<[DVec2]>, Option<Cow<[f64]>>) = if split_parts {
-        let (found, rest) = split_closed_parts(&pts, heights, eps, fine, params);
+        let (found, rest) = split_closed_parts(&pts, heights, &graph, fine, params);
         for n in found.notes {
             if !out.notes.contains(&n) {
                 out.notes.push(n);
@@ -446,23 +453,28 @@ fn extract_raw(
         small_loops.extend(found.loops);
         match rest {
             None => (pts, heights.map(Cow::Borrowed)),
-            Some(keep) => (
-                Cow::Owned(select(&pts, &keep)),
-                heights.map(|h| Cow::Owned(select(h, &keep))),
-            ),
+            Some(keep) => {
+                let rest = select(&pts, &keep);
+                if rest.is_empty() {
+                    out.loops = small_loops;
+                    return out;
+                }
+                graph = EpsComponents::of(&rest, eps, params);
+                (
+                    Cow::Owned(rest),
+                    heights.map(|h| Cow::Owned(select(h, &keep))),
+                )
+            }
         }
     } else {
         (pts, heights.map(Cow::Borrowed))
     };
     let heights = heights.as_deref();
-    if pts.is_empty() {
-        out.loops = small_loops;
-        return out;
-    }
-
-    // thin, then components of the ε-graph over the centroids
-    let thinned = components::thin(&pts, eps * params.thin_cell);
-    let (labels, count) = components::components(&thinned.points, eps);
+    let EpsComponents {
+        thinned,
+        labels,
+        count,
+    } = graph;
     let mut weight = vec![0usize; count];
     let mut lo = vec![DVec2::splat(f64::INFINITY); count];
     let mut hi = vec![DVec2::splat(f64::NEG_INFINITY); count];
@@ -708,6 +720,28 @@ fn extract_raw(
     out
 }
 
+/// The ε-graph's components of a slice's points as the extraction reads
+/// them: over the centroids of thinning cells ε/3 wide (a raw point's
+/// ε-disc holds dozens of others).
+struct EpsComponents {
+    thinned: components::Thinned,
+    /// Component of each centroid.
+    labels: Vec<u32>,
+    count: usize,
+}
+
+impl EpsComponents {
+    fn of(pts: &[DVec2], eps: f64, params: &ExtractParams) -> Self {
+        let thinned = components::thin(pts, eps * params.thin_cell);
+        let (labels, count) = components::components(&thinned.points, eps);
+        EpsComponents {
+            thinned,
+            labels,
+            count,
+        }
+    }
+}
+
 /// Closed curves that one ε-component joins to other points although the
 /// sampling keeps them apart: their loops, and which points of `pts`
 /// remain (`None`: all).
@@ -735,7 +769,7 @@ fn extract_raw(
 fn split_closed_parts(
     pts: &[DVec2],
     heights: Option<&[f64]>,
-    eps: f64,
+    graph: &EpsComponents,
     fine: f64,
     params: &ExtractParams,
 ) -> (RawOutline, Option<Vec<bool>>) {
@@ -745,13 +779,9 @@ fn split_closed_parts(
     {
         return (found, None);
     }
-    // the ε-components as the later steps see them: over the thinning
-    // centroids (a raw point's ε-disc holds dozens of others)
-    let thinned = components::thin(pts, eps * params.thin_cell);
-    let (labels, count) = components::components(&thinned.points, eps);
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
-    for (i, &c) in thinned.centroid.iter().enumerate() {
-        members[labels[c as usize] as usize].push(i);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); graph.count];
+    for (i, &c) in graph.thinned.centroid.iter().enumerate() {
+        members[graph.labels[c as usize] as usize].push(i);
     }
     let mut keep = vec![true; pts.len()];
     let mut any = false;
