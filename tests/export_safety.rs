@@ -123,6 +123,60 @@ fn an_invalid_loop_gets_a_hint_for_users() {
     );
 }
 
+/// Two records for one slice are refused, naming the file, both lines and
+/// the slice, whether the twin comes right after or much later (and out of
+/// order); nothing is written.
+#[test]
+fn duplicate_slice_indices_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (jsonl, lines) = good_jsonl(dir.path(), 6);
+    // a record repeated (line 4 again as line 5), and slice 1 again at the end
+    let mut twice = lines.clone();
+    twice.insert(4, lines[3].clone());
+    let mut later = lines.clone();
+    later.push(lines[1].clone());
+    // out of order but each slice once: accepted
+    let mut shuffled = lines.clone();
+    shuffled.swap(0, 5);
+    shuffled.swap(2, 3);
+    let slice_of = |l: &str| {
+        serde_json::from_str::<serde_json::Value>(l).unwrap()["slice"]
+            .as_u64()
+            .unwrap()
+    };
+    for (name, text, want) in [
+        ("twice", &twice, Some((5, 4, slice_of(&lines[3])))),
+        ("later", &later, Some((7, 2, slice_of(&lines[1])))),
+        ("shuffled", &shuffled, None),
+    ] {
+        std::fs::write(&jsonl, text.join("\n") + "\n").unwrap();
+        for formats in ["dxf", "svg,step"] {
+            let out = dir.path().join(format!("{name}-{formats}"));
+            let o = export(&jsonl, formats, &out, &[]);
+            let err = stderr(&o);
+            match want {
+                Some((line, first, slice)) => {
+                    assert_eq!(o.status.code(), Some(1), "{name} {formats}: {err}");
+                    assert!(
+                        err.contains(&jsonl.display().to_string())
+                            && err.contains(&format!("line {line}"))
+                            && err.contains(&format!("line {first} holds it already"))
+                            && err.contains(&format!("slice {slice}"))
+                            && err.contains("one record per slice"),
+                        "{name} {formats}: {err}"
+                    );
+                    assert!(
+                        files(&out).is_empty(),
+                        "{name} {formats}: wrote {:?}",
+                        files(&out).keys()
+                    );
+                }
+                None => assert!(o.status.success(), "{name} {formats}: {err}"),
+            }
+        }
+    }
+}
+
 /// A finished run of fixtures/sample.las into `out`, then its journal
 /// rewritten to say it stopped after `written` slices (its curves.jsonl
 /// checkpointed after that many lines). Returns the planned slice count.

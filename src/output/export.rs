@@ -300,6 +300,59 @@ impl SliceSpan {
     }
 }
 
+/// The slice indices of the records of a curves.jsonl read so far, one bit
+/// per index of their span (kept within [`MAX_SLICE_SPREAD_PER_RECORD`] per
+/// record by [`SliceSpan`], so at most 125 bytes per record and 1.25 MB for
+/// a run of 10 million slices): a curves.jsonl holds one record per slice,
+/// and a second record for a slice is refused, whatever the order.
+#[derive(Debug, Default, Clone)]
+pub struct SeenSlices {
+    /// The first index read; `up` holds it and those above, `down` those below.
+    base: Option<u64>,
+    up: Vec<u64>,
+    down: Vec<u64>,
+}
+
+impl SeenSlices {
+    /// Marks `slice` as read; false when it was already. Call it only for
+    /// an index [`SliceSpan::add`] accepted (that bounds the bitmap).
+    pub fn insert(&mut self, slice: u64) -> bool {
+        let base = *self.base.get_or_insert(slice);
+        let (bits, k) = if slice >= base {
+            (&mut self.up, slice - base)
+        } else {
+            (&mut self.down, base - 1 - slice)
+        };
+        let word = usize::try_from(k / 64).unwrap_or(usize::MAX);
+        if bits.len() <= word {
+            bits.resize(word.saturating_add(1), 0);
+        }
+        let mask = 1u64 << (k % 64);
+        let new = bits[word] & mask == 0;
+        bits[word] |= mask;
+        new
+    }
+}
+
+/// The line (1-based) of the first record of `curves` (its first `limit`
+/// bytes) whose slice index is `slice`: where a duplicate's twin is, for
+/// the message. None when it cannot be found again.
+fn first_line_of(curves: &Path, limit: Option<u64>, slice: u64) -> Option<u64> {
+    #[derive(serde::Deserialize)]
+    struct Index {
+        slice: u64,
+    }
+    let file = std::fs::File::open(curves).ok()?;
+    let reader = BufReader::with_capacity(1 << 20, file.take(limit.unwrap_or(u64::MAX)));
+    for (k, line) in reader.lines().enumerate() {
+        let line = line.ok()?;
+        if serde_json::from_str::<Index>(&line).is_ok_and(|r| r.slice == slice) {
+            return Some(k as u64 + 1);
+        }
+    }
+    None
+}
+
 /// Streams every record of `curves` into a writer per format in `dir`.
 /// Returns each writer's main path and the number of slices written. On
 /// an error, the writers' temporaries are removed and no file of `dir` has
@@ -394,6 +447,7 @@ fn for_each_record(
     let mut line_no = 0u64;
     let mut slices = 0u64;
     let mut span = SliceSpan::default();
+    let mut seen = SeenSlices::default();
     loop {
         line.clear();
         let n = reader
@@ -423,6 +477,23 @@ fn for_each_record(
                 "a curves.jsonl holds one record per slice, in slice order (indices 0, 1, 2, …), as `xsect run` writes it; fix the record's \"slice\" or rerun `xsect run`",
             )
         })?;
+        if !seen.insert(record.slice) {
+            let twin = first_line_of(curves, limit, record.slice)
+                .filter(|&l| l < line_no)
+                .map_or_else(
+                    || "an earlier record holds it already".to_string(),
+                    |l| format!("line {l} holds it already"),
+                );
+            return Err(Error::bad_input(
+                curves,
+                Some(Location::Line(line_no)),
+                format!(
+                    "field \"slice\": a second record for slice {} ({twin}); a curves.jsonl holds one record per slice",
+                    record.slice
+                ),
+                "keep one of the two records (or rerun `xsect run`, which writes each slice once); the format is described in docs/formats.md",
+            ));
+        }
         for (li, l) in record.loops.iter().enumerate() {
             Curve3::from_loop(l).map_err(|e| {
                 Error::bad_input(
@@ -440,4 +511,22 @@ fn for_each_record(
         slices += 1;
     }
     Ok(slices)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seen_slices_finds_a_second_record_in_any_order() {
+        let mut seen = SeenSlices::default();
+        for k in [500u64, 501, 499, 0, 563, 1000] {
+            assert!(seen.insert(k), "{k}");
+        }
+        for k in [500u64, 501, 499, 0, 563, 1000] {
+            assert!(!seen.insert(k), "{k}");
+        }
+        assert!(seen.insert(498) && seen.insert(64) && seen.insert(1));
+        assert!(!seen.insert(64));
+    }
 }
