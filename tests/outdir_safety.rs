@@ -293,6 +293,62 @@ fn a_locked_outdir_is_refused_naming_the_holders_pid() {
     assert!(!text.starts_with(&me.to_string()), "{text}");
 }
 
+/// A refused command leaves the folder as it found it: no `.xsect/lock`,
+/// no empty `.xsect/`, no OUTDIR it created itself; a lock file it did not
+/// create stays.
+#[test]
+fn a_refused_command_leaves_no_state_directory_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    // refused for another tool's files: no .xsect appears
+    let out = foreign_outdir(dir.path());
+    for flags in [&[][..], &["--force"][..], &["--resume"][..]] {
+        let o = run(&sample(), &out, flags);
+        assert_eq!(o.status.code(), Some(1), "{flags:?}: {}", stderr(&o));
+        assert!(
+            !out.join(".xsect").exists(),
+            "{flags:?} left {:?}",
+            std::fs::read_dir(out.join(".xsect")).map(|d| d
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name())
+                .collect::<Vec<_>>())
+        );
+    }
+    // an export refused for them neither
+    let mine = dir.path().join("mine");
+    ok(&run(&sample(), &mine, &[]));
+    let o = xsect()
+        .arg("export")
+        .arg(mine.join("curves.jsonl"))
+        .args(["--format", "dxf", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(!out.join(".xsect").exists());
+    // a plan that does not fit --memory, into an OUTDIR that did not
+    // exist: refused after pass 1, and the OUTDIR is gone again
+    let fresh = dir.path().join("fresh");
+    let o = run(&sample(), &fresh, &["--memory", "1MiB", "--slices", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--memory"), "{}", stderr(&o));
+    assert!(!fresh.exists(), "the refused run left {}", fresh.display());
+    // an existing empty OUTDIR stays, without .xsect
+    std::fs::create_dir_all(&fresh).unwrap();
+    let o = run(&sample(), &fresh, &["--memory", "1MiB", "--slices", "2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(fresh.is_dir() && !fresh.join(".xsect").exists());
+    // a lock file that was there before is not this command's to remove
+    std::fs::create_dir_all(out.join(".xsect")).unwrap();
+    std::fs::write(out.join(".xsect/lock"), b"4194300 run\n").unwrap();
+    let o = run(&sample(), &out, &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(out.join(".xsect/lock").is_file());
+    // and a run that finished keeps its state directory (journal, manifest, lock)
+    for f in ["journal.bin", "outputs", "lock"] {
+        assert!(mine.join(".xsect").join(f).is_file(), "{f}");
+    }
+}
+
 #[test]
 fn a_stale_lock_file_is_taken_over() {
     let dir = tempfile::tempdir().unwrap();

@@ -94,8 +94,9 @@ pub fn main(args: &ExportArgs) -> Result<Outcome> {
             ))
         }
     };
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    // held until the files are written: no run or export writes here meanwhile
+    // held until the files are written: no run or export writes here
+    // meanwhile (it creates the directory, and removes it again when the
+    // export is refused before it writes anything)
     let _lock = OutdirLock::acquire(&dir, "export")?;
     claim(&dir, &args.formats)?;
     let written = export_prefix(&args.curves, limit, &dir, &args.formats, &options)?;

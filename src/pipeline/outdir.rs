@@ -26,6 +26,25 @@
 //! into the file. A second `run` or `export` into the same OUTDIR is refused
 //! at once with that PID. The kernel drops the lock when its process dies,
 //! so the lock file a killed run leaves behind is simply taken over.
+//!
+//! **A refused command leaves nothing behind.** The lock creates
+//! `OUTDIR/.xsect/` (and OUTDIR) when they are missing. When the command
+//! then stops with nothing written — refused for another tool's files, a
+//! plan that does not fit `--memory`, … — the state directory holds only
+//! the lock, and [`OutdirLock`]'s drop removes what this process created:
+//! the lock file, then `.xsect/` and OUTDIR if it created them and they are
+//! empty (`rmdir`, never recursive). A lock file this process did not
+//! create, or a state directory holding anything else (a journal, a
+//! manifest), is left alone.
+//!
+//! Unlinking a lock file races with a process that opened it just before:
+//! that process could then lock the unlinked file while a third creates
+//! and locks a new one at the path, and both would think they hold the
+//! lock. Two rules close it: the lock file is unlinked only by the process
+//! that created it, while it holds the `flock` (so nobody else is writing
+//! under it); and [`OutdirLock::acquire`], once it holds a `flock`, checks
+//! that the file it locked is still the one at the path (same device and
+//! inode) and starts over when it is not.
 
 use std::collections::BTreeSet;
 use std::fs::File;
@@ -320,8 +339,19 @@ pub fn remove(outdir: &Path, found: &[Found]) -> Result<()> {
 /// An exclusive lock on an OUTDIR, held until dropped (see the module doc).
 #[derive(Debug)]
 pub struct OutdirLock {
-    _file: File,
+    file: File,
     path: PathBuf,
+    /// What this process created and removes again on drop if unused.
+    created: Created,
+}
+
+/// What [`OutdirLock::acquire`] created: the lock file, the state
+/// directory, OUTDIR.
+#[derive(Debug, Default)]
+struct Created {
+    lock: bool,
+    state_dir: Option<PathBuf>,
+    outdir: Option<PathBuf>,
 }
 
 /// `flock(LOCK_EX | LOCK_NB)` on `file`: `Ok(false)` when another open
@@ -343,73 +373,176 @@ fn try_flock(file: &File) -> std::io::Result<bool> {
     }
 }
 
+/// True when `path` still names the file `file` has open (same device and
+/// inode): a lock file that its creator unlinked after we opened it is not
+/// the lock any more.
+fn still_at(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
 /// `OUTDIR/.xsect/lock`.
 pub fn lock_path(outdir: &Path) -> PathBuf {
     outdir.join(STATE_DIR).join(LOCK_FILE)
 }
 
+/// How often [`OutdirLock::acquire`] starts over when the lock file or its
+/// directory vanished under it (a refused command removing what it
+/// created): each time means another process got in between, so a few
+/// suffice.
+const ACQUIRE_ATTEMPTS: usize = 50;
+
 impl OutdirLock {
-    /// Takes the lock of `outdir` (creating `OUTDIR/.xsect/` if needed) for
-    /// `command` (`run`, `export`), or refuses at once, naming the PID of
-    /// the process that holds it. A lock file left by a process that died
-    /// is not locked and is taken over.
+    /// Takes the lock of `outdir` (creating OUTDIR and `OUTDIR/.xsect/` if
+    /// needed) for `command` (`run`, `export`), or refuses at once, naming
+    /// the PID of the process that holds it. A lock file left by a process
+    /// that died is not locked and is taken over.
     pub fn acquire(outdir: &Path, command: &str) -> Result<Self> {
         let dir = outdir.join(STATE_DIR);
-        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         let path = lock_path(outdir);
-        let mut file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(|e| Error::io(&path, e))?;
-        match try_flock(&file) {
-            Ok(true) => {}
-            Ok(false) => {
-                let mut text = String::new();
-                let _ = (&file).take(256).read_to_string(&mut text);
-                let holder = text.split_whitespace().collect::<Vec<_>>();
-                let who = match holder.as_slice() {
-                    [pid, cmd, ..] => format!("xsect {cmd} (PID {pid})"),
-                    [pid] => format!("xsect (PID {pid})"),
-                    [] => "another xsect process (PID not yet written)".to_string(),
-                };
-                return Err(Error::Outdir {
-                    what: format!(
-                        "{} is in use: {who} is writing into it (it holds the lock {})",
-                        outdir.display(),
-                        path.display()
+        let mut created = Created {
+            outdir: (!outdir.exists()).then(|| outdir.to_path_buf()),
+            state_dir: (!dir.exists()).then(|| dir.clone()),
+            lock: false,
+        };
+        for _ in 0..ACQUIRE_ATTEMPTS {
+            for d in [outdir, dir.as_path()] {
+                std::fs::create_dir_all(d).map_err(|e| Error::Io {
+                    path: d.to_path_buf(),
+                    hint: format!(
+                        "cannot create the output directory ({}); choose a writable -o OUTDIR",
+                        e.kind()
                     ),
-                    hint: "wait until it finishes (or stop it), or choose another -o OUTDIR; two commands writing into one directory would corrupt each other's files".into(),
-                });
+                    source: e,
+                })?;
             }
-            Err(e)
-                if matches!(
-                    e.raw_os_error(),
-                    Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP)
-                ) =>
-            {
-                crate::pipeline::progress::stderr_line(&format!(
-                    "xsect: warning: the file system of {} does not support locking; make sure no other xsect writes into it meanwhile",
-                    outdir.display()
-                ));
+            let mut options = std::fs::OpenOptions::new();
+            options.read(true).write(true);
+            let (file, new) = match options.clone().create_new(true).open(&path) {
+                Ok(f) => (f, true),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    match options.open(&path) {
+                        Ok(f) => (f, false),
+                        // unlinked since: start over
+                        Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                        Err(e) => return Err(Error::io(&path, e)),
+                    }
+                }
+                // the directory was removed since: start over
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                Err(e) => return Err(Error::io(&path, e)),
+            };
+            match try_flock(&file) {
+                Ok(true) => {
+                    if !still_at(&file, &path) {
+                        // its creator unlinked it before we locked it
+                        continue;
+                    }
+                }
+                Ok(false) => return Err(Self::in_use(outdir, &path, &file)),
+                Err(e)
+                    if matches!(
+                        e.raw_os_error(),
+                        Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP)
+                    ) =>
+                {
+                    crate::pipeline::progress::stderr_line(&format!(
+                        "xsect: warning: the file system of {} does not support locking; make sure no other xsect writes into it meanwhile",
+                        outdir.display()
+                    ));
+                }
+                Err(e) => return Err(Error::io(&path, e)),
             }
-            Err(e) => return Err(Error::io(&path, e)),
+            created.lock = new;
+            let mut lock = OutdirLock {
+                file,
+                path,
+                created,
+            };
+            lock.stamp(command)?;
+            return Ok(lock);
         }
-        // the holder's PID, for the message of whoever comes second
+        Err(Error::Outdir {
+            what: format!(
+                "{}: the lock file kept vanishing while xsect tried to take it",
+                path.display()
+            ),
+            hint: "other xsect commands are starting and stopping in this directory: run this one again once they are done, or choose another -o OUTDIR".into(),
+        })
+    }
+
+    /// The refusal when `file` (the lock at `path`) is held by another process.
+    fn in_use(outdir: &Path, path: &Path, file: &File) -> Error {
+        let mut text = String::new();
+        let _ = file.take(256).read_to_string(&mut text);
+        let holder = text.split_whitespace().collect::<Vec<_>>();
+        let who = match holder.as_slice() {
+            [pid, cmd, ..] => format!("xsect {cmd} (PID {pid})"),
+            [pid] => format!("xsect (PID {pid})"),
+            [] => "another xsect process (PID not yet written)".to_string(),
+        };
+        Error::Outdir {
+            what: format!(
+                "{} is in use: {who} is writing into it (it holds the lock {})",
+                outdir.display(),
+                path.display()
+            ),
+            hint: "wait until it finishes (or stop it), or choose another -o OUTDIR; two commands writing into one directory would corrupt each other's files".into(),
+        }
+    }
+
+    /// Writes the holder's PID and command into the lock file, for the
+    /// message of whoever comes second.
+    fn stamp(&mut self, command: &str) -> Result<()> {
         let stamp = format!("{} {command}\n", std::process::id());
+        let file = &mut self.file;
         file.set_len(0)
             .and_then(|_| file.seek(SeekFrom::Start(0)))
             .and_then(|_| file.write_all(stamp.as_bytes()))
             .and_then(|_| file.flush())
-            .map_err(|e| Error::io(&path, e))?;
-        Ok(OutdirLock { _file: file, path })
+            .map_err(|e| Error::io(&self.path, e))
     }
 
     /// The lock file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+}
+
+impl Drop for OutdirLock {
+    /// Removes the lock file, and the state directory and OUTDIR, when this
+    /// process created them and nothing else was written there (a refused
+    /// command): see the module doc. The lock is still held here; it is
+    /// released when the file closes, after the unlink.
+    fn drop(&mut self) {
+        if !self.created.lock {
+            return;
+        }
+        let Some(dir) = self.path.parent() else {
+            return;
+        };
+        let only_the_lock = std::fs::read_dir(dir).is_ok_and(|entries| {
+            let names: Vec<_> = entries
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name())
+                .collect();
+            names.len() == 1 && names[0] == LOCK_FILE
+        });
+        if !only_the_lock || std::fs::remove_file(&self.path).is_err() {
+            return;
+        }
+        // rmdir: fails, as it should, when anything else is there by now
+        if let Some(d) = &self.created.state_dir {
+            if std::fs::remove_dir(d).is_ok() {
+                if let Some(o) = &self.created.outdir {
+                    let _ = std::fs::remove_dir(o);
+                }
+            }
+        }
+        // the flock goes when `file` closes, after this
     }
 }
 
@@ -507,5 +640,33 @@ mod tests {
         drop(first);
         let again = OutdirLock::acquire(dir.path(), "run").unwrap();
         assert!(again.path().ends_with(".xsect/lock"));
+    }
+
+    #[test]
+    fn an_unused_lock_is_removed_and_a_vanished_one_is_not_trusted() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let first = OutdirLock::acquire(&out, "run").unwrap();
+        let path = first.path().to_path_buf();
+        // a process that opened the lock file before its creator unlinked it
+        let late = File::open(&path).unwrap();
+        assert!(still_at(&late, &path));
+        drop(first);
+        // nothing else was written: lock, state directory and OUTDIR go
+        assert!(!out.exists());
+        assert!(!still_at(&late, &path));
+        // the unlinked file can be locked, but is no lock any more: the
+        // next command creates and locks the real one, and excludes others
+        assert!(try_flock(&late).unwrap());
+        let second = OutdirLock::acquire(&out, "run").unwrap();
+        assert!(OutdirLock::acquire(&out, "export").is_err());
+        // once the state directory holds something else, the lock stays
+        std::fs::write(out.join(STATE_DIR).join("journal.bin"), b"x").unwrap();
+        drop(second);
+        assert!(path.is_file());
+        // and a lock file this process did not create is never removed
+        std::fs::remove_file(out.join(STATE_DIR).join("journal.bin")).unwrap();
+        drop(OutdirLock::acquire(&out, "run").unwrap());
+        assert!(path.is_file());
     }
 }

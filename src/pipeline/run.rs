@@ -542,23 +542,15 @@ impl Job {
         Ok(())
     }
 
-    /// Creates OUTDIR and its state directory, with errors that say what to do.
+    /// Refuses an OUTDIR that is not a directory. OUTDIR and its state
+    /// directory are created by [`OutdirLock::acquire`], which removes them
+    /// again when the run is refused before it writes anything.
     fn prepare_outdir(&self) -> Result<()> {
         if self.outdir.exists() && !self.outdir.is_dir() {
             return Err(Error::usage(
                 format!("{} exists and is not a directory", self.outdir.display()),
                 "choose another -o OUTDIR",
             ));
-        }
-        for d in [&self.outdir, &self.state_dir()] {
-            std::fs::create_dir_all(d).map_err(|e| Error::Io {
-                path: d.to_path_buf(),
-                hint: format!(
-                    "cannot create the output directory ({}); choose a writable -o OUTDIR",
-                    e.kind()
-                ),
-                source: e,
-            })?;
         }
         Ok(())
     }
