@@ -500,11 +500,7 @@ fn a_killed_runs_part_spools_are_xsects_and_foreign_ones_are_refused() {
         );
         assert_eq!(snapshot(&victim), before, "{flags:?} changed the directory");
     }
-    // whatever the formats (like any file with one of xsect's names)
-    let o = run(&sample(), &victim, &["--force", "--formats", "jsonl"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("curves.step.part"), "{}", stderr(&o));
-    // and an export of STEP into it
+    // an export of STEP into it too
     let o = xsect()
         .arg("export")
         .arg(dir.path().join("forced/curves.jsonl"))
@@ -520,5 +516,54 @@ fn a_killed_runs_part_spools_are_xsects_and_foreign_ones_are_refused() {
         ("curves.html.part", &b"<html>theirs"[..]),
     ] {
         assert_eq!(std::fs::read(victim.join(f)).unwrap(), theirs, "{f}");
+    }
+}
+
+/// Another tool's spool of a format the run does not write is not the
+/// run's to overwrite, and passes for no result of it: the run goes ahead
+/// and leaves it alone (`--force` included), while one of a format it
+/// writes, or a foreign file under any final output name, refuses it.
+#[test]
+fn a_foreign_spool_of_a_format_the_run_does_not_write_does_not_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(out.join("svg")).unwrap();
+    let theirs: [(&str, &[u8]); 4] = [
+        ("curves.step.part", b"ISO-10303-21; theirs"),
+        ("curves.dxf.tmp", b"0\nSECTION theirs"),
+        ("curves.igs.d.part", b"theirs"),
+        ("svg/.slice_000001.svg.tmp", b"<svg>theirs"),
+    ];
+    for (f, bytes) in theirs {
+        std::fs::write(out.join(f), bytes).unwrap();
+    }
+    ok(&run(&sample(), &out, &["--formats", "jsonl,html"]));
+    ok(&run(&sample(), &out, &["--force", "--formats", "jsonl"]));
+    ok(&run(&sample(), &out, &["--resume", "--formats", "jsonl"]));
+    for (f, bytes) in theirs {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), bytes, "{f}");
+    }
+    // a format whose spool it is: refused, naming it
+    for (formats, name) in [
+        ("jsonl,step", "curves.step.part"),
+        ("jsonl,dxf", "curves.dxf.tmp"),
+        ("jsonl,iges", "curves.igs.d.part"),
+        ("jsonl,svg", ".slice_000001.svg.tmp"),
+    ] {
+        let o = run(&sample(), &out, &["--force", "--formats", formats]);
+        assert_eq!(o.status.code(), Some(1), "{formats}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("did not write") && e.contains(name),
+            "{formats}: {e}"
+        );
+    }
+    // a foreign final output of another format still refuses the run
+    std::fs::write(out.join("curves.step"), b"ISO-10303-21; theirs").unwrap();
+    let o = run(&sample(), &out, &["--force", "--formats", "jsonl"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("curves.step"), "{}", stderr(&o));
+    for (f, bytes) in theirs {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), bytes, "{f}");
     }
 }

@@ -239,7 +239,8 @@ pub fn claim(dir: &Path, formats: &[OutputFormat]) -> Result<()> {
     let journal = Journal::load(&journal_path(dir)).ok().flatten();
     let ownership = Ownership::load(dir, journal.as_ref())?;
     let found = outdir::scan(dir, &names)?;
-    ownership.owned_found(dir, found, None)?;
+    // every name it writes: export claims no more of the directory
+    ownership.owned_found(dir, found, None, &|_| true)?;
     let mut all = ownership.names().clone();
     all.extend(names);
     Ownership::record(dir, &all)

@@ -11,7 +11,10 @@
 //! `.part`/`.tmp` spools, …, `svg/slice_NNNNNN.svg`, `summary.json`):
 //! * a non-empty one that neither the manifest nor the journal lists was
 //!   written by someone else: the command is refused, whatever the flags
-//!   (`--force` and `--resume` included), naming the files;
+//!   (`--force` and `--resume` included), naming the files — `xsect run`
+//!   for any final output name and for the spools of the formats it
+//!   writes ([`blocks_run`]: another format's `curves.step.part` is left
+//!   alone), `xsect export` for the names it writes;
 //! * files with other names (the user's notes, the input itself, other
 //!   files in `svg/`) are never looked at, never deleted and never block;
 //! * `--force` (or a new run) deletes exactly the listed files that exist
@@ -107,6 +110,32 @@ pub fn run_names(formats: &[OutputFormat]) -> BTreeSet<String> {
 /// Every name xsect may write into an OUTDIR (outside its state directory).
 pub fn all_names() -> BTreeSet<String> {
     run_names(&OutputFormat::ALL)
+}
+
+/// Whether a file xsect did not write (`f`, from [`scan`]) stops an
+/// `xsect run` that writes `formats`. The run claims the whole OUTDIR as
+/// one run's results (its `summary.json` describes the folder), so another
+/// tool's file under any *final* output name blocks it, whatever the
+/// formats: left beside the run's files, a `curves.dxf` or
+/// `svg/slice_000001.svg` would pass for this run's. A spool or temporary
+/// (`curves.step.part`, `curves.dxf.tmp`, `svg/.slice_N.svg.tmp`, …)
+/// blocks only when the run writes that format (it would reuse, overwrite
+/// or delete it): one of another format is no result anyone takes for the
+/// run's, and the run never touches it.
+pub fn blocks_run(f: &Found, formats: &[OutputFormat]) -> bool {
+    if f.entry == SVG_SLICES {
+        let temporary = f
+            .path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with('.'));
+        return !temporary || formats.contains(&OutputFormat::Svg);
+    }
+    let final_name = f.entry == SUMMARY_NAMES[0]
+        || OutputFormat::ALL
+            .iter()
+            .any(|g| *g != OutputFormat::Svg && g.file_name() == f.entry);
+    final_name || run_names(formats).contains(&f.entry)
 }
 
 /// True for `slice_<digits>.svg` and `.slice_<digits>.svg.tmp`: the names
@@ -255,19 +284,26 @@ impl Ownership {
         &self.names
     }
 
-    /// Checks `found` (from [`scan`]): refuses the directory when any file
-    /// that holds data is not listed, and returns the listed ones (what
-    /// `--force` deletes). `input` is never among them: an input with one
-    /// of the output names is a usage error.
+    /// Checks `found` (from [`scan`]): refuses the directory when a file
+    /// that holds data is not listed and `blocks` it (for `xsect run`,
+    /// [`blocks_run`]; for `xsect export`, every name it writes), and
+    /// returns the listed ones (what `--force` deletes). Unlisted files
+    /// that do not block are left out: never touched. `input` is never
+    /// among the returned: an input with one of the output names is a
+    /// usage error.
     pub fn owned_found(
         &self,
         outdir: &Path,
         found: Vec<Found>,
         input: Option<&Path>,
+        blocks: &dyn Fn(&Found) -> bool,
     ) -> Result<Vec<Found>> {
         let (owned, foreign): (Vec<Found>, Vec<Found>) =
             found.into_iter().partition(|f| self.owns(&f.entry));
-        let foreign: Vec<&Found> = foreign.iter().filter(|f| f.holds_data()).collect();
+        let foreign: Vec<&Found> = foreign
+            .iter()
+            .filter(|f| f.holds_data() && blocks(f))
+            .collect();
         if !foreign.is_empty() {
             let mut list: Vec<String> = foreign
                 .iter()
@@ -590,7 +626,7 @@ mod tests {
         std::fs::write(out.join("curves.step"), b"").unwrap(); // empty: nothing to lose
         let found = scan(out, &all_names()).unwrap();
         let e = Ownership::default()
-            .owned_found(out, found.clone(), None)
+            .owned_found(out, found.clone(), None, &|_| true)
             .unwrap_err()
             .to_string();
         assert!(
@@ -602,7 +638,7 @@ mod tests {
         std::fs::create_dir_all(out.join(STATE_DIR)).unwrap();
         Ownership::record(out, &run_names(&[OutputFormat::Dxf, OutputFormat::Svg])).unwrap();
         let own = Ownership::load(out, None).unwrap();
-        let owned = own.owned_found(out, found, None).unwrap();
+        let owned = own.owned_found(out, found, None, &|_| true).unwrap();
         remove(out, &owned).unwrap();
         assert!(!out.join("curves.dxf").exists());
         assert!(!out.join("svg/slice_000001.svg").exists());

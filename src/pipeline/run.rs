@@ -629,7 +629,9 @@ impl Job {
         };
         let ownership = Ownership::load(&self.outdir, existing.as_ref())?;
         let found = outdir::scan(&self.outdir, &outdir::all_names())?;
-        let owned = ownership.owned_found(&self.outdir, found, Some(&self.input))?;
+        let owned = ownership.owned_found(&self.outdir, found, Some(&self.input), &|f| {
+            outdir::blocks_run(f, &self.formats)
+        })?;
         if self.force {
             return Ok(Start::Fresh {
                 journal: fresh,
