@@ -2,10 +2,18 @@
 //!
 //! Two points are neighbours when they are at most ε apart (paper, Def. 1).
 //! The components of that graph are the separate pieces of a slice (two
-//! posts, a bore inside a hub, ...). A component whose points number fewer
-//! than `max(min_points, min_fraction · n)` (defaults 10 and 0.1 % of the
-//! slice), or whose bounding box has a diagonal below 2ε, is an *outlier*:
-//! it gives no loop and its points are counted in
+//! posts, a bore inside a hub, ...). A component is an *outlier* on the
+//! evidence of its points: fewer than `max(min_points, min_fraction · n)`
+//! (defaults 10 and 0.1 % of the slice), or, when it is smaller than 2ε
+//! (too small for the ε-scale steps to read its shape), points scattered
+//! over an area rather than along curves ([`scatter`] of at least
+//! [`CURVE_SCATTER`]): a slab beyond the part holding only outliers, whose
+//! own ε is as wide as their spread. Its size alone is no evidence: a small
+//! part in a sparse slice (a shaft's section of 100 points, where ε is as
+//! wide as the part) is smaller than 2ε and still a sampled curve. Nor is
+//! its density against the slice's: a wall seen at a grazing angle by a
+//! scanner holds one point per thinning cell where the rest of the slice
+//! holds six. An outlier gives no loop and its points are counted in
 //! [`SliceOutline::outlier_points`](super::SliceOutline::outlier_points).
 
 use glam::DVec2;
@@ -293,17 +301,71 @@ pub fn relabel(uf: &mut UnionFind, n: usize) -> (Vec<u32>, usize) {
     (labels, count)
 }
 
-/// The outlier rule of the module doc: too few input points or too small.
+/// Points are along curves, not scattered over an area, when the median
+/// of [`scatter`] is below this. A band of width `w` seen within a radius
+/// `r` along it has covariance eigenvalues `r²/4` (along; a uniform disc
+/// slice, `r²/3` for a segment) and `w²/12` (across), a ratio of about
+/// `w² / (3 r²)`; scattered points give about 1. Below 0.25 the band is
+/// narrower than the neighbourhood is long (`w` < 0.87 r): noise up to a
+/// quarter of the radius, where uniform clutter stays near 1 (its median
+/// over a component of a few dozen points above 0.4).
+pub const CURVE_SCATTER: f64 = 0.25;
+
+/// How scattered `points` are at radius `r`: the median, over the points
+/// with at least 3 neighbours within `r`, of the smaller over the larger
+/// eigenvalue of their neighbours' covariance — near 0 along a curve, near
+/// 1 for points spread over an area; 1 when no point has 3 neighbours. The
+/// same whatever the points' order.
+pub fn scatter(points: &[DVec2], r: f64) -> f64 {
+    if points.len() < 3 || r.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return 1.0;
+    }
+    let grid = SortedGrid::new(points, r);
+    let mut ratios: Vec<f64> = Vec::with_capacity(points.len());
+    let mut near: Vec<DVec2> = Vec::new();
+    for &p in points {
+        near.clear();
+        grid.for_each_within(p, r, |j, _| near.push(points[j]));
+        if near.len() < 4 {
+            // itself and fewer than 3 neighbours
+            continue;
+        }
+        let n = near.len() as f64;
+        let mean = near.iter().copied().sum::<DVec2>() / n;
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for q in &near {
+            let d = *q - mean;
+            sxx += d.x * d.x;
+            sxy += d.x * d.y;
+            syy += d.y * d.y;
+        }
+        let half_trace = 0.5 * (sxx + syy);
+        let det = sxx * syy - sxy * sxy;
+        let disc = (half_trace * half_trace - det).max(0.0).sqrt();
+        let (big, small) = (half_trace + disc, (half_trace - disc).max(0.0));
+        if big > 0.0 {
+            ratios.push(small / big);
+        }
+    }
+    if ratios.is_empty() {
+        return 1.0;
+    }
+    let mid = ratios.len() / 2;
+    let (_, m, _) = ratios.select_nth_unstable_by(mid, f64::total_cmp);
+    *m
+}
+
+/// The outlier rule of the module doc: a component of `input_points` raw
+/// points is an outlier when it has too few for a slice of `slice_points`
+/// (the rest of the rule, for components under 2ε, is [`scatter`]'s).
 pub fn is_outlier(
     input_points: usize,
-    diagonal: f64,
     slice_points: usize,
-    eps: f64,
     min_points: usize,
     min_fraction: f64,
 ) -> bool {
     let need = (min_points as f64).max(min_fraction * slice_points as f64);
-    (input_points as f64) < need || diagonal < 2.0 * eps
+    (input_points as f64) < need
 }
 
 #[cfg(test)]
@@ -343,10 +405,41 @@ mod tests {
 
     #[test]
     fn outlier_rule() {
-        assert!(is_outlier(5, 100.0, 1000, 1.0, 10, 0.001));
-        assert!(is_outlier(500, 1.5, 1000, 1.0, 10, 0.001));
-        assert!(!is_outlier(500, 30.0, 1000, 1.0, 10, 0.001));
-        assert!(is_outlier(500, 30.0, 1_000_000, 1.0, 10, 0.001));
+        // too few points
+        assert!(is_outlier(5, 1000, 10, 0.001));
+        assert!(!is_outlier(500, 1000, 10, 0.001));
+        // too few for a large slice
+        assert!(is_outlier(500, 1_000_000, 10, 0.001));
+    }
+
+    #[test]
+    fn scatter_tells_curves_from_clutter() {
+        let mut seed = 7u64;
+        let mut uniform = || {
+            seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // 60 points scattered over a unit square, judged at the radius
+        // that holds about six of them
+        let clutter: Vec<DVec2> = (0..60).map(|_| DVec2::new(uniform(), uniform())).collect();
+        let r = (6.0 / (60.0 * std::f64::consts::PI)).sqrt() * 2.0;
+        assert!(scatter(&clutter, r) > 0.4, "{}", scatter(&clutter, r));
+        // 60 points on a circle of the same extent, with noise a tenth of
+        // the radius
+        let ring: Vec<DVec2> = (0..60)
+            .map(|_| {
+                let a = uniform() * std::f64::consts::TAU;
+                DVec2::new(a.cos(), a.sin()) * (0.5 + 0.1 * r * (uniform() - 0.5))
+            })
+            .collect();
+        assert!(scatter(&ring, r) < CURVE_SCATTER, "{}", scatter(&ring, r));
+        // point order changes nothing but round-off
+        let mut rev = ring.clone();
+        rev.reverse();
+        assert!((scatter(&ring, r) - scatter(&rev, r)).abs() < 1e-12);
     }
     /// The cell-wise search gives the same labels as the pairwise one, on
     /// clumps, curves and scattered points, at radii around their spacing

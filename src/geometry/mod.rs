@@ -201,7 +201,7 @@ pub struct Loop2 {
 pub struct SliceOutline {
     /// The loops, outer loops before the holes they contain.
     pub loops: Vec<Loop2>,
-    /// Points dropped as outliers (components below the minimum size).
+    /// Points dropped as outliers (components of too few points).
     pub outlier_points: usize,
     /// The neighbourhood radius ε used.
     pub epsilon: f64,
@@ -484,18 +484,37 @@ fn extract_raw(
         lo[l] = lo[l].min(thinned.points[i]);
         hi[l] = hi[l].max(thinned.points[i]);
     }
-    let outlier: Vec<bool> = (0..count)
+    let few: Vec<bool> = (0..count)
         .map(|c| {
             components::is_outlier(
                 weight[c],
-                lo[c].distance(hi[c]),
                 pts.len(),
-                eps,
                 params.outlier_min_points,
                 params.outlier_min_fraction,
             )
         })
         .collect();
+    // a component under 2ε, too small for the ε-scale steps to read its
+    // shape, is clutter when its points are scattered over an area rather
+    // than along curves (`components::scatter`, at the sampling scale)
+    let tiny: Vec<bool> = (0..count)
+        .map(|c| !few[c] && lo[c].distance(hi[c]) < 2.0 * eps)
+        .collect();
+    let scattered: Vec<bool> = if tiny.iter().any(|&t| t) {
+        let mut cpts: Vec<Vec<DVec2>> = vec![Vec::new(); count];
+        for (i, &ci) in thinned.centroid.iter().enumerate() {
+            let c = labels[ci as usize] as usize;
+            if tiny[c] {
+                cpts[c].push(pts[i]);
+            }
+        }
+        (0..count)
+            .map(|c| tiny[c] && components::scatter(&cpts[c], fine) >= components::CURVE_SCATTER)
+            .collect()
+    } else {
+        vec![false; count]
+    };
+    let outlier: Vec<bool> = (0..count).map(|c| few[c] || scattered[c]).collect();
     // components a few ε across that close around a hollow (`small`):
     // below the scale the steps after this one read, so taken here
     let mut cells = vec![0usize; count];

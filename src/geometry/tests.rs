@@ -505,3 +505,72 @@ fn a_ring_broken_by_sampling_gaps_is_not_split_into_closed_pieces() {
         );
     }
 }
+
+/// A pin's section of 65 points at random along a circle: ε, six
+/// sixth-neighbour distances, is as wide as the part, so its one
+/// ε-component is smaller than 2ε. Its size is no evidence of clutter (its
+/// points lie along a curve, `components::scatter`), so it keeps its
+/// outline — in most draws: in some the random gaps along the circle are
+/// wider than both the sampling scale (where `small` would close it) and
+/// the ring's thinning cells, and it gives no closed loop. Before, every
+/// draw was dropped as an outlier. The outline lies inside the circle
+/// (area about 0.65 of the truth): the centring's window, a fraction of ε,
+/// reaches the far side of a ring this small.
+#[test]
+fn a_small_ring_narrower_than_two_epsilon_keeps_its_outline() {
+    let mut small = 0;
+    let mut kept = 0;
+    for seed in 0..16u64 {
+        let mut rng = Rng::new(900 + seed);
+        let pts: Vec<DVec2> = (0..65)
+            .map(|_| {
+                let a = rng.uniform() * std::f64::consts::TAU;
+                DVec2::new(a.cos(), a.sin()) * 1.15 + DVec2::new(rng.normal(), rng.normal()) * 0.01
+            })
+            .collect();
+        let out = extract_outline(&pts, &ExtractParams::default());
+        let (lo, hi) = grid::bounds(&pts);
+        if lo.distance(hi) >= 2.0 * out.epsilon {
+            continue;
+        }
+        small += 1;
+        assert_eq!(out.outlier_points, 0, "seed {seed}: {:?}", out.notes);
+        let outer: Vec<&Loop2> = out.loops.iter().filter(|l| !l.hole && l.closed).collect();
+        if outer.len() == 1 {
+            let area = hull::signed_area(&outer[0].feature_points).abs();
+            let truth = std::f64::consts::PI * 1.15 * 1.15;
+            assert!(
+                (0.5 * truth..1.1 * truth).contains(&area),
+                "seed {seed}: area {area} against {truth}"
+            );
+            kept += 1;
+        }
+    }
+    assert!(small >= 12, "only {small} draws under 2ε");
+    assert!(
+        kept >= small - 3,
+        "{kept} of {small} draws kept their outline"
+    );
+}
+
+/// A slab beyond the part holds only outliers (mixed pixels, spread over
+/// the bounding box): their own ε is as wide as their spread, so they are
+/// one component under 2ε — scattered over an area, not along a curve, so
+/// they are reported as outliers and give no loop.
+#[test]
+fn a_slab_of_scattered_outliers_gives_no_loop_and_counts_them() {
+    for seed in 0..8u64 {
+        let mut rng = Rng::new(700 + seed);
+        let n = 40 + 20 * seed as usize;
+        let pts: Vec<DVec2> = (0..n)
+            .map(|_| DVec2::new(rng.uniform(), rng.uniform()) * 100.0)
+            .collect();
+        let out = extract_outline(&pts, &ExtractParams::default());
+        assert!(
+            out.loops.is_empty(),
+            "seed {seed}: {} loops",
+            out.loops.len()
+        );
+        assert_eq!(out.outlier_points, n, "seed {seed}: {:?}", out.notes);
+    }
+}

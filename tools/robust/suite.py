@@ -249,7 +249,7 @@ def score(c, mesh, xc, bo, k, rng):
         row["x"]["open"] = sum(1 for lp in rec.get("loops", []) if not lp.get("closed", True))
         row["x"]["carried"] = sum(1 for lp in rec.get("loops", []) if lp.get("carried"))
         row["x"]["error"] = rec.get("error")
-        row["x"]["outliers"] = rec.get("outlier_points")
+        row["x"]["outliers"] = rec.get("outliers")
         b = br.get(pr.slice)
         if b is not None and abs(b.mid - pr.mid) <= 1e-6 * max(1.0, abs(pr.mid)) + 1e-3 * (pr.t1 - pr.t0):
             row["b"] = score_slice(truth, b, spacing, [])
