@@ -701,7 +701,7 @@ fn extract_raw(
                 let g = graphs[c]
                     .take()
                     .unwrap_or_else(|| regions::eps_graph(&mpts, eps));
-                match open_band(&mpts, &g, &raw, c as u32, eps, params) {
+                match open_band(&mpts, &g, &raw, c as u32, eps, params, &mut out.notes) {
                     Some((l, true)) => raw_loops.push(RawLoop { support, ..l }),
                     Some((l, false)) => open_pieces.push(RawLoop { support, ..l }),
                     None => {}
@@ -735,6 +735,14 @@ fn extract_raw(
         params.closure_roundness,
         eps,
     ));
+    // what an open loop means, said once: the data does not close it
+    let open = raw_loops.iter().filter(|l| !l.closed).count();
+    if open > 0 {
+        out.notes.push(format!(
+            "{open} open loop(s): a band that does not close on measured points and was not bridged \
+             (a surface seen from one side only, or a wall thinner than the sampling separates)"
+        ));
+    }
     out.loops = raw_loops;
     out
 }
@@ -1106,7 +1114,10 @@ fn start_mid_edge(mut poly: Vec<DVec2>) -> Vec<DVec2> {
 
 /// An open band of wall points (`mpts`, component `comp`, with its ε-graph `g`): traced end
 /// to end along neighbour paths, then refined; `true` with a closed loop
-/// when the band is two skins of one thin rib ([`skins`]).
+/// when the band is two skins of one thin rib ([`skins`]). A band with
+/// some but too little evidence of two skins adds a "cannot separate" note
+/// (as [`ring_loops`] does).
+#[allow(clippy::too_many_arguments)]
 fn open_band(
     mpts: &[DVec2],
     g: &regions::EpsGraph,
@@ -1114,6 +1125,7 @@ fn open_band(
     comp: u32,
     eps: f64,
     params: &ExtractParams,
+    notes: &mut Vec<String>,
 ) -> Option<(RawLoop, bool)> {
     let path = regions::farthest_pair_path(g, 0);
     let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
@@ -1121,11 +1133,27 @@ fn open_band(
     // an open band with two skins is the section of a thin rib: one
     // closed loop around it, out along the right skin and back along the
     // left one
-    if let skins::Split::Two { mut right, left } = skins::split(&s, raw, Some(comp), eps, false) {
-        right.extend(left.iter().rev());
-        return finish_loop(&right, true, eps, params).map(|l| (l, true));
+    match skins::split(&s, raw, Some(comp), eps, false) {
+        skins::Split::Two { mut right, left } => {
+            right.extend(left.iter().rev());
+            return finish_loop(&right, true, eps, params).map(|l| (l, true));
+        }
+        skins::Split::Unresolved(share) => push_unresolved(notes, share),
+        skins::Split::One => {}
     }
     finish_loop(&s, false, eps, params).map(|l| (l, false))
+}
+
+/// The note of a band whose two skins some samples show but too few to
+/// split it ([`skins::Split::Unresolved`]); once per slice.
+fn push_unresolved(notes: &mut Vec<String>, share: f64) {
+    let note = format!(
+        "walls closer than the data can separate: two skins seen along {:.0} % of a band (cannot separate)",
+        100.0 * share
+    );
+    if !notes.contains(&note) {
+        notes.push(note);
+    }
 }
 
 /// The loops of a closed ring band of wall points (`poly` along it,
@@ -1164,10 +1192,7 @@ fn ring_loops(
         }
         split => {
             if let skins::Split::Unresolved(share) = split {
-                notes.push(format!(
-                    "walls closer than the data can separate: two skins seen along {:.0} % of a band (cannot separate)",
-                    100.0 * share
-                ));
+                push_unresolved(notes, share);
             }
             finish_loop(&s, true, eps, params)
                 .map(|l| RawLoop { support, ..l })

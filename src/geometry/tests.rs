@@ -574,3 +574,22 @@ fn a_slab_of_scattered_outliers_gives_no_loop_and_counts_them() {
         assert_eq!(out.outlier_points, n, "seed {seed}: {:?}", out.notes);
     }
 }
+
+/// A wall seen from one side (a straight band of points that closes on
+/// nothing) stays an open loop, and the record says what an open loop
+/// means rather than leaving it to be read as a section.
+#[test]
+fn an_open_band_says_it_is_open() {
+    let mut rng = Rng::new(5);
+    let pts: Vec<DVec2> = (0..400)
+        .map(|_| DVec2::new(rng.uniform() * 50.0, 0.05 * rng.normal()))
+        .collect();
+    let out = extract_outline(&pts, &ExtractParams::default());
+    assert!(!out.loops.is_empty(), "{:?}", out.notes);
+    assert!(out.loops.iter().all(|l| !l.closed), "{:?}", out.loops.len());
+    assert!(
+        out.notes.iter().any(|n| n.contains("open loop")),
+        "{:?}",
+        out.notes
+    );
+}
