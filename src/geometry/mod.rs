@@ -701,7 +701,7 @@ fn extract_raw(
                 let g = graphs[c]
                     .take()
                     .unwrap_or_else(|| regions::eps_graph(&mpts, eps));
-                match open_band(&mpts, &g, &raw, c as u32, eps, params, &mut out.notes) {
+                match open_band(&mpts, &g, &raw, c as u32, eps, params) {
                     Some((l, true)) => raw_loops.push(RawLoop { support, ..l }),
                     Some((l, false)) => open_pieces.push(RawLoop { support, ..l }),
                     None => {}
@@ -1114,10 +1114,12 @@ fn start_mid_edge(mut poly: Vec<DVec2>) -> Vec<DVec2> {
 
 /// An open band of wall points (`mpts`, component `comp`, with its ε-graph `g`): traced end
 /// to end along neighbour paths, then refined; `true` with a closed loop
-/// when the band is two skins of one thin rib ([`skins`]). A band with
-/// some but too little evidence of two skins adds a "cannot separate" note
-/// (as [`ring_loops`] does).
-#[allow(clippy::too_many_arguments)]
+/// when the band is two skins of one thin rib ([`skins`]). Unlike
+/// [`ring_loops`] it adds no "cannot separate" note for some evidence of
+/// two skins: an open band is often a stretch of a profile line's stripes
+/// or a fragment, whose cross-profile shows two ridges without a second
+/// wall (measured: the note appeared on most slices of a profile-line gear
+/// whose loops were right).
 fn open_band(
     mpts: &[DVec2],
     g: &regions::EpsGraph,
@@ -1125,7 +1127,6 @@ fn open_band(
     comp: u32,
     eps: f64,
     params: &ExtractParams,
-    notes: &mut Vec<String>,
 ) -> Option<(RawLoop, bool)> {
     let path = regions::farthest_pair_path(g, 0);
     let line: Vec<DVec2> = path.iter().map(|&i| mpts[i]).collect();
@@ -1133,13 +1134,9 @@ fn open_band(
     // an open band with two skins is the section of a thin rib: one
     // closed loop around it, out along the right skin and back along the
     // left one
-    match skins::split(&s, raw, Some(comp), eps, false) {
-        skins::Split::Two { mut right, left } => {
-            right.extend(left.iter().rev());
-            return finish_loop(&right, true, eps, params).map(|l| (l, true));
-        }
-        skins::Split::Unresolved(share) => push_unresolved(notes, share),
-        skins::Split::One => {}
+    if let skins::Split::Two { mut right, left } = skins::split(&s, raw, Some(comp), eps, false) {
+        right.extend(left.iter().rev());
+        return finish_loop(&right, true, eps, params).map(|l| (l, true));
     }
     finish_loop(&s, false, eps, params).map(|l| (l, false))
 }
