@@ -330,15 +330,7 @@ pub fn scatter(points: &[DVec2], r: f64) -> f64 {
             // itself and fewer than 3 neighbours
             continue;
         }
-        let n = near.len() as f64;
-        let mean = near.iter().copied().sum::<DVec2>() / n;
-        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-        for q in &near {
-            let d = *q - mean;
-            sxx += d.x * d.x;
-            sxy += d.x * d.y;
-            syy += d.y * d.y;
-        }
+        let (_, sxx, sxy, syy) = super::refine::second_moments(&near);
         let half_trace = 0.5 * (sxx + syy);
         let det = sxx * syy - sxy * sxy;
         let disc = (half_trace * half_trace - det).max(0.0).sqrt();

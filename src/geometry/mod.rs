@@ -866,7 +866,6 @@ fn closed_parts_at(
     }
     for idx in members.iter().filter(|m| !m.is_empty()) {
         let pp: Vec<DVec2> = idx.iter().map(|&j| sub[j]).collect();
-        let ph: Option<Vec<f64>> = heights.map(|h| idx.iter().map(|&j| h[j]).collect());
         // hollow at the chain scale, the cheap test first: a closed chain
         // encloses its inside (an open arc, or a noisy band, only the odd
         // cell between its points)
@@ -874,6 +873,7 @@ fn closed_parts_at(
         if (inside as f64) < params.hollow_fraction * (inside + occupied) as f64 {
             continue;
         }
+        let ph: Option<Vec<f64>> = heights.map(|h| idx.iter().map(|&j| h[j]).collect());
         let r = extract_raw(&pp, ph.as_deref(), params, false);
         if r.loops.is_empty() || r.loops.iter().any(|l| !l.closed || !l.gaps.is_empty()) {
             continue;

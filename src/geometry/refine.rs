@@ -725,11 +725,9 @@ fn turn(poly: &[DVec2], i: usize, k: usize, closed: bool) -> f64 {
     }
 }
 
-/// Least-squares line through `pts`: (centroid, unit direction).
-pub fn fit_line(pts: &[DVec2]) -> Option<(DVec2, DVec2)> {
-    if pts.len() < 2 {
-        return None;
-    }
+/// The centroid of `pts` (not empty) and the sums of their squared
+/// offsets from it: `(c, Σdx², Σdx·dy, Σdy²)`.
+pub fn second_moments(pts: &[DVec2]) -> (DVec2, f64, f64, f64) {
     let c = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in pts {
@@ -738,6 +736,15 @@ pub fn fit_line(pts: &[DVec2]) -> Option<(DVec2, DVec2)> {
         sxy += d.x * d.y;
         syy += d.y * d.y;
     }
+    (c, sxx, sxy, syy)
+}
+
+/// Least-squares line through `pts`: (centroid, unit direction).
+pub fn fit_line(pts: &[DVec2]) -> Option<(DVec2, DVec2)> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let (c, sxx, sxy, syy) = second_moments(pts);
     let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
     let dir = DVec2::new(ang.cos(), ang.sin());
     (sxx + syy > 0.0).then_some((c, dir))
