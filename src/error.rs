@@ -87,6 +87,16 @@ pub enum Error {
         /// How to continue (the exact command).
         hint: String,
     },
+    /// A bug in xsect: a state its own code should never reach (a thread
+    /// that panicked, counts that disagree between passes, …). Exit 1 with a
+    /// request to report it, never a usage error.
+    #[error("internal error: {what} ({context})\n  hint: this is a bug in xsect, please report it (with the command line and this message)")]
+    Internal {
+        /// What went wrong.
+        what: String,
+        /// Where: the stage or thread, and what the run was doing.
+        context: String,
+    },
     /// The operating system refused something the run needs (a thread).
     #[error("{what}\n  hint: {hint}")]
     System {
@@ -193,6 +203,14 @@ impl Error {
             path: path.to_path_buf(),
             source,
             hint,
+        }
+    }
+
+    /// An internal error (a bug): what went wrong and where.
+    pub fn internal(what: impl Into<String>, context: impl Into<String>) -> Self {
+        Error::Internal {
+            what: what.into(),
+            context: context.into(),
         }
     }
 

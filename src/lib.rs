@@ -14,6 +14,8 @@
 //! * [`pipeline`]: the out-of-core run: binning, spilling, workers, resume.
 //! * [`record`]: the per-slice result and its `curves.jsonl` form.
 //! * [`output`]: writers (`curves.jsonl`, DXF, STEP, IGES, SVG, HTML).
+//! * [`cli`]: the commands (`xsect info|run|export|preview`) and exit codes;
+//!   nothing in the library imports it.
 
 pub mod cli;
 pub mod error;

@@ -184,7 +184,10 @@ fn failed_slices_are_recorded_and_the_run_goes_on() {
                 &Progress::hidden(),
             )
             .unwrap();
-        assert_eq!(rep.outcome(), xsect::cli::Outcome::FailedSlices);
+        assert_eq!(
+            xsect::cli::Outcome::of(&rep),
+            xsect::cli::Outcome::FailedSlices
+        );
         assert_eq!(rep.summary.failed_slices, 1);
         assert_eq!(rep.summary.failed_slice_indices, vec![bad]);
         let recs = records(&out);

@@ -33,7 +33,6 @@ pub mod export;
 pub mod html;
 pub mod iges;
 pub mod jsonl;
-pub mod preview;
 pub mod spool;
 pub mod step;
 pub mod svg;

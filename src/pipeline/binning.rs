@@ -380,9 +380,9 @@ impl<'a> Binner<'a> {
             && (skip..n)
                 .all(|i| part_counts.iter().map(|c| c[i]).sum::<u64>() == self.plan.counts[i]);
         if !consistent {
-            return Err(Error::usage(
-                "internal: the per-part counts do not match the slice counts",
-                "please report this bug; rerun with --threads 1 meanwhile",
+            return Err(Error::internal(
+                "the per-part counts do not match the slice counts",
+                "pass 2's parallel binning; rerun with --threads 1 meanwhile",
             ));
         }
         // an entry with its final vectors for every slice that gets points

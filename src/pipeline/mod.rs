@@ -57,7 +57,10 @@ pub const CHUNK_POINTS: usize = 32 * 1024;
 /// The error a stage returns when another stage failed and the run stops
 /// (the other stage reports the cause).
 pub(crate) fn stopped() -> crate::Error {
-    crate::Error::usage("stopped", "another stage failed")
+    crate::Error::internal(
+        "a stage stopped without a reason",
+        "another stage failed and its error was lost",
+    )
 }
 
 /// Joins one of a pass's scoped threads: its result, or a clear internal
@@ -67,9 +70,9 @@ pub(crate) fn join_pass_thread<T>(
     what: &str,
 ) -> Result<T> {
     h.join().unwrap_or_else(|_| {
-        Err(crate::Error::usage(
-            format!("internal: {what} panicked"),
-            "please report this bug; rerun with --threads 1 meanwhile",
+        Err(crate::Error::internal(
+            format!("{what} panicked"),
+            "a pass over the input; rerun with --threads 1 meanwhile",
         ))
     })
 }

@@ -150,9 +150,11 @@ impl Summary {
     pub fn write(&self, outdir: &Path) -> Result<()> {
         let path = outdir.join("summary.json");
         let tmp = outdir.join(".summary.json.tmp");
-        let mut text = serde_json::to_string_pretty(self).map_err(|e| Error::Usage {
-            what: format!("cannot serialise the summary: {e}"),
-            hint: "this is a bug; please report it".into(),
+        let mut text = serde_json::to_string_pretty(self).map_err(|e| {
+            Error::internal(
+                format!("cannot serialise the summary: {e}"),
+                "writing summary.json",
+            )
         })?;
         text.push('\n');
         std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;

@@ -141,9 +141,9 @@ impl<'a> Writer<'a> {
     pub fn accept(&mut self, r: SliceResult) -> Result<()> {
         let i = r.record.slice;
         if i < self.next_in || i >= self.total {
-            return Err(Error::usage(
-                format!("internal: record for slice {i} outside the pending range"),
-                "this is a bug; please report it",
+            return Err(Error::internal(
+                format!("a record for slice {i} outside the pending range"),
+                "the writer's reorder buffer",
             ));
         }
         let bytes = held_bytes(&r);
@@ -219,12 +219,12 @@ impl<'a> Writer<'a> {
             self.write_next()?;
         }
         if self.journal.written != self.total {
-            return Err(Error::usage(
+            return Err(Error::internal(
                 format!(
-                    "internal: {} of {} slices written at the end",
+                    "{} of {} slices written at the end",
                     self.journal.written, self.total
                 ),
-                "this is a bug; please report it",
+                "the writer's finish",
             ));
         }
         // checkpoint first: a crash after this point resumes with nothing

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 
 use glam::{DVec2, DVec3};
 
-use crate::cli::Outcome;
+use super::Outcome;
 use crate::geometry::{extract_outline_slab, ExtractParams};
 use crate::numfmt::num;
 use crate::output::svg::render_slice;
@@ -117,7 +117,7 @@ fn slice_of_run(dir: &std::path::Path, k: u64) -> Result<(DVec3, f64, f64)> {
         if line.trim().is_empty() {
             continue;
         }
-        let r = super::export::parse_record(&line).map_err(|e| {
+        let r = crate::output::export::parse_record(&line).map_err(|e| {
             Error::bad_input(
                 &path,
                 Some(crate::error::Location::Line(i as u64 + 1)),

@@ -1,17 +1,28 @@
-//! The command line: `xsect info|run|export|preview`.
+//! The command line: `xsect info|run|export|preview`, one module per
+//! command ([`info`], [`run`], [`export`], [`preview`]). This layer parses
+//! the arguments (clap), calls the library and maps the outcome to an exit
+//! code; nothing in the library imports it.
 //!
 //! Exit codes (documented in README.md):
 //! * 0 — done;
-//! * 1 — error (bad input, I/O, refused resume, a foreign or locked OUTDIR, …);
+//! * 1 — error (bad input, I/O, refused resume, a foreign or locked OUTDIR,
+//!   …; also an internal error, a bug: [`crate::Error::Internal`]);
 //! * 2 — usage error (bad flags; clap's own code);
 //! * 3 — the run finished but some slices failed (see `summary.json`);
 //! * 130 / 143 — `xsect run` stopped by SIGINT / SIGTERM at a checkpoint
 //!   (128 + the signal; the message gives the command that resumes;
 //!   `pipeline::signals`).
 
+pub mod export;
+pub mod info;
+pub mod preview;
+pub mod run;
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+use crate::pipeline::run::RunReport;
 
 /// Exit code: the run finished, but some slices failed.
 pub const EXIT_FAILED_SLICES: u8 = 3;
@@ -23,6 +34,17 @@ pub enum Outcome {
     Done,
     /// Finished, but some slices failed.
     FailedSlices,
+}
+
+impl Outcome {
+    /// Done, or finished with failed slices.
+    pub fn of(report: &RunReport) -> Outcome {
+        if report.summary.failed_slices > 0 {
+            Outcome::FailedSlices
+        } else {
+            Outcome::Done
+        }
+    }
 }
 
 /// xsect: point clouds to CAD cross-section curves.
@@ -38,23 +60,23 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Describe a point-cloud file: format, counts, bounds, spacing.
-    Info(crate::source::info::InfoArgs),
+    Info(info::InfoArgs),
     /// Slice a cloud and write cross-section curves.
-    Run(crate::pipeline::run::RunArgs),
+    Run(run::RunArgs),
     /// Convert an existing curves.jsonl to CAD / visual formats.
-    Export(crate::output::export::ExportArgs),
+    Export(export::ExportArgs),
     /// Render one slice to SVG without running the whole job.
-    Preview(crate::output::preview::PreviewArgs),
+    Preview(preview::PreviewArgs),
 }
 
 /// Parses the command line, runs the subcommand and maps the outcome to an exit code.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Info(a) => crate::source::info::main(&a),
-        Command::Run(a) => crate::pipeline::run::main(&a),
-        Command::Export(a) => crate::output::export::main(&a),
-        Command::Preview(a) => crate::output::preview::main(&a),
+        Command::Info(a) => info::main(&a),
+        Command::Run(a) => run::main(&a),
+        Command::Export(a) => export::main(&a),
+        Command::Preview(a) => preview::main(&a),
     };
     match result {
         Ok(Outcome::Done) => ExitCode::SUCCESS,
