@@ -11,9 +11,9 @@ use std::f64::consts::TAU;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::{DVec2, DVec3};
+use xsect::carry::{CarryParams, HoleCarry, Occupancy, LOOK_AHEAD};
 use xsect::geometry::spline::{interpolate_closed, Parametrization};
 use xsect::geometry::{Loop2, SliceOutline};
-use xsect::pipeline::carry::{CarryParams, HoleCarry, Occupancy, LOOK_AHEAD};
 use xsect::record::SliceRecord;
 use xsect::slicing::SliceFrame;
 

@@ -16,12 +16,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use glam::DVec3;
+use xsect::binning::FinishedSlice;
 use xsect::geometry::SliceOutline;
-use xsect::pipeline::progress::Progress;
-use xsect::pipeline::run::{Job, RunReport};
-use xsect::pipeline::{FinishedSlice, GeometryProcessor, SliceProcessor, CHUNK_POINTS};
+use xsect::progress::Progress;
 use xsect::record::SliceRecord;
+use xsect::run::{GeometryProcessor, SliceProcessor};
+use xsect::run::{Job, RunReport};
 use xsect::slicing::Axis;
+use xsect::source::CHUNK_POINTS;
 
 /// No geometry: the record of an empty outline.
 struct NoGeometry;
@@ -99,7 +101,7 @@ fn main() -> xsect::Result<()> {
         .and_then(|v| v.parse().ok())
         .unwrap_or(2);
     let memory = arg(&args, "--memory")
-        .map(|m| xsect::pipeline::memory::parse_size(&m).unwrap_or(256 << 20))
+        .map(|m| xsect::memory::parse_size(&m).unwrap_or(256 << 20))
         .unwrap_or(256 << 20);
     let axis: Axis = arg(&args, "--axis")
         .and_then(|a| a.parse().ok())
@@ -109,7 +111,7 @@ fn main() -> xsect::Result<()> {
         .len();
 
     // (1) read-only pass
-    let src = xsect::pipeline::cache::open_input(&input)?;
+    let src = xsect::source::cache::open_input(&input)?;
     let t = Instant::now();
     let mut sum = DVec3::ZERO;
     let st = src.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
@@ -136,7 +138,7 @@ fn main() -> xsect::Result<()> {
         j
     };
     // the allocator policy `xsect run` sets (before any thread starts)
-    xsect::pipeline::memory::configure_allocator(mk("policy").cloud_fits_hint());
+    xsect::memory::configure_allocator(mk("policy").cloud_fits_hint());
     let quiet = Progress::hidden();
     // (2) pipeline without geometry
     let t = Instant::now();

@@ -129,6 +129,29 @@ where
         })
 }
 
+/// The error a stage returns when another stage failed and the run stops
+/// (the other stage reports the cause).
+pub fn stopped() -> crate::Error {
+    Error::internal(
+        "a stage stopped without a reason",
+        "another stage failed and its error was lost",
+    )
+}
+
+/// Joins one of a pass's scoped threads: its result, or a clear internal
+/// error when it panicked (`what`: "a counting thread", ...).
+pub fn join_pass_thread<T>(
+    h: std::thread::ScopedJoinHandle<'_, Result<T>>,
+    what: &str,
+) -> Result<T> {
+    h.join().unwrap_or_else(|_| {
+        Err(Error::internal(
+            format!("{what} panicked"),
+            "a pass over the input; rerun with --threads 1 meanwhile",
+        ))
+    })
+}
+
 /// True when `e` says the file system is full (`ENOSPC`) or the user's disk
 /// quota is used up (`EDQUOT`).
 pub fn is_disk_full(e: &std::io::Error) -> bool {

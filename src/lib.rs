@@ -17,14 +17,20 @@
 //! * [`cli`]: the commands (`xsect info|run|export|preview`) and exit codes;
 //!   nothing in the library imports it.
 
+pub mod binning;
+pub mod carry;
 pub mod cli;
 pub mod error;
 pub mod geometry;
 mod hint;
+pub mod memory;
 pub mod numfmt;
 pub mod output;
-pub mod pipeline;
+pub mod plan;
+pub mod progress;
 pub mod record;
+pub mod run;
+pub mod signals;
 pub mod slicing;
 pub mod source;
 

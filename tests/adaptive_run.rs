@@ -4,11 +4,11 @@
 //! identical slabs below into one.
 
 use glam::DVec3;
-use xsect::pipeline::cache::write_raw_points;
-use xsect::pipeline::progress::Progress;
-use xsect::pipeline::run::Job;
-use xsect::pipeline::GeometryProcessor;
+use xsect::progress::Progress;
+use xsect::run::GeometryProcessor;
+use xsect::run::Job;
 use xsect::slicing::{Axis, AxisRange};
+use xsect::source::cache::write_raw_points;
 
 /// r = 20 for z < 6, r = 10 above, with the annular face at z = 6.
 fn stepped(n: usize) -> Vec<DVec3> {

@@ -143,7 +143,7 @@ fn run_with_stderr(out: &Path, stderr: Stdio) -> Output {
 /// The run in `out` finished its job: journal finished, every output in
 /// place, no scratch files, no spool, and its lock free.
 fn assert_finished(out: &Path) {
-    let j = xsect::pipeline::journal::Journal::load(&xsect::pipeline::journal::journal_path(out))
+    let j = xsect::run::journal::Journal::load(&xsect::run::journal::journal_path(out))
         .unwrap()
         .expect("a journal");
     assert!(j.finished, "the run did not finish");
@@ -154,7 +154,7 @@ fn assert_finished(out: &Path) {
         assert!(!out.join(f).exists(), "{f} left behind");
     }
     // the lock is free: taking it succeeds
-    xsect::pipeline::outdir::OutdirLock::acquire(out, "test").expect("lock left held");
+    xsect::run::outdir::OutdirLock::acquire(out, "test").expect("lock left held");
 }
 
 #[test]
@@ -170,7 +170,7 @@ fn a_run_with_a_full_or_closed_stderr_finishes_its_outputs() {
 
 /// The whole promise, exit status included: the summary lines and the
 /// --threads warning (`pipeline/run.rs`) go through
-/// `xsect::pipeline::progress::stderr_line` as well, so `2>/dev/full` and
+/// `xsect::progress::stderr_line` as well, so `2>/dev/full` and
 /// `2>&1 | head -1` exit 0 with complete outputs.
 #[test]
 fn a_run_with_a_full_or_closed_stderr_exits_as_usual() {

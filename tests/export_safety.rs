@@ -190,10 +190,8 @@ fn unfinished_run(out: &Path, written: u64) -> u64 {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    let jpath = xsect::pipeline::journal::journal_path(out);
-    let mut j = xsect::pipeline::journal::Journal::load(&jpath)
-        .unwrap()
-        .unwrap();
+    let jpath = xsect::run::journal::journal_path(out);
+    let mut j = xsect::run::journal::Journal::load(&jpath).unwrap().unwrap();
     let planned = j.plan.as_ref().unwrap().counts.len() as u64;
     assert!(planned > written, "{planned} slices");
     let text = std::fs::read_to_string(out.join("curves.jsonl")).unwrap();
@@ -246,7 +244,7 @@ fn an_unfinished_run_is_refused_unless_partial() {
     assert!(out.join("curves.step").exists());
 
     // still running: its lock is held
-    let lock = xsect::pipeline::outdir::OutdirLock::acquire(&run, "run").unwrap();
+    let lock = xsect::run::outdir::OutdirLock::acquire(&run, "run").unwrap();
     let o = export(&curves, "step", &dir.path().join("cad2"), &[]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
@@ -254,13 +252,11 @@ fn an_unfinished_run_is_refused_unless_partial() {
     drop(lock);
 
     // finished: no word about it
-    let mut j =
-        xsect::pipeline::journal::Journal::load(&xsect::pipeline::journal::journal_path(&run))
-            .unwrap()
-            .unwrap();
-    j.finished = true;
-    j.save(&xsect::pipeline::journal::journal_path(&run))
+    let mut j = xsect::run::journal::Journal::load(&xsect::run::journal::journal_path(&run))
+        .unwrap()
         .unwrap();
+    j.finished = true;
+    j.save(&xsect::run::journal::journal_path(&run)).unwrap();
     let o = export(&curves, "step", &dir.path().join("cad3"), &[]);
     let err = stderr(&o);
     assert!(o.status.success(), "{err}");

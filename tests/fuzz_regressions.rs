@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use xsect::pipeline::journal::{Journal, VERSION};
+use xsect::run::journal::{Journal, VERSION};
 
 /// A journal whose first length prefix (the input path's, in the job
 /// parameters) says 2^40 bytes, in a file of 20 bytes: it was decoded with

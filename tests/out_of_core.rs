@@ -13,13 +13,14 @@
 use std::path::Path;
 
 use glam::DVec3;
+use xsect::binning::FinishedSlice;
 use xsect::geometry::SliceOutline;
-use xsect::pipeline::cache::RawPointWriter;
-use xsect::pipeline::progress::Progress;
-use xsect::pipeline::run::Job;
-use xsect::pipeline::{FinishedSlice, SliceProcessor};
+use xsect::progress::Progress;
 use xsect::record::SliceRecord;
+use xsect::run::Job;
+use xsect::run::SliceProcessor;
 use xsect::slicing::Axis;
+use xsect::source::cache::RawPointWriter;
 
 struct NoGeometry;
 

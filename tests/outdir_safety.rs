@@ -439,7 +439,7 @@ fn killed_run(input: &Path, out: &Path) {
 fn a_killed_runs_part_spools_are_xsects_and_foreign_ones_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("tube.pts");
-    xsect::pipeline::cache::write_raw_points(&input, &common::waisted_tube(200_000)).unwrap();
+    xsect::source::cache::write_raw_points(&input, &common::waisted_tube(200_000)).unwrap();
 
     // --force (here without STEP or HTML) deletes the killed run's spools
     let out = dir.path().join("forced");

@@ -8,13 +8,14 @@ use common::records;
 use std::path::Path;
 
 use glam::{DVec2, DVec3};
+use xsect::binning::FinishedSlice;
 use xsect::geometry::SliceOutline;
-use xsect::pipeline::cache::write_raw_points;
-use xsect::pipeline::progress::Progress;
-use xsect::pipeline::run::Job;
-use xsect::pipeline::{FinishedSlice, SliceProcessor};
+use xsect::progress::Progress;
 use xsect::record::SliceRecord;
+use xsect::run::Job;
+use xsect::run::SliceProcessor;
 use xsect::slicing::Axis;
+use xsect::source::cache::write_raw_points;
 use xsect::{Error, Result};
 
 /// Records, per slice, an order-independent exact checksum of its points.

@@ -12,7 +12,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use glam::DVec3;
-use xsect::pipeline::cache::write_raw_points;
+use xsect::source::cache::write_raw_points;
 
 fn cloud(n: usize) -> Vec<DVec3> {
     // a tube with a few features and a bore (r = 22) that an occluder hides

@@ -11,7 +11,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::waisted_tube;
-use xsect::pipeline::cache::write_raw_points;
+use xsect::source::cache::write_raw_points;
 
 const FORMATS: &str = "jsonl,dxf,step";
 const FILES: [&str; 3] = ["curves.jsonl", "curves.dxf", "curves.step"];

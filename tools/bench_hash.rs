@@ -26,8 +26,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::DVec3;
-use xsect::pipeline::histogram::Histogram;
-use xsect::pipeline::journal::{combine_digests, ShareHasher};
+use xsect::plan::histogram::Histogram;
+use xsect::run::journal::{combine_digests, ShareHasher};
 use xsect::slicing::tiling::Tiling;
 
 /// The calling thread's CPU time in seconds.

@@ -43,7 +43,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use glam::DVec3;
-use xsect::pipeline::memory::{peak_rss, process_cpu_seconds};
+use xsect::memory::{peak_rss, process_cpu_seconds};
 use xsect::source::{self, FileBytes};
 
 /// Sum of the points in four independent accumulators (see the module doc):

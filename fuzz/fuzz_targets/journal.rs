@@ -8,8 +8,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use xsect::pipeline::carry::{CarryParams, HoleCarry};
-use xsect::pipeline::journal::Journal;
+use xsect::carry::{CarryParams, HoleCarry};
+use xsect::run::journal::Journal;
 use xsect::slicing::tiling::Tiling;
 
 fuzz_target!(|data: &[u8]| {

@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 use super::Outcome;
 use crate::output::export::export_prefix;
 use crate::output::{OutputFormat, OutputOptions};
-use crate::pipeline::journal::{journal_path, Journal};
-use crate::pipeline::outdir::{self, OutdirLock, Ownership};
-use crate::pipeline::progress::stderr_line;
+use crate::progress::stderr_line;
+use crate::run::journal::{journal_path, Journal};
+use crate::run::outdir::{self, OutdirLock, Ownership};
 use crate::{Error, Result};
 
 /// Arguments of `xsect export`.

@@ -22,7 +22,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::pipeline::run::RunReport;
+use crate::run::RunReport;
 
 /// Exit code: the run finished, but some slices failed.
 pub const EXIT_FAILED_SLICES: u8 = 3;
@@ -83,14 +83,14 @@ pub fn main() -> ExitCode {
         Ok(Outcome::FailedSlices) => ExitCode::from(EXIT_FAILED_SLICES),
         Err(e) => {
             if matches!(e, crate::Error::Interrupted { .. }) {
-                crate::pipeline::progress::stderr_line(&format!("xsect: {e}"));
+                crate::progress::stderr_line(&format!("xsect: {e}"));
             } else {
-                crate::pipeline::progress::stderr_line(&format!("xsect: error: {e}"));
+                crate::progress::stderr_line(&format!("xsect: error: {e}"));
             }
             match e {
                 crate::Error::Usage { .. } => ExitCode::from(2),
                 crate::Error::Interrupted { signal, .. } => {
-                    ExitCode::from(crate::pipeline::signals::exit_code(signal))
+                    ExitCode::from(crate::signals::exit_code(signal))
                 }
                 _ => ExitCode::from(1),
             }

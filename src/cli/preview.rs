@@ -19,7 +19,7 @@ use crate::geometry::{extract_outline_slab, ExtractParams};
 use crate::numfmt::num;
 use crate::output::svg::render_slice;
 use crate::output::units::LengthUnit;
-use crate::pipeline::progress::stderr_line;
+use crate::progress::stderr_line;
 use crate::record::SliceRecord;
 use crate::slicing::SliceFrame;
 use crate::source::Bounds;
@@ -228,7 +228,7 @@ pub fn main(args: &PreviewArgs) -> Result<Outcome> {
         }
         Ok(())
     })?;
-    if let Some(what) = crate::pipeline::plane_extent_overflow(&pts) {
+    if let Some(what) = crate::run::plane_extent_overflow(&pts) {
         return Err(Error::bad_input(
             &args.input,
             None,

@@ -6,15 +6,15 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use super::Outcome;
+use crate::carry::CarryParams;
 use crate::geometry::ExtractParams;
+use crate::memory::{configure_allocator, default_budget, parse_size};
 use crate::output::{OutputFormat, OutputOptions};
-use crate::pipeline::carry::CarryParams;
-use crate::pipeline::memory::{configure_allocator, default_budget, parse_size};
-use crate::pipeline::progress::{stderr_line, Progress, ProgressMode};
-use crate::pipeline::run::{
+use crate::progress::{stderr_line, Progress, ProgressMode};
+use crate::run::GeometryProcessor;
+use crate::run::{
     cores, max_threads, Job, CHECKPOINT_EVERY, MAX_THREADS_PER_CORE, WORKER_BYTES_PER_POINT,
 };
-use crate::pipeline::GeometryProcessor;
 use crate::slicing::{Axis, AxisRange};
 use crate::Result;
 
@@ -92,7 +92,7 @@ pub struct RunArgs {
 /// Runs `xsect run`.
 pub fn main(args: &RunArgs) -> Result<Outcome> {
     // SIGINT / SIGTERM stop the run at the next checkpoint (exit 130 / 143)
-    crate::pipeline::signals::install();
+    crate::signals::install();
     let job = job_of(args);
     if let Some(asked) = args.threads.filter(|&t| t > job.threads) {
         if !args.quiet {

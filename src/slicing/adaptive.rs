@@ -24,7 +24,7 @@
 
 use glam::{DVec2, DVec3};
 
-use crate::pipeline::progress::Progress;
+use crate::progress::Progress;
 use crate::slicing::{SliceFrame, Tiling};
 use crate::source::PointSource;
 use crate::Result;
@@ -223,8 +223,8 @@ pub fn adapt(
     let info = src.info();
     progress.begin_pass("adaptive", info.point_count, 0.0);
     let fine = fine.locator();
-    src.read(crate::pipeline::CHUNK_POINTS, &mut |c: &[DVec3]| {
-        crate::pipeline::signals::check()?;
+    src.read(crate::source::CHUNK_POINTS, &mut |c: &[DVec3]| {
+        crate::signals::check()?;
         for p in c {
             let t = p.dot(normal);
             if let Some(j) = fine.slab(t, clamp) {

@@ -54,7 +54,7 @@ use serde_json::{json, Value};
 
 use super::spacing::{self, SpacingEstimate};
 use super::{Bounds, PointSource, ReadStats};
-use crate::pipeline::progress::stderr_line;
+use crate::progress::stderr_line;
 use crate::Result;
 
 fn bounds_json(b: &Option<Bounds>) -> Value {

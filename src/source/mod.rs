@@ -317,7 +317,11 @@ pub fn open_bytes(path: &Path, bytes: FileBytes) -> Result<Box<dyn PointSource>>
     }
 }
 
+/// Points handed from the reader to the binner in one message.
+pub const CHUNK_POINTS: usize = 32 * 1024;
+
 pub mod bytes;
+pub mod cache;
 pub mod detect;
 mod emit;
 pub mod info;

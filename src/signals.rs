@@ -1,7 +1,7 @@
 //! SIGINT / SIGTERM during `xsect run`: stop at the next checkpoint.
 //!
 //! [`install`] (called by the CLI, not by library users of
-//! [`Job::run`](super::run::Job::run)) sets a handler that only records the
+//! [`Job::run`](crate::run::Job::run)) sets a handler that only records the
 //! signal in an atomic. The run polls it ([`pending`], [`check`]): the
 //! read passes stop at the next chunk, pass 2 stops its stages, the writer
 //! checkpoints what it has written (whole records; the sinks' `.part`

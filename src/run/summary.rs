@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::memory::human_bytes;
+use crate::memory::human_bytes;
 use crate::{Error, Result};
 
 /// Everything the summary reports.

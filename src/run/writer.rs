@@ -23,12 +23,12 @@ use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use super::carry::{HoleCarry, LOOK_AHEAD};
-use super::journal::Journal;
-use super::memory::Ledger;
-use super::progress::Progress;
-use super::SliceResult;
+use crate::carry::{HoleCarry, LOOK_AHEAD};
+use crate::memory::Ledger;
 use crate::output::CurveSink;
+use crate::progress::Progress;
+use crate::run::journal::Journal;
+use crate::run::SliceResult;
 use crate::{Error, Result};
 
 /// Syncs a sink's file (or directory) to disk so the journal never points

@@ -1,5 +1,38 @@
-//! `xsect run INPUT -o OUTDIR`: the command line and the job that joins the
-//! stages (see the [module overview](super) and `docs/run.md`).
+//! The out-of-core run behind `xsect run`: the [`Job`] that joins the
+//! stages (`docs/run.md`).
+//!
+//! ```text
+//! PointSource --point chunk (Vec<DVec3>)--> binning (+ spill)
+//!   --FinishedSlice--> workers (SliceProcessor) --SliceResult--> writer --> CurveSink(s)
+//! ```
+//!
+//! * [`crate::plan`]: passes 0 and 1 (the slicing plan).
+//! * [`crate::binning`] (pass 2): routes points into per-slice buffers and
+//!   hands a slice to the workers the moment its last point arrives
+//!   (count-based completion); its `spill` moves partial slices to disk to
+//!   stay under the memory budget ([`crate::memory`]).
+//! * [`workers`]: N threads running a [`SliceProcessor`] per slice; a failure
+//!   (error or panic) becomes a failed record, and the run goes on.
+//! * [`writer`]: a reorder buffer that emits records in slice order to every
+//!   sink and checkpoints them into the [`journal`] for `--resume`; before
+//!   writing, it passes each record through the [`crate::carry`] (holes an
+//!   occluder hid in some slices, carried over from the slices that saw them).
+//! * [`crate::source::cache`]: the raw decoded-point file, so LAZ / text
+//!   inputs are decoded once.
+//! * [`crate::progress`], [`summary`]: what the user sees.
+//! * [`outdir`]: which files in OUTDIR xsect wrote (only those are ever
+//!   deleted or overwritten) and the lock that keeps a second command out.
+//! * [`crate::signals`]: SIGINT / SIGTERM stop the run at the next checkpoint.
+//!
+//! Every channel between stages is a bounded `crossbeam-channel`.
+
+pub mod journal;
+pub mod outdir;
+pub mod summary;
+pub mod workers;
+pub mod writer;
+
+pub use workers::{plane_extent_overflow, GeometryProcessor, SliceProcessor, SliceResult};
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -9,31 +42,32 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::bounded;
 use glam::DVec3;
 
-use super::binning::{BinPlan, BinStats, Binner};
-use super::cache::{open_input, RawPointFile, RawPointWriter};
-use super::carry::{CarryParams, HoleCarry};
-use super::histogram::Histogram;
-use super::journal::{
+use crate::binning::spill::Spill;
+use crate::binning::{BinPlan, BinStats, Binner};
+use crate::carry::{CarryParams, HoleCarry};
+use crate::error::stopped;
+use crate::geometry::ExtractParams;
+use crate::memory::{
+    default_budget, human_bytes, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
+};
+use crate::output::{self, OutputFormat, OutputOptions};
+use crate::plan::histogram::Histogram;
+use crate::plan::stats::CloudStats;
+use crate::progress::Progress;
+use crate::slicing::array::SliceArray;
+use crate::slicing::{Axis, AxisRange, Tiling};
+use crate::source::cache::{open_input, RawPointFile, RawPointWriter};
+use crate::source::CHUNK_POINTS;
+use crate::source::{Format, PointSource};
+use crate::{Error, Result};
+use journal::{
     combine_digests, content_hash, content_hash_of, journal_path, Fingerprint, JobParams, Journal,
     OutputHash, Plan, ShareHasher, Totals, VERSION,
 };
-use super::memory::{
-    default_budget, human_bytes, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
-};
-use super::outdir::{self, Found, OutdirLock, Ownership};
-use super::progress::Progress;
-use super::spill::Spill;
-use super::stats::CloudStats;
-use super::summary::Summary;
-use super::workers::{run_worker, WorkerCtx};
-use super::writer::Writer;
-use super::{stopped, SliceProcessor, CHUNK_POINTS};
-use crate::geometry::ExtractParams;
-use crate::output::{self, OutputFormat, OutputOptions};
-use crate::slicing::array::SliceArray;
-use crate::slicing::{Axis, AxisRange, Tiling};
-use crate::source::{Format, PointSource};
-use crate::{Error, Result};
+use outdir::{Found, OutdirLock, Ownership};
+use summary::Summary;
+use workers::{run_worker, WorkerCtx};
+use writer::Writer;
 
 /// Working memory a worker is charged per point of a slice it holds, on top
 /// of the 24 bytes of the point itself (triangulation, graphs, copies).
@@ -257,11 +291,11 @@ fn round_down(x: f64, digits: i32) -> f64 {
 }
 
 /// The least `--memory` a plan runs under: the per-slice bookkeeping of
-/// its `occupied` slices ([`super::binning::reserved_bytes`], at most half of
+/// its `occupied` slices ([`crate::binning::reserved_bytes`], at most half of
 /// the budget) plus room for its largest slice in flight (`largest`, bytes).
 /// A refusal names this figure, so following its hint is accepted.
 pub fn required_memory(occupied: u64, largest: u64) -> u64 {
-    let reserve = super::binning::reserved_bytes(occupied, 1);
+    let reserve = crate::binning::reserved_bytes(occupied, 1);
     reserve
         .saturating_mul(2)
         .max(reserve.saturating_add(largest))
@@ -309,7 +343,7 @@ impl Drop for CpuOnDrop<'_> {
 impl Job {
     /// Whether the input's header promises a cloud whose points fit in half
     /// the budget (the binner's direct mode; see
-    /// [`super::memory::configure_allocator`]). False when the count is
+    /// [`crate::memory::configure_allocator`]). False when the count is
     /// unknown or the input cannot be opened (the run reports that).
     pub fn cloud_fits_hint(&self) -> bool {
         let Ok(src) = open_input(&self.input) else {
@@ -317,7 +351,7 @@ impl Job {
         };
         src.info()
             .point_count
-            .is_some_and(|n| super::binning::fits_direct(n, self.memory))
+            .is_some_and(|n| crate::binning::fits_direct(n, self.memory))
     }
 
     /// A job with defaults for everything but input, output and slicing
@@ -349,7 +383,7 @@ impl Job {
     /// hole continuation's look-ahead, and as much again for slices that
     /// finish out of order).
     fn dispatch_window(&self) -> u64 {
-        (2 * (3 * self.threads + super::carry::LOOK_AHEAD) + 64) as u64
+        (2 * (3 * self.threads + crate::carry::LOOK_AHEAD) + 64) as u64
     }
 
     fn params(&self) -> JobParams {
@@ -929,7 +963,7 @@ impl Job {
         // that does not fit is refused here, with a --memory that fits it
         let (big, cost) = bin_plan.largest_slice();
         let occupied = bin_plan.occupied();
-        let reserve = super::binning::reserved_bytes(occupied, 1);
+        let reserve = crate::binning::reserved_bytes(occupied, 1);
         let needed = required_memory(occupied, cost);
         if self.memory < needed {
             let enough = needed.div_ceil(1 << 20);
@@ -977,7 +1011,7 @@ impl Job {
                     format!(
                         "{occupied} of the {total_slices} slices hold points; their bookkeeping needs {} ({} B each), more than half of --memory {}",
                         human_bytes(reserve),
-                        super::binning::OPEN_SLICE_BYTES,
+                        crate::binning::OPEN_SLICE_BYTES,
                         human_bytes(self.memory)
                     ),
                     format!("use --memory {enough}MiB or more (enough for this plan), or fewer, thicker slices"),
@@ -1027,15 +1061,15 @@ impl Job {
         // parallel binning: per-part counts of this very source, nothing
         // written yet, the direct mode (with the parts' bookkeeping set
         // aside too), and slices that complete late anyway
-        let parallel_reserve = super::binning::reserved_bytes(occupied, self.threads as u64);
+        let parallel_reserve = crate::binning::reserved_bytes(occupied, self.threads as u64);
         let parallel_budget = self.memory.saturating_sub(parallel_reserve);
         let part_counts = part_counts.filter(|parts| {
             journal.written == 0
                 && reread.is_none()
                 && parallel_reserve <= self.memory / 2
                 && cost <= parallel_budget
-                && super::binning::fits_direct(plan.counts.iter().sum(), parallel_budget)
-                && super::binning::spread_over_parts(parts)
+                && crate::binning::fits_direct(plan.counts.iter().sum(), parallel_budget)
+                && crate::binning::spread_over_parts(parts)
         });
         bin_plan.budget = if part_counts.is_some() {
             parallel_budget
@@ -1070,7 +1104,7 @@ impl Job {
         summary.write(&self.outdir)?;
         if !progress.is_quiet() {
             for l in summary.lines() {
-                super::progress::stderr_line(&l);
+                crate::progress::stderr_line(&l);
             }
         }
         Ok(RunReport { summary, bin })
@@ -1133,7 +1167,7 @@ impl Job {
         begin_pass(src, name, progress);
         let mut tee = tee;
         let st = src.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
-            super::signals::check()?;
+            crate::signals::check()?;
             if let Some(w) = tee.as_deref_mut() {
                 w.write(c)?;
             }
@@ -1155,7 +1189,7 @@ impl Job {
     ) -> Result<crate::source::ReadStats> {
         begin_pass(src, name, progress);
         let st = src.read_parallel(CHUNK_POINTS, self.threads, &|c: &[DVec3]| {
-            super::signals::check()?;
+            crate::signals::check()?;
             f(c)?;
             progress.advance(c.len() as u64);
             Ok(())
@@ -1194,7 +1228,7 @@ impl Job {
                         let mut hasher = bytes.map(|b| ShareHasher::new(b, p, parts));
                         let mut seen = 0u64;
                         let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
-                            super::signals::check()?;
+                            crate::signals::check()?;
                             h.add(tiling, normal, c);
                             progress.advance(c.len() as u64);
                             seen += c.len() as u64;
@@ -1208,7 +1242,7 @@ impl Job {
                 })
                 .collect();
             hs.into_iter()
-                .map(|h| h.and_then(|h| super::join_pass_thread(h, "a counting thread")))
+                .map(|h| h.and_then(|h| crate::error::join_pass_thread(h, "a counting thread")))
                 .collect()
         });
         progress.end_pass();
@@ -1255,7 +1289,7 @@ impl Job {
             }
         }
         let decode_once = matches!(info.format, Format::Laz | Format::Xyz)
-            && !super::cache::is_raw_point_file(&self.input);
+            && !crate::source::cache::is_raw_point_file(&self.input);
         let cache_path = self.tmp_dir().join("decoded.pts");
         let mut tee = if decode_once {
             Some(RawPointWriter::create(&cache_path)?)
@@ -1367,7 +1401,7 @@ impl Job {
                     Some(s) => s,
                     empty => empty.insert(match stats.as_ref() {
                         Some(s) => s.sample(),
-                        None => source.sample(super::stats::SAMPLE_POINTS, 0x5eed)?,
+                        None => source.sample(crate::plan::stats::SAMPLE_POINTS, 0x5eed)?,
                     }),
                 };
                 let est = crate::source::spacing::estimate(sample);
@@ -1791,8 +1825,8 @@ impl Job {
                 &failure,
                 crate::error::spawn_scoped(s, "the signal watcher thread", || {
                     while !pass_done.load(Ordering::SeqCst) {
-                        if let Some(sig) = super::signals::pending() {
-                            failure.set(super::signals::interrupted(sig, true, None));
+                        if let Some(sig) = crate::signals::pending() {
+                            failure.set(crate::signals::interrupted(sig, true, None));
                             return;
                         }
                         std::thread::sleep(Duration::from_millis(20));
@@ -1802,10 +1836,10 @@ impl Job {
             // writer, on this thread
             let cpu0 = thread_cpu_seconds();
             for r in result_rx.iter() {
-                if let Some(sig) = super::signals::pending() {
+                if let Some(sig) = crate::signals::pending() {
                     // first, before the stages this break stops report
                     // their own "stopped"
-                    failure.set(super::signals::interrupted(sig, true, None));
+                    failure.set(crate::signals::interrupted(sig, true, None));
                     break;
                 }
                 let t = Instant::now();
@@ -1823,9 +1857,9 @@ impl Job {
                 let _ = w.join();
             }
             // the writer stopped for a signal the watcher had not seen yet
-            if let Some(sig) = super::signals::pending() {
+            if let Some(sig) = crate::signals::pending() {
                 if writer.written() < total {
-                    failure.set(super::signals::interrupted(sig, true, None));
+                    failure.set(crate::signals::interrupted(sig, true, None));
                 }
             }
             if let Some(r) = reader {
@@ -1861,7 +1895,7 @@ impl Job {
             let saved = writer.abandon();
             if let Error::Interrupted { signal, .. } = e {
                 let written = saved.ok().map(|j| (j.written, total));
-                return Err(super::signals::interrupted(signal, true, written));
+                return Err(crate::signals::interrupted(signal, true, written));
             }
             return Err(e);
         }

@@ -1,6 +1,6 @@
 //! Pass 2: route points into per-slice buffers and hand each slice to the
 //! workers the moment its last point arrives (count-based completion, using
-//! the counts of [`super::histogram`]).
+//! the counts of [`crate::plan::histogram`]).
 //!
 //! Memory: the binner keeps `resident` (bytes of point buffers it holds)
 //! plus the [`Ledger`]'s bytes in flight (slices queued for or inside the
@@ -19,6 +19,8 @@
 //! them: no blocks, no copy at dispatch, never a spill. Otherwise the blocks
 //! above.
 
+pub mod spill;
+
 use std::collections::BTreeSet;
 use std::mem::MaybeUninit;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -28,13 +30,27 @@ use std::time::Duration;
 use crossbeam_channel::Sender;
 use glam::{DVec2, DVec3};
 
-use super::memory::Ledger;
-use super::spill::Spill;
-use super::FinishedSlice;
+use crate::binning::spill::Spill;
+use crate::memory::Ledger;
 use crate::slicing::array::SliceArray;
 use crate::slicing::{SliceFrame, Tiling};
 use crate::source::PointSource;
 use crate::{Error, Result};
+
+/// A slice whose last point has arrived: the unit of work for the workers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedSlice {
+    /// Slice index along the axis, from 0.
+    pub index: u64,
+    /// The slice's mid-plane frame.
+    pub frame: SliceFrame,
+    /// The slab `[t0, t1)` (the last slab closed).
+    pub range: [f64; 2],
+    /// The slice's points in plane coordinates (`frame.project`), in file order.
+    pub points: Vec<DVec2>,
+    /// Each point's height above the mid-plane (`t - mid`, within `range`).
+    pub heights: Vec<f64>,
+}
 
 /// Bytes of one buffered point (u, v and the height t as f64).
 pub const POINT_BYTES: u64 = 24;
@@ -436,7 +452,7 @@ impl<'a> Binner<'a> {
                 .enumerate()
                 .map(|(p, mut view)| {
                     crate::error::spawn_scoped(s, "a binning thread", move || -> Result<f64> {
-                        let cpu0 = super::memory::thread_cpu_seconds();
+                        let cpu0 = crate::memory::thread_cpu_seconds();
                         for (pts, hs) in view.iter_mut() {
                             populate(pts);
                             populate(hs);
@@ -444,7 +460,7 @@ impl<'a> Binner<'a> {
                         let mut at = vec![0usize; view.len()];
                         source.read_part(p, parts, chunk_points, &mut |c: &[DVec3]| {
                             if cancel.load(Ordering::Relaxed) {
-                                return Err(super::stopped());
+                                return Err(crate::error::stopped());
                             }
                             for q in c {
                                 let t = q.dot(normal);
@@ -485,13 +501,13 @@ impl<'a> Binner<'a> {
                                 at[e] as u64,
                             ));
                         }
-                        Ok(super::memory::thread_cpu_seconds() - cpu0)
+                        Ok(crate::memory::thread_cpu_seconds() - cpu0)
                     })
                 })
                 .collect();
             handles
                 .into_iter()
-                .map(|h| h.and_then(|h| super::join_pass_thread(h, "a binning thread")))
+                .map(|h| h.and_then(|h| crate::error::join_pass_thread(h, "a binning thread")))
                 .collect()
         });
         if self.cancel.load(Ordering::Relaxed) {
@@ -963,7 +979,7 @@ mod tests {
 
     #[test]
     fn bin_parts_matches_push_and_refuses_wrong_part_counts() {
-        use crate::pipeline::cache::{write_raw_points, RawPointFile};
+        use crate::source::cache::{write_raw_points, RawPointFile};
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("pts.pts");
         let pts = shuffled();

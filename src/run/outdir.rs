@@ -54,9 +54,9 @@ use std::fs::File;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use super::journal::Journal;
 use crate::output::spool::with_suffix;
 use crate::output::OutputFormat;
+use crate::run::journal::Journal;
 use crate::{Error, Result};
 
 /// xsect's own state directory inside OUTDIR (journal, manifest, lock, temporary files).
@@ -485,7 +485,7 @@ impl OutdirLock {
                         Some(libc::ENOLCK | libc::ENOSYS | libc::EOPNOTSUPP)
                     ) =>
                 {
-                    crate::pipeline::progress::stderr_line(&format!(
+                    crate::progress::stderr_line(&format!(
                         "xsect: warning: the file system of {} does not support locking; make sure no other xsect writes into it meanwhile",
                         outdir.display()
                     ));

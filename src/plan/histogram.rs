@@ -1,6 +1,6 @@
 //! Pass 1: how many points each slice receives, and the measured extent
 //! along the axis. The counts drive count-based completion in
-//! [`super::binning`].
+//! [`crate::binning`].
 
 use glam::DVec3;
 

@@ -15,7 +15,7 @@ pub const FALLBACK_BUDGET: u64 = 1 << 30;
 
 /// Sets glibc's allocator policy for a run; `cloud_fits`: the input's
 /// points (24 bytes each) fit in half the budget, so the binner keeps every
-/// slice in memory ([`super::binning`]'s direct mode) and nothing spills.
+/// slice in memory ([`crate::binning`]'s direct mode) and nothing spills.
 ///
 /// Out of core (`cloud_fits == false`): slice buffers (megabytes each) are
 /// allocated in the binner thread and freed in the workers. By default glibc

@@ -590,7 +590,7 @@ pub struct Journal {
     /// Totals over the written slices.
     pub totals: Totals,
     /// The hole continuation's state after the last written slice
-    /// ([`HoleCarry::state`](super::carry::HoleCarry::state)).
+    /// ([`HoleCarry::state`](crate::carry::HoleCarry::state)).
     pub carry_state: Vec<u8>,
     /// True once every sink is finished.
     pub finished: bool,

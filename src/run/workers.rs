@@ -9,14 +9,88 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use crossbeam_channel::{Receiver, Sender};
 use glam::DVec2;
 
-use super::carry::Occupancy;
-use super::memory::Ledger;
-use super::{FinishedSlice, SliceProcessor, SliceResult};
+use crate::geometry::{extract_outline_slab, ExtractParams};
+
+use crate::binning::FinishedSlice;
+use crate::carry::Occupancy;
+use crate::memory::Ledger;
 use crate::record::SliceRecord;
+use crate::Result;
 
 /// At most this many points of a slice travel with its record as a preview
 /// for the visual sinks (an even-stride subsample, deterministic).
 pub const PREVIEW_POINTS: usize = 4096;
+
+/// What a worker hands to the writer: the record plus a bounded preview of
+/// the slice's points for the visual sinks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SliceResult {
+    /// The finished record (possibly a failed one).
+    pub record: SliceRecord,
+    /// At most [`PREVIEW_POINTS`] of the slice's points (empty unless a sink wants them).
+    pub preview: Vec<DVec2>,
+    /// Which cells of the plane hold points, for the hole continuation
+    /// ([`crate::carry`]); `None` when it is off.
+    pub occupancy: Option<Occupancy>,
+}
+
+/// The per-slice work. The real implementation is [`GeometryProcessor`];
+/// tests plug in simpler ones.
+pub trait SliceProcessor: Send + Sync {
+    /// Turns one slice's points into its record.
+    fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord>;
+}
+
+/// The real per-slice work: [`extract_outline_slab`] (the points and their
+/// heights, so faces parallel to the plane and walls that stop inside the
+/// slab do not distort the mid-plane section) and [`SliceRecord::from_outline`].
+#[derive(Debug, Clone, Default)]
+pub struct GeometryProcessor {
+    /// Extraction parameters.
+    pub params: ExtractParams,
+}
+
+/// When `points` span more than f64 arithmetic can handle (their extent
+/// along u or v, or the sum of both, is not finite): a sentence saying so.
+/// The geometry needs finite distances between the points of a slice.
+pub fn plane_extent_overflow(points: &[DVec2]) -> Option<String> {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for p in points {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let e = hi - lo;
+    if points.is_empty() || (e.x + e.y).is_finite() {
+        return None;
+    }
+    Some(format!(
+        "the points span u from {:e} to {:e}, v from {:e} to {:e}: distances between them overflow (are larger than the largest double, {:.1e}); the input's coordinates are out of range",
+        lo.x,
+        hi.x,
+        lo.y,
+        hi.y,
+        f64::MAX
+    ))
+}
+
+impl SliceProcessor for GeometryProcessor {
+    fn process(&self, slice: &FinishedSlice) -> Result<SliceRecord> {
+        if let Some(what) = plane_extent_overflow(&slice.points) {
+            return Err(crate::Error::usage(
+                what,
+                "remove the points with absurd coordinates from the input",
+            ));
+        }
+        let outline = extract_outline_slab(&slice.points, &slice.heights, &self.params);
+        Ok(SliceRecord::from_outline(
+            slice.index,
+            &slice.frame,
+            slice.range,
+            slice.points.len() as u64,
+            &outline,
+        ))
+    }
+}
 
 /// What one worker needs.
 pub struct WorkerCtx<'a> {
@@ -88,7 +162,7 @@ pub fn run_worker(
     for slice in rx.iter() {
         let t = std::time::Instant::now();
         let n = slice.points.len() as u64;
-        let cost = n * super::binning::inflight_bytes_per_point(ctx.bytes_per_point);
+        let cost = n * crate::binning::inflight_bytes_per_point(ctx.bytes_per_point);
         let working = n * ctx.bytes_per_point;
         // the slice's working memory reuses what the arena retained: that
         // part is charged once (in the slice's cost), not twice
@@ -199,7 +273,7 @@ mod tests {
             want_preview: false,
             occupancy_cell: None,
         };
-        let cost = |n: u64| n * super::super::binning::inflight_bytes_per_point(10);
+        let cost = |n: u64| n * crate::binning::inflight_bytes_per_point(10);
         let (tx, rx) = crossbeam_channel::unbounded();
         let (rtx, rrx) = crossbeam_channel::unbounded();
         let mk = |i: u64, n: usize| FinishedSlice {
@@ -239,5 +313,30 @@ mod tests {
         let p = preview(&pts);
         assert!(p.len() <= PREVIEW_POINTS && p.len() > PREVIEW_POINTS / 2);
         assert_eq!(preview(&pts[..10]).len(), 10);
+    }
+}
+
+#[cfg(test)]
+mod processor_tests {
+    use super::*;
+    use crate::slicing::SliceFrame;
+
+    #[test]
+    fn a_slice_whose_extent_overflows_fails_instead_of_reaching_the_geometry() {
+        let ok = [DVec2::new(-8e307, 0.0), DVec2::new(8e307, 1.0)];
+        assert_eq!(plane_extent_overflow(&ok), None);
+        assert_eq!(plane_extent_overflow(&[]), None);
+        let bad = [DVec2::new(-1e308, 0.0), DVec2::new(1e308, 1.0)];
+        let what = plane_extent_overflow(&bad).unwrap();
+        assert!(what.contains("overflow"), "{what}");
+        let slice = FinishedSlice {
+            index: 0,
+            frame: SliceFrame::new(glam::DVec3::Z, 0.0),
+            range: [-1.0, 1.0],
+            points: bad.to_vec(),
+            heights: vec![0.0; 2],
+        };
+        let e = GeometryProcessor::default().process(&slice).unwrap_err();
+        assert!(e.to_string().contains("out of range"), "{e}");
     }
 }
