@@ -27,8 +27,8 @@ use std::time::Instant;
 
 use glam::DVec3;
 use xsect::plan::histogram::Histogram;
-use xsect::run::journal::{combine_digests, ShareHasher};
 use xsect::slicing::tiling::Tiling;
+use xsect::source::hash::{combine_digests, ShareHasher};
 
 /// The calling thread's CPU time in seconds.
 fn thread_cpu() -> f64 {

@@ -15,6 +15,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use crate::output::{OutputFormat, SinkState};
+use crate::plan::{Plan, PLAN_COUNTS_FILE, PLAN_EDGES_FILE};
 use crate::slicing::array::{Elem, SliceArray};
 use crate::{Error, Result};
 
@@ -36,137 +37,9 @@ pub struct Fingerprint {
     pub mtime_ns: u64,
     /// FNV-1a 64 of the first and last [`HASH_BYTES`] bytes.
     pub head_hash: u64,
-    /// [`content_hash`] of the whole file, once pass 1 has read it (`None`
+    /// [`content_hash`](crate::source::hash::content_hash) of the whole file, once pass 1 has read it (`None`
     /// before: computing it costs a read of the whole file).
     pub content_hash: Option<u64>,
-}
-
-/// Bytes per block of [`content_hash`]: small enough that a block hashed
-/// just behind pass 1's reader is still in the CPU's cache.
-pub const CONTENT_BLOCK: usize = 1 << 20;
-
-/// Hashes share `part` of `parts` of a file's [`CONTENT_BLOCK`]-byte blocks
-/// (contiguous runs of blocks, like the parts of the records a pass 1
-/// thread reads), a little at a time ([`ShareHasher::advance`]) so that the
-/// bytes are hashed while the reader has them in cache.
-#[derive(Debug)]
-pub struct ShareHasher<'a> {
-    bytes: &'a [u8],
-    /// Block indices of this share.
-    blocks: std::ops::Range<usize>,
-    /// The next block to hash.
-    next: usize,
-    digests: Vec<u64>,
-}
-
-impl<'a> ShareHasher<'a> {
-    /// The hasher of share `part` of `parts` of `bytes`.
-    pub fn new(bytes: &'a [u8], part: usize, parts: usize) -> Self {
-        let n = bytes.len().div_ceil(CONTENT_BLOCK);
-        let parts = parts.max(1);
-        let blocks = n * part / parts..n * (part + 1) / parts;
-        ShareHasher {
-            bytes,
-            next: blocks.start,
-            digests: Vec::with_capacity(blocks.len()),
-            blocks,
-        }
-    }
-
-    /// Hashes the share's blocks up to `fraction` (0 to 1) of it.
-    pub fn advance(&mut self, fraction: f64) {
-        let len = self.blocks.len() as f64;
-        let upto = self.blocks.start + (len * fraction.clamp(0.0, 1.0)) as usize;
-        while self.next < upto.min(self.blocks.end) {
-            let a = self.next * CONTENT_BLOCK;
-            let b = (a + CONTENT_BLOCK).min(self.bytes.len());
-            self.digests
-                .push(xxhash_rust::xxh3::xxh3_64(&self.bytes[a..b]));
-            self.next += 1;
-        }
-    }
-
-    /// Hashes the rest of the share; its block digests, in order.
-    pub fn finish(mut self) -> Vec<u64> {
-        self.advance(1.0);
-        self.digests
-    }
-}
-
-/// The content hash of a file of `len` bytes from its block digests, in
-/// order (the shares' [`ShareHasher::finish`] concatenated): xxh3-64 of the
-/// size and the digests, little-endian.
-pub fn combine_digests(len: u64, digests: impl IntoIterator<Item = u64>) -> u64 {
-    let mut all = len.to_le_bytes().to_vec();
-    for d in digests {
-        all.extend_from_slice(&d.to_le_bytes());
-    }
-    xxhash_rust::xxh3::xxh3_64(&all)
-}
-
-/// The xxh3-64 hash of the whole of `bytes` ([`combine_digests`] of its
-/// [`CONTENT_BLOCK`]s), computed on up to `threads` threads; the result does
-/// not depend on `threads`.
-pub fn content_hash_of(bytes: &[u8], threads: usize) -> u64 {
-    let threads = threads.clamp(1, bytes.len().div_ceil(CONTENT_BLOCK).max(1));
-    if threads == 1 {
-        return combine_digests(bytes.len() as u64, ShareHasher::new(bytes, 0, 1).finish());
-    }
-    let shares = on_threads(threads, |p| ShareHasher::new(bytes, p, threads).finish());
-    combine_digests(bytes.len() as u64, shares.into_iter().flatten())
-}
-
-/// `share(p)` for `p` in `0..threads`, each on its own thread, in order; a
-/// share whose thread did not start (or died) is computed here.
-fn on_threads<T: Send>(threads: usize, share: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let share = &share;
-    std::thread::scope(|s| {
-        let hs: Vec<_> = (0..threads)
-            .map(|p| crate::error::spawn_scoped(s, "a hashing thread", move || share(p)))
-            .collect();
-        hs.into_iter()
-            .enumerate()
-            .map(|(p, h)| {
-                h.ok()
-                    .and_then(|h| h.join().ok())
-                    .unwrap_or_else(|| share(p))
-            })
-            .collect()
-    })
-}
-
-/// [`content_hash_of`] the file at `path`, read a [`CONTENT_BLOCK`] at a
-/// time into one buffer per thread (not mapped: the pages a mapping touched
-/// would count in the process's resident set, up to the whole input, and a
-/// run's peak RSS must stay under its budget plus a fixed overhead).
-pub fn content_hash(path: &Path, threads: usize) -> Result<u64> {
-    use std::os::unix::fs::FileExt;
-    let err = |e| Error::io(path, e);
-    let file = File::open(path).map_err(err)?;
-    let len = file.metadata().map_err(err)?.len();
-    let n = usize::try_from(len)
-        .unwrap_or(usize::MAX)
-        .div_ceil(CONTENT_BLOCK);
-    let threads = threads.clamp(1, n.max(1));
-    let file = &file;
-    let share = |p: usize| -> std::io::Result<Vec<u64>> {
-        let mut buf = vec![0u8; CONTENT_BLOCK];
-        let blocks = n * p / threads..n * (p + 1) / threads;
-        let mut out = Vec::with_capacity(blocks.len());
-        for b in blocks {
-            let at = (b * CONTENT_BLOCK) as u64;
-            let m = (len - at).min(CONTENT_BLOCK as u64) as usize;
-            file.read_exact_at(&mut buf[..m], at)?;
-            out.push(xxhash_rust::xxh3::xxh3_64(&buf[..m]));
-        }
-        Ok(out)
-    };
-    let shares = on_threads(threads, share);
-    let mut digests = Vec::with_capacity(n);
-    for sh in shares {
-        digests.extend(sh.map_err(err)?);
-    }
-    Ok(combine_digests(len, digests))
 }
 
 fn fnv1a(h: &mut u64, bytes: &[u8]) {
@@ -408,71 +281,8 @@ pub struct OutputHash {
     pub name: String,
     /// Its length in bytes.
     pub len: u64,
-    /// Its [`content_hash`].
+    /// Its [`content_hash`](crate::source::hash::content_hash).
     pub hash: u64,
-}
-
-/// The slicing decided by passes 0 and 1.
-///
-/// The two per-slice arrays (slab edges and point counts, 8 bytes per
-/// slice each) are not encoded into the journal, which is replaced every
-/// checkpoint: [`Plan::save_arrays`] writes them once, beside it, to
-/// `plan-edges.bin` and `plan-counts.bin` (little-endian), and the journal
-/// records their lengths and xxh3 digests ([`Journal::load`] maps them back
-/// and checks them). With millions of slices they are mapped, not held in
-/// anonymous memory (`slicing::array`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Plan {
-    /// Unit slicing direction.
-    pub normal: [f64; 3],
-    /// Slab edges.
-    pub edges: SliceArray<f64>,
-    /// Whether the tiling was uniform: `(anchor, thickness, shift)`.
-    pub uniform: Option<(f64, f64, i64)>,
-    /// Points per slice.
-    pub counts: SliceArray<u64>,
-    /// Heights outside the tiling clamp to the end slabs.
-    pub clamp: bool,
-    /// Points outside an explicit `--range`.
-    pub outside: u64,
-    /// Non-finite points the source skipped.
-    pub skipped_nonfinite: u64,
-    /// How the thickness was chosen (printed and summarised).
-    pub thickness_note: String,
-    /// Where the tiled extent came from: `"header"`, `"scanned"` or `"range"`.
-    pub extent_from: String,
-    /// Warnings about the input found while planning (summarised).
-    pub warnings: Vec<String>,
-}
-
-/// Where [`Plan::save_arrays`] puts the edges, inside the state directory.
-pub const PLAN_EDGES_FILE: &str = "plan-edges.bin";
-/// Where [`Plan::save_arrays`] puts the counts, inside the state directory.
-pub const PLAN_COUNTS_FILE: &str = "plan-counts.bin";
-
-impl Plan {
-    /// Writes the edges and counts beside the journal (`state_dir` is
-    /// `OUTDIR/.xsect`), synced; call before the first journal that holds
-    /// this plan is saved.
-    pub fn save_arrays(&self, state_dir: &Path) -> Result<()> {
-        self.edges.save(&state_dir.join(PLAN_EDGES_FILE))?;
-        self.counts.save(&state_dir.join(PLAN_COUNTS_FILE))
-    }
-
-    fn head(&self) -> PlanHead {
-        PlanHead {
-            normal: self.normal,
-            edges: (self.edges.len() as u64, self.edges.digest()),
-            uniform: self.uniform,
-            counts: (self.counts.len() as u64, self.counts.digest()),
-            clamp: self.clamp,
-            outside: self.outside,
-            skipped_nonfinite: self.skipped_nonfinite,
-            thickness_note: self.thickness_note.clone(),
-            extent_from: self.extent_from.clone(),
-            warnings: self.warnings.clone(),
-        }
-    }
 }
 
 /// [`Plan`] as the journal stores it: the arrays by length and digest.
@@ -491,6 +301,22 @@ struct PlanHead {
 }
 
 impl PlanHead {
+    /// The plan as the journal stores it.
+    fn of(p: &Plan) -> PlanHead {
+        PlanHead {
+            normal: p.normal,
+            edges: (p.edges.len() as u64, p.edges.digest()),
+            uniform: p.uniform,
+            counts: (p.counts.len() as u64, p.counts.digest()),
+            clamp: p.clamp,
+            outside: p.outside,
+            skipped_nonfinite: p.skipped_nonfinite,
+            thickness_note: p.thickness_note.clone(),
+            extent_from: p.extent_from.clone(),
+            warnings: p.warnings.clone(),
+        }
+    }
+
     /// The plan, with its arrays loaded from `state_dir` and checked.
     fn load(self, state_dir: &Path) -> Result<Plan> {
         let edges = load_array::<f64>(&state_dir.join(PLAN_EDGES_FILE), self.edges)?;
@@ -737,7 +563,7 @@ impl Journal {
             version: self.version,
             fingerprint: self.fingerprint.clone(),
             params: self.params.clone(),
-            plan: self.plan.as_ref().map(Plan::head),
+            plan: self.plan.as_ref().map(PlanHead::of),
             written: self.written,
             sinks: self.sinks.clone(),
             totals: self.totals.clone(),
@@ -758,6 +584,7 @@ impl Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::source::hash::{combine_digests, content_hash, content_hash_of, ShareHasher};
 
     fn params() -> JobParams {
         JobParams {

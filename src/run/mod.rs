@@ -51,19 +51,16 @@ use crate::memory::{
     default_budget, human_bytes, peak_rss, thread_cpu_seconds, AnonPeakSampler, Ledger,
 };
 use crate::output::{self, OutputFormat, OutputOptions};
-use crate::plan::histogram::Histogram;
-use crate::plan::stats::CloudStats;
+use crate::plan::Planner;
 use crate::progress::Progress;
 use crate::slicing::array::SliceArray;
 use crate::slicing::{Axis, AxisRange, Tiling};
-use crate::source::cache::{open_input, RawPointFile, RawPointWriter};
+use crate::source::cache::{open_input, RawPointFile};
+use crate::source::hash::{content_hash, content_hash_of};
+use crate::source::PointSource;
 use crate::source::CHUNK_POINTS;
-use crate::source::{Format, PointSource};
 use crate::{Error, Result};
-use journal::{
-    combine_digests, content_hash, content_hash_of, journal_path, Fingerprint, JobParams, Journal,
-    OutputHash, Plan, ShareHasher, Totals, VERSION,
-};
+use journal::{journal_path, Fingerprint, JobParams, Journal, OutputHash, Totals, VERSION};
 use outdir::{Found, OutdirLock, Ownership};
 use summary::Summary;
 use workers::{run_worker, WorkerCtx};
@@ -76,21 +73,8 @@ use writer::Writer;
 /// 64 MiB: +19 MiB; 100M / 256 MiB: +83 MiB), so the geometry's working set is
 /// about 450–650 B per point.
 pub const WORKER_BYTES_PER_POINT: u64 = 640;
-/// The default thickness never gives more slices than this.
-pub const MAX_DEFAULT_SLICES: f64 = 10_000.0;
 /// Default seconds between checkpoints (`XSECT_CHECKPOINT_MS` overrides, for tests).
 pub const CHECKPOINT_EVERY: Duration = Duration::from_secs(1);
-
-/// Starts a pass over `src` on `progress` (bytes per point from the file
-/// size and the header's count, for the bytes shown).
-fn begin_pass(src: &dyn PointSource, name: &str, progress: &Progress) {
-    let info = src.info();
-    let bpp = match info.point_count {
-        Some(n) if n > 0 => info.file_size as f64 / n as f64,
-        _ => 0.0,
-    };
-    progress.begin_pass(name, info.point_count, bpp);
-}
 
 /// A fully specified run (the library entry point; the CLI builds one from
 /// its `RunArgs`, `cli::run`).
@@ -227,51 +211,6 @@ impl Failure {
     }
 }
 
-/// The header's bounds plan the slices unless the points, counted over
-/// them, span less than this fraction of the header's extent along the
-/// slicing axis (x, y or z: along an oblique one, the corners of the
-/// header's box reach beyond any cloud): then the plan is made again from the measured extent (a
-/// header widened to −1000..1000 around data in 0..100 would otherwise give
-/// `--slices 20` one occupied slice).
-pub const HEADER_NARROWER: f64 = 0.9;
-
-/// A cloud whose extent is below this many units in the last place of its
-/// coordinates' magnitude has lost its shape to rounding ([`precision_lost`]).
-pub const PRECISION_ULPS: f64 = 4096.0;
-
-/// Why the cloud in `b` cannot be sliced for lack of precision, if so: its
-/// largest extent spans fewer than [`PRECISION_ULPS`] steps between
-/// adjacent doubles at the coordinates' magnitude (e.g. a part 100 units
-/// wide offset by 1e39, where adjacent doubles are 1.4e23 apart). A cloud
-/// whose points all coincide counts only at magnitudes of 1e15 and more
-/// (nearer the origin it is simply a single point).
-pub fn precision_lost(b: &crate::source::Bounds) -> Option<String> {
-    if b.is_empty() {
-        return None;
-    }
-    let mag = (0..3)
-        .map(|i| b.min[i].abs().max(b.max[i].abs()))
-        .fold(0.0, f64::max);
-    let size = (0..3).map(|i| b.max[i] - b.min[i]).fold(0.0, f64::max);
-    let step = mag * f64::EPSILON;
-    let lost = size < PRECISION_ULPS * step && (size > 0.0 || mag >= crate::numfmt::EXP_ABOVE);
-    if !lost || !mag.is_finite() {
-        return None;
-    }
-    let num = crate::numfmt::approx;
-    let ext = ["x", "y", "z"]
-        .iter()
-        .enumerate()
-        .map(|(i, a)| format!("{a} {}", num(b.max[i] - b.min[i], 3)))
-        .collect::<Vec<_>>()
-        .join(", ");
-    Some(format!(
-        "the coordinates lie near {}, where adjacent doubles are about {} apart, but the cloud spans only {ext}: rounding has erased its shape (fewer than {PRECISION_ULPS} representable steps across it)",
-        num(mag, 3),
-        num(step, 2)
-    ))
-}
-
 /// A slice with more than this many times the points of each neighbour
 /// holds a face across the slicing axis: the memory hint does not suggest
 /// thinner slices for it (they would not make it smaller).
@@ -352,6 +291,21 @@ impl Job {
         src.info()
             .point_count
             .is_some_and(|n| crate::binning::fits_direct(n, self.memory))
+    }
+
+    /// What plans this job's slices (passes 0 and 1).
+    fn planner(&self) -> Planner {
+        Planner {
+            input: self.input.clone(),
+            axis: self.axis,
+            thickness: self.thickness,
+            slices: self.slices,
+            adaptive: self.adaptive,
+            range: self.range,
+            threads: self.threads,
+            memory: self.memory,
+            tmp_dir: self.tmp_dir(),
+        }
     }
 
     /// A job with defaults for everything but input, output and slicing
@@ -885,15 +839,11 @@ impl Job {
         let mut reread: Option<RawPointFile> = None;
         let mut part_counts: Option<Vec<SliceArray<u64>>> = None;
         if journal.plan.is_none() {
-            let mut content = None;
-            let p = self.make_plan(
-                source.as_ref(),
-                &mut reread,
-                progress,
-                &mut stages,
-                &mut part_counts,
-                &mut content,
-            )?;
+            let planned = self
+                .planner()
+                .make(source.as_ref(), progress, &mut stages)?;
+            let (p, content) = (planned.plan, planned.content);
+            (reread, part_counts) = (planned.reread, planned.part_counts);
             // the whole input's hash: from pass 1's threads, or (LAZ,
             // text, one thread) read now, its pages fresh from pass 1
             journal.fingerprint.content_hash = Some(match content {
@@ -1152,495 +1102,6 @@ impl Job {
             spilled_bytes: bin.spilled_bytes,
             threads: self.threads,
         }
-    }
-
-    /// One read pass over `src`, feeding chunks to `f`, optionally teeing them
-    /// into the decoded-point cache.
-    fn read_pass(
-        &self,
-        src: &dyn PointSource,
-        name: &str,
-        tee: Option<&mut RawPointWriter>,
-        progress: &Progress,
-        f: &mut dyn FnMut(&[DVec3]),
-    ) -> Result<crate::source::ReadStats> {
-        begin_pass(src, name, progress);
-        let mut tee = tee;
-        let st = src.read(CHUNK_POINTS, &mut |c: &[DVec3]| {
-            crate::signals::check()?;
-            if let Some(w) = tee.as_deref_mut() {
-                w.write(c)?;
-            }
-            f(c);
-            progress.advance(c.len() as u64);
-            Ok(())
-        })?;
-        progress.end_pass();
-        Ok(st)
-    }
-
-    /// [`Job::read_pass`] on all threads, chunks in any order (no tee).
-    fn read_pass_parallel(
-        &self,
-        src: &dyn PointSource,
-        name: &str,
-        progress: &Progress,
-        f: &crate::source::ParChunkSink<'_>,
-    ) -> Result<crate::source::ReadStats> {
-        begin_pass(src, name, progress);
-        let st = src.read_parallel(CHUNK_POINTS, self.threads, &|c: &[DVec3]| {
-            crate::signals::check()?;
-            f(c)?;
-            progress.advance(c.len() as u64);
-            Ok(())
-        })?;
-        progress.end_pass();
-        Ok(st)
-    }
-
-    /// Pass 1 on one thread per part of `src` ([`PointSource::read_part`]):
-    /// one histogram per part.
-    fn count_parts(
-        &self,
-        src: &dyn PointSource,
-        tiling: &Tiling,
-        normal: DVec3,
-        clamp: bool,
-        hash: bool,
-        progress: &Progress,
-    ) -> Result<(crate::source::ReadStats, Vec<Histogram>, Option<u64>)> {
-        begin_pass(src, "pass 1 count", progress);
-        let parts = self.threads;
-        // with `hash`, each thread also hashes its share of the mapped file
-        // a little behind its reader (`ShareHasher`), while the bytes are in
-        // cache: the resume fingerprint's content hash at almost no cost
-        let bytes = if hash { src.mapped_bytes() } else { None };
-        let per_part = src
-            .info()
-            .point_count
-            .map(|n| (n / parts as u64).max(1) as f64);
-        type Counted = (crate::source::ReadStats, Histogram, Option<Vec<u64>>);
-        let results: Vec<Result<Counted>> = std::thread::scope(|s| {
-            let hs: Vec<_> = (0..parts)
-                .map(|p| {
-                    crate::error::spawn_scoped(s, "a counting thread", move || {
-                        let mut h = Histogram::new(tiling, clamp)?;
-                        let mut hasher = bytes.map(|b| ShareHasher::new(b, p, parts));
-                        let mut seen = 0u64;
-                        let st = src.read_part(p, parts, CHUNK_POINTS, &mut |c: &[DVec3]| {
-                            crate::signals::check()?;
-                            h.add(tiling, normal, c);
-                            progress.advance(c.len() as u64);
-                            seen += c.len() as u64;
-                            if let (Some(hs), Some(n)) = (hasher.as_mut(), per_part) {
-                                hs.advance(seen as f64 / n);
-                            }
-                            Ok(())
-                        })?;
-                        Ok((st, h, hasher.map(ShareHasher::finish)))
-                    })
-                })
-                .collect();
-            hs.into_iter()
-                .map(|h| h.and_then(|h| crate::error::join_pass_thread(h, "a counting thread")))
-                .collect()
-        });
-        progress.end_pass();
-        let mut stats = Vec::with_capacity(parts);
-        let mut hists = Vec::with_capacity(parts);
-        let mut digests = Vec::new();
-        for r in results {
-            let (st, h, d) = r?;
-            stats.push(st);
-            hists.push(h);
-            digests.extend(d.unwrap_or_default());
-        }
-        let content = bytes.map(|b| combine_digests(b.len() as u64, digests));
-        Ok((crate::source::merge_stats(&stats), hists, content))
-    }
-
-    /// Passes 0 and 1: direction, tiling and per-slice counts.
-    /// `part_counts` receives, when pass 1 counted per part
-    /// ([`PointSource::read_part`], one part per thread), each part's
-    /// per-slice counts for the parallel binning of pass 2.
-    fn make_plan(
-        &self,
-        source: &dyn PointSource,
-        reread: &mut Option<RawPointFile>,
-        progress: &Progress,
-        stages: &mut Vec<(String, f64)>,
-        part_counts: &mut Option<Vec<SliceArray<u64>>>,
-        content: &mut Option<u64>,
-    ) -> Result<Plan> {
-        let info = source.info().clone();
-        let num = crate::numfmt::num;
-        // warnings about the input found while planning (summarised)
-        let mut warnings = Vec::new();
-        if self.range.is_none() && info.bounds.is_none() {
-            // a LAS header whose bounds no point can match: said, then scanned
-            let unusable = source
-                .details()
-                .warnings
-                .into_iter()
-                .find(|w| w.starts_with(crate::source::las::UNUSABLE_BOUNDS));
-            if let Some(w) = unusable {
-                progress.message(&format!("xsect: warning: {}: {w}", self.input.display()));
-                warnings.push(w);
-            }
-        }
-        let decode_once = matches!(info.format, Format::Laz | Format::Xyz)
-            && !crate::source::cache::is_raw_point_file(&self.input);
-        let cache_path = self.tmp_dir().join("decoded.pts");
-        let mut tee = if decode_once {
-            Some(RawPointWriter::create(&cache_path)?)
-        } else {
-            None
-        };
-        let random_access = source.details().random_access;
-        let default_thickness = self.thickness.is_none() && self.slices.is_none();
-        let need_stats = matches!(self.axis, Axis::Pca)
-            || (self.range.is_none() && info.bounds.is_none())
-            || (default_thickness && !random_access);
-        let mut stats: Option<CloudStats> = None;
-        let mut skipped = 0;
-        if need_stats {
-            let t = Instant::now();
-            let mut cs = CloudStats::default();
-            let st = self.read_pass(source, "pass 0 scan", tee.as_mut(), progress, &mut |c| {
-                cs.add(c)
-            })?;
-            skipped = st.skipped_nonfinite;
-            stats = Some(cs);
-            stages.push(("pass 0 scan".into(), t.elapsed().as_secs_f64()));
-            if let Some(w) = tee.take() {
-                w.finish()?;
-                *reread = Some(RawPointFile::open(&cache_path)?);
-            }
-        }
-        let normal = match self.axis.fixed_normal() {
-            Some(n) => n,
-            None => stats
-                .as_ref()
-                .and_then(|s| s.moments.principal_axis())
-                .ok_or_else(|| {
-                    Error::bad_input(
-                        &self.input,
-                        None,
-                        "--axis pca needs at least two distinct points",
-                        "give an explicit --axis",
-                    )
-                })?,
-        };
-        let bounds = stats.as_ref().map(|s| s.bounds).or(info.bounds);
-        if let Some(what) = bounds.as_ref().and_then(|b| b.overflow()) {
-            return Err(Error::bad_input(
-                &self.input,
-                None,
-                what,
-                "the file holds points with absurd coordinates (e.g. ±1e308): remove them, or fix the file's scale/offset",
-            ));
-        }
-        if let Some(what) = bounds.as_ref().and_then(precision_lost) {
-            return Err(Error::bad_input(
-                &self.input,
-                None,
-                what,
-                "shift the coordinates towards the origin (subtract a common offset from every point) and run again; a double holds about 16 significant digits, so a cloud far from the origin must be stored relative to a nearby offset",
-            ));
-        }
-        let (lo, hi) = match (self.range, bounds) {
-            (Some(r), _) => (r.lo, r.hi),
-            (None, Some(b)) if !b.is_empty() => {
-                let mut lo = f64::INFINITY;
-                let mut hi = f64::NEG_INFINITY;
-                for k in 0..8 {
-                    let c = DVec3::new(
-                        if k & 1 == 0 { b.min[0] } else { b.max[0] },
-                        if k & 2 == 0 { b.min[1] } else { b.max[1] },
-                        if k & 4 == 0 { b.min[2] } else { b.max[2] },
-                    );
-                    let t = c.dot(normal);
-                    lo = lo.min(t);
-                    hi = hi.max(t);
-                }
-                (lo, hi)
-            }
-            _ => {
-                return Err(Error::bad_input(
-                    &self.input,
-                    None,
-                    "the cloud has no points",
-                    "check the file; xsect needs at least a few points to slice",
-                ))
-            }
-        };
-        // Without --range, every slab gets the full thickness: the last one
-        // ends at or above the highest point instead of being cut there (a
-        // cut slab would put its mid-plane just under a top face).
-        let whole_cloud = self.range.is_none();
-        let uniform = |lo: f64, hi: f64, th: f64| -> Result<Tiling> {
-            let mut t = Tiling::uniform(lo, hi, th)?;
-            if whole_cloud {
-                let end = lo + t.len() as f64 * th;
-                t.extend_to(lo, end);
-            }
-            Ok(t)
-        };
-        let mut sample = None;
-        let mut tiling_over = |lo: f64, hi: f64| -> Result<(Tiling, String)> {
-            Ok(if let Some(t) = self.thickness {
-                (uniform(lo, hi, t)?, format!("thickness {} (given)", num(t)))
-            } else if let Some(n) = self.slices {
-                let t = Tiling::with_count(lo, hi, n)?;
-                let th = (hi - lo) / n as f64;
-                (t, format!("thickness {} ({n} slices given)", num(th)))
-            } else {
-                // the estimator and factor of `xsect info`'s suggested thickness
-                // drawn once, also when the plan is made again
-                let sample = match &mut sample {
-                    Some(s) => s,
-                    empty => empty.insert(match stats.as_ref() {
-                        Some(s) => s.sample(),
-                        None => source.sample(crate::plan::stats::SAMPLE_POINTS, 0x5eed)?,
-                    }),
-                };
-                let est = crate::source::spacing::estimate(sample);
-                let span = (hi - lo).max(f64::MIN_POSITIVE);
-                let (th, why) = match est {
-                    Some(e) => {
-                        let th = e.suggested_thickness().max(span / MAX_DEFAULT_SLICES);
-                        (
-                            th,
-                            format!(
-                                "default: {} × estimated point spacing {} as `xsect info` suggests, at most {MAX_DEFAULT_SLICES} slices",
-                                crate::source::spacing::THICKNESS_FACTOR,
-                                crate::numfmt::fixed(e.spacing, 4)
-                            ),
-                        )
-                    }
-                    None => (
-                        span / 100.0,
-                        "default: 100 slices (spacing unknown)".to_string(),
-                    ),
-                };
-                let th = th.max(span * 1e-12).max(f64::MIN_POSITIVE);
-                (
-                    uniform(lo, hi, th)?,
-                    format!(
-                        "thickness {} ({why}; set --thickness or --slices to choose)",
-                        crate::numfmt::fixed(th, 6)
-                    ),
-                )
-            })
-        };
-        let (mut tiling, mut note) = tiling_over(lo, hi)?;
-        // pass 1: the histogram
-        let t = Instant::now();
-        let clamp = self.range.is_none();
-        let (mut st, mut h) = self.count_pass(
-            source,
-            reread,
-            tee.as_mut(),
-            &tiling,
-            normal,
-            clamp,
-            progress,
-            part_counts,
-            content,
-        )?;
-        if let Some(w) = tee.take() {
-            w.finish()?;
-            *reread = Some(RawPointFile::open(&cache_path)?);
-        }
-        // The header's bounds planned the slabs: when the points reach beyond
-        // them (more than the header's rounding), the plan is made again from
-        // the extent pass 1 measured, and counted again.
-        let mut extent_from = match (self.range.is_some(), stats.is_some()) {
-            (true, _) => "range",
-            (false, true) => "scanned",
-            (false, false) => "header",
-        };
-        if extent_from == "header" && h.total() > 0 {
-            let scale = info.scale.unwrap_or([0.0; 3]);
-            let tol: f64 = (0..3)
-                .map(|i| normal[i].abs() * (scale[i].abs() * 0.5 + 1e-9))
-                .sum::<f64>()
-                + 1e-12 * lo.abs().max(hi.abs());
-            let [min, max] = h.extent;
-            // along an oblique axis the box's corners reach beyond the points
-            let axis_aligned = normal.to_array().iter().filter(|c| c.abs() == 1.0).count() == 1;
-            let (was, now) = (
-                format!("[{}, {}]", num(lo), num(hi)),
-                format!("[{}, {}]", num(min), num(max)),
-            );
-            let w = if min < lo - tol || max > hi + tol {
-                Some(format!(
-                    "points lie outside the header's bounds: along the slicing axis they span {now}, the header says {was}; the slices are planned from the scanned extent instead"
-                ))
-            } else if axis_aligned && max - min < HEADER_NARROWER * (hi - lo) - tol {
-                Some(format!(
-                    "the header's bounds are much wider than the points: along the slicing axis the points span {now}, the header says {was}; the slices are planned from the scanned extent instead"
-                ))
-            } else {
-                None
-            };
-            if let Some(w) = w {
-                progress.message(&format!(
-                    "xsect: warning: {}: {w} (one more counting pass)",
-                    self.input.display()
-                ));
-                warnings.push(w);
-                extent_from = "scanned";
-                (tiling, note) = tiling_over(min, max)?;
-                (st, h) = self.count_pass(
-                    source,
-                    reread,
-                    None,
-                    &tiling,
-                    normal,
-                    clamp,
-                    progress,
-                    part_counts,
-                    content,
-                )?;
-            }
-        }
-        if !need_stats {
-            skipped = st.skipped_nonfinite;
-        }
-        stages.push(("pass 1 count".into(), t.elapsed().as_secs_f64()));
-        if h.total() == 0 {
-            return Err(Error::bad_input(
-                &self.input,
-                None,
-                if clamp {
-                    "the cloud has no (finite) points".to_string()
-                } else {
-                    format!(
-                        "no points fall inside --range {}",
-                        self.range.map(|r| r.to_string()).unwrap_or_default()
-                    )
-                },
-                "check the file and the --axis / --range",
-            ));
-        }
-        let outside = h.outside;
-        // the per-part counts follow the trim of the end slabs
-        let (first, last) = h.occupied();
-        let (tiling, counts) = if clamp {
-            h.finish_clamped(tiling)?
-        } else {
-            (tiling, h.counts)
-        };
-        if let Some(parts) = part_counts.as_mut() {
-            if counts.len() != parts.first().map_or(0, |p| p.len()) {
-                for p in parts.iter_mut() {
-                    *p = SliceArray::copy_of(p.get(first..=last).unwrap_or_default())?;
-                }
-            }
-        }
-        let consistent = part_counts.as_ref().is_some_and(|parts| {
-            (0..counts.len()).all(|i| {
-                parts
-                    .iter()
-                    .map(|p| p.get(i).copied().unwrap_or(0))
-                    .sum::<u64>()
-                    == counts[i]
-            })
-        });
-        if !consistent || self.adaptive {
-            *part_counts = None;
-        }
-        let src: &dyn PointSource = match reread.as_ref() {
-            Some(r) => r,
-            None => source,
-        };
-        let (tiling, counts, note) = if self.adaptive {
-            let (t, c, n) = crate::slicing::adaptive::adapt(
-                src,
-                &tiling,
-                &counts,
-                normal,
-                clamp,
-                self.memory,
-                progress,
-            )?;
-            (t, SliceArray::from_vec(c), format!("{note}; {n}"))
-        } else {
-            (tiling, counts, note)
-        };
-        let (edges, uniform) = tiling.into_parts();
-        Ok(Plan {
-            normal: normal.to_array(),
-            edges,
-            uniform,
-            counts,
-            clamp,
-            outside,
-            skipped_nonfinite: skipped,
-            thickness_note: note,
-            extent_from: extent_from.to_string(),
-            warnings,
-        })
-    }
-
-    /// Pass 1 over `source` (or the decoded cache `reread` once it exists):
-    /// the histogram over `tiling`, on one thread when the decoded points
-    /// are teed into the cache, else on every thread (`part_counts` gets each
-    /// part's counts when the source reads by parts).
-    #[allow(clippy::too_many_arguments)]
-    fn count_pass(
-        &self,
-        source: &dyn PointSource,
-        reread: &Option<RawPointFile>,
-        tee: Option<&mut RawPointWriter>,
-        tiling: &Tiling,
-        normal: DVec3,
-        clamp: bool,
-        progress: &Progress,
-        part_counts: &mut Option<Vec<SliceArray<u64>>>,
-        content: &mut Option<u64>,
-    ) -> Result<(crate::source::ReadStats, Histogram)> {
-        let mut h = Histogram::new(tiling, clamp)?;
-        let src: &dyn PointSource = match reread.as_ref() {
-            Some(r) => r,
-            None => source,
-        };
-        *part_counts = None;
-        let st = match tee {
-            // the decoded points are written in order: one thread
-            Some(w) => self.read_pass(src, "pass 1 count", Some(w), progress, &mut |c| {
-                h.add(tiling, normal, c)
-            })?,
-            // one histogram per part, kept for the parallel binning
-            None if self.threads > 1 && src.can_read_parts() => {
-                // the input itself (not the decoded cache), hashed once
-                let hash = reread.is_none() && content.is_none();
-                let (st, parts, hashed) =
-                    self.count_parts(src, tiling, normal, clamp, hash, progress)?;
-                if hashed.is_some() {
-                    *content = hashed;
-                }
-                for part in &parts {
-                    h.merge(part);
-                }
-                *part_counts = Some(parts.into_iter().map(|p| p.counts).collect());
-                st
-            }
-            // each chunk counted under a lock (a histogram per chunk would
-            // allocate and merge one counter per slice for every chunk)
-            None => {
-                let shared = std::sync::Mutex::new(&mut h);
-                self.read_pass_parallel(src, "pass 1 count", progress, &|c: &[DVec3]| {
-                    shared
-                        .lock()
-                        .unwrap_or_else(|e| e.into_inner())
-                        .add(tiling, normal, c);
-                    Ok(())
-                })?
-            }
-        };
-        Ok((st, h))
     }
 
     /// Pass 2: reader → binner → workers → writer, all bounded channels.

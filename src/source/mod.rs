@@ -324,6 +324,7 @@ pub mod bytes;
 pub mod cache;
 pub mod detect;
 mod emit;
+pub mod hash;
 pub mod info;
 mod kernels;
 pub mod las;
