@@ -68,7 +68,7 @@ pub enum Error {
     },
     /// The output directory cannot be used: it holds files with xsect's
     /// output names that xsect did not write, or another xsect process is
-    /// writing into it (`pipeline::outdir`).
+    /// writing into it (`run::outdir`).
     #[error("{what}\n  hint: {hint}")]
     Outdir {
         /// What is wrong.
@@ -77,7 +77,7 @@ pub enum Error {
         hint: String,
     },
     /// The run was stopped by SIGINT / SIGTERM at a checkpoint
-    /// (`pipeline::signals`); the CLI exits with 128 + `signal`.
+    /// (`signals`); the CLI exits with 128 + `signal`.
     #[error("{what}\n  hint: {hint}")]
     Interrupted {
         /// The signal number.

@@ -65,7 +65,7 @@ pub struct LoopRecord {
     pub points: usize,
     /// Set when this hole was not measured in this slice (or only in
     /// small part) and was carried over from an earlier slice that
-    /// measured it (see `pipeline::carry`).
+    /// measured it (see `carry`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub carried: Option<CarriedFrom>,
 }

@@ -226,7 +226,7 @@ fn lock_holder(dir: &Path) -> Option<String> {
 
 /// Makes sure the files `formats` write into `dir` are xsect's to
 /// overwrite (absent, empty, or listed by the manifest or a run journal
-/// there; `pipeline::outdir`), then records them in the manifest.
+/// there; `run::outdir`), then records them in the manifest.
 pub fn claim(dir: &Path, formats: &[OutputFormat]) -> Result<()> {
     let names = outdir::export_names(formats);
     let journal = Journal::load(&journal_path(dir)).ok().flatten();

@@ -11,7 +11,7 @@
 //! * 3 — the run finished but some slices failed (see `summary.json`);
 //! * 130 / 143 — `xsect run` stopped by SIGINT / SIGTERM at a checkpoint
 //!   (128 + the signal; the message gives the command that resumes;
-//!   `pipeline::signals`).
+//!   `signals`).
 
 pub mod export;
 pub mod info;

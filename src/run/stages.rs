@@ -234,6 +234,11 @@ fn write_all(
 impl Job {
     /// Pass 2: reader → binner → workers → writer, all bounded channels.
     /// `stages` gets each stage's busy wall and thread CPU time.
+    ///
+    /// Longer than 120 lines on purpose: it is one `thread::scope`, whose
+    /// threads borrow the channels, the ledger, the clocks and the failure
+    /// that live in this frame, and whose joins decide the error; the
+    /// stages' loops are the functions above.
     pub(super) fn bin_and_extract(
         &self,
         pass: Pass2<'_>,

@@ -14,7 +14,7 @@
 //! vector.
 //!
 //! Persisted arrays (the plan's counts and edges, see
-//! `pipeline::journal`) are written as little-endian 8-byte values and
+//! `run::journal`) are written as little-endian 8-byte values and
 //! mapped back copy-on-write by [`SliceArray::load`] (private: a value
 //! changed in memory leaves the file as it is).
 

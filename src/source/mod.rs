@@ -261,7 +261,7 @@ pub trait PointSource: Send + Sync {
 
     /// The whole file's bytes, when the source reads them from a memory
     /// mapping it holds (uncompressed LAS, PLY): pass 1 hashes them as it
-    /// reads (`pipeline::journal::ShareHasher`) instead of mapping the file
+    /// reads (`source::hash::ShareHasher`) instead of mapping the file
     /// again for the resume fingerprint.
     fn mapped_bytes(&self) -> Option<&[u8]> {
         None

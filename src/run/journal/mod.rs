@@ -373,7 +373,7 @@ pub struct Totals {
     pub holes: u64,
     /// Outlier points dropped.
     pub outliers: u64,
-    /// Of which carried over from an earlier slice (`pipeline::carry`).
+    /// Of which carried over from an earlier slice (`carry`).
     pub carried: u64,
     /// Slices whose extraction failed.
     pub failed: u64,
