@@ -259,7 +259,7 @@ pub fn extract_outline_slab(
             kept_h.push(h);
         }
     }
-    let dropped = stats.face_points + stats.non_crossing_points;
+    let dropped = stats.face_points + stats.non_crossing_points + stats.shallow_points;
     let mut out = extract(&kept, Some(&kept_h), params);
     if pts.len() < total || kept.len() + dropped < pts.len() {
         out.notes.push(format!(
@@ -278,6 +278,12 @@ pub fn extract_outline_slab(
         out.notes.push(format!(
             "{} points of walls not reaching the mid-plane left out",
             stats.non_crossing_points
+        ));
+    }
+    if stats.shallow_points > 0 {
+        out.notes.push(format!(
+            "{} points of surfaces at a shallow angle, away from where they cross the mid-plane, left out",
+            stats.shallow_points
         ));
     }
     out

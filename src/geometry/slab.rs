@@ -10,7 +10,16 @@
 //! * **cap face**: the local heights have a standard deviation below
 //!   `face_std · s_wall`, where `s_wall = (h_max − h_min)/√12` is the spread
 //!   of a wall crossing the whole slab (a face's heights are concentrated
-//!   within the noise);
+//!   within the noise), and a least-squares plane through them has no slope
+//!   beyond [`SLOPE_Z`] standard errors (a face is flat);
+//! * **shallow surface**: where the local heights are such a plane but with
+//!   a slope `g` (a dome, a cap, a cylinder near its silhouette: the slab
+//!   holds a band `T/|g|` wide whose mid-height contour is the section), the
+//!   points whose plane height is beyond `|g| · r` — farther than `r` from
+//!   where the plane crosses the mid-plane — are dropped, inside the surface
+//!   and in the cells beside it where it meets a wall
+//!   (`drop_off_surfaces`). A steep surface keeps its whole band, a shallow
+//!   one a strip about `2r` wide along its crossing;
 //! * **not crossing**: fewer than `cross_fraction` of the local points lie on
 //!   one side of the mid-plane (the wall ends before reaching it);
 //! * **beyond a face**: near a face lying wholly on one side of the
@@ -22,6 +31,7 @@
 
 use glam::DVec2;
 
+use super::components::CURVE_SCATTER;
 use super::refine::lane_sums;
 
 /// What the filter did.
@@ -31,6 +41,9 @@ pub struct SlabFilter {
     pub face_points: usize,
     /// Points dropped because their wall does not reach the mid-plane.
     pub non_crossing_points: usize,
+    /// Points of a surface at a shallow angle to the plane farther from its
+    /// mid-plane crossing than the neighbourhood radius.
+    pub shallow_points: usize,
 }
 
 /// Flags the points to keep (see the module doc). `cell` is the size of the
@@ -74,6 +87,10 @@ pub fn filter(
     // of the mid-plane its far edge (NaN otherwise; see `drop_beyond_faces`)
     let mut centroid = vec![DVec2::ZERO; cells.key.len()];
     let mut face_level = vec![f64::NAN; cells.key.len()];
+    // per cell: the plane of a surface rising across the mid-plane (see
+    // below), for `drop_off_surfaces`
+    let mut surface: Vec<Option<PlaneFit>> = Vec::new();
+    surface.resize_with(cells.key.len(), || None);
     for ci in 0..cells.key.len() {
         let range = cells.start[ci] as usize..cells.start[ci + 1] as usize;
         let members = &cells.index[range.clone()];
@@ -83,8 +100,9 @@ pub fn filter(
         }
         let c = c / members.len() as f64;
         centroid[ci] = c;
-        // every point within `radius` of the centroid
-        let (mut s, mut s2, mut cnt, mut above) = (0.0, 0.0, 0.0f64, 0.0f64);
+        // every point within `radius` of the centroid: the sums of a
+        // least-squares plane h = a + g·(p − c) through them
+        let mut m = [0.0f64; 11];
         let (x0, y0) = cells.cell_xy(c - DVec2::splat(radius));
         let (x1, y1) = cells.cell_xy(c + DVec2::splat(radius));
         let row = cells.key[ci] >> 32;
@@ -109,25 +127,40 @@ pub fn filter(
             let hs = &cells.h[span][..xs.len()];
             // branch-free, in interleaved partial sums: about half the
             // points of the span are in
-            let [ds, ds2, dcnt, dabove] = lane_sums::<4, 4>(xs.len(), |j| {
+            let dm = lane_sums::<11, 2>(xs.len(), |j| {
                 let (dx, dy, h) = (xs[j] - c.x, ys[j] - c.y, hs[j]);
-                let inside = if dx * dx + dy * dy <= r2 { 1.0 } else { 0.0 };
-                let up = if h > 0.0 { inside } else { 0.0 };
-                [inside * h, inside * (h * h), inside, up]
+                let w = if dx * dx + dy * dy <= r2 { 1.0 } else { 0.0 };
+                let up = if h > 0.0 { w } else { 0.0 };
+                let (wx, wy, wh) = (w * dx, w * dy, w * h);
+                [
+                    w,
+                    wx,
+                    wy,
+                    wx * dx,
+                    wx * dy,
+                    wy * dy,
+                    wh,
+                    wh * h,
+                    wh * dx,
+                    wh * dy,
+                    up,
+                ]
             });
-            s += ds;
-            s2 += ds2;
-            cnt += dcnt;
-            above += dabove;
+            for (acc, v) in m.iter_mut().zip(dm) {
+                *acc += v;
+            }
         }
+        let (cnt, above) = (m[0], m[10]);
         let (cnt, above) = (cnt as usize, above as usize);
         if cnt < 3 {
             continue;
         }
-        let mean = s / cnt as f64;
-        let std = (s2 / cnt as f64 - mean * mean).max(0.0).sqrt();
+        let mean = m[6] / cnt as f64;
+        let std = (m[7] / cnt as f64 - mean * mean).max(0.0).sqrt();
         let minority = above.min(cnt - above) as f64 / cnt as f64;
-        let (drop, face) = if std < face_std * s_wall {
+        let fit = PlaneFit::new(&m);
+        let sloped = fit.as_ref().is_some_and(|f| f.significant);
+        let (drop, face) = if std < face_std * s_wall && !sloped {
             (true, true)
         } else if minority < cross_fraction {
             (true, false)
@@ -148,8 +181,28 @@ pub fn filter(
             } else {
                 stats.non_crossing_points += members.len();
             }
+            continue;
+        }
+        // A surface (heights a plane within `face_std` of a crossing wall's
+        // spread) rising across the mid-plane: its section is where the
+        // plane crosses it. Keep the points within `radius` of that
+        // crossing (fitted height within |slope| · radius of zero): the
+        // whole band of a steep surface, a strip along the mid-height
+        // contour of a shallow one, whose band is otherwise wider than the
+        // wall the later steps expect.
+        if let Some(f) = fit.filter(|f| f.significant && f.residual < face_std * s_wall) {
+            let within = f.slope.length() * radius;
+            for (j, &i) in members.iter().enumerate() {
+                let d = DVec2::new(cells.x[range.start + j], cells.y[range.start + j]) - c;
+                if f.height(d).abs() > within {
+                    keep[i as usize] = false;
+                    stats.shallow_points += 1;
+                }
+            }
+            surface[ci] = Some(f);
         }
     }
+    drop_off_surfaces(&cells, &centroid, &surface, radius, &mut keep, &mut stats);
     // Face remnants: the cells where a face meets a wall hold both and are
     // kept whole above; drop from every kept cell the points at the heights
     // of the detected faces (histogram bins holding at least 5 % of the face
@@ -185,6 +238,154 @@ pub fn filter(
         &mut stats,
     );
     (keep, stats)
+}
+
+/// Standard errors a neighbourhood's height slope must exceed for it to be
+/// a surface at a shallow angle to the plane rather than a face parallel to
+/// it: the plane fit's explained sum of squares against `SLOPE_Z²` times the
+/// residual variance (a flat face exceeds it by chance in about 1 % of its
+/// neighbourhoods).
+const SLOPE_Z: f64 = 3.0;
+
+/// A least-squares plane `h = mean + slope·(d − at)` through the heights of
+/// a neighbourhood (`d` a point's offset from the cell's centroid).
+struct PlaneFit {
+    /// Mean offset of the neighbourhood's points from the centroid.
+    at: DVec2,
+    /// Mean height.
+    mean: f64,
+    /// Height gradient.
+    slope: DVec2,
+    /// Whether the slope is beyond [`SLOPE_Z`] standard errors.
+    significant: bool,
+    /// Residual standard deviation of the heights about the plane.
+    residual: f64,
+}
+
+impl PlaneFit {
+    /// The fit from the sums `m` of [`filter`] (count, Σx, Σy, Σx², Σxy,
+    /// Σy², Σh, Σh², Σxh, Σyh); `None` for fewer than four points or no
+    /// extent. A face parallel to the plane is flat within its noise; a
+    /// surface meeting the plane at a shallow angle (a dome, the side of a
+    /// cylinder near its silhouette) has heights as concentrated as a
+    /// face's in a small neighbourhood but rises steadily across it. `None`
+    /// too where the points lie along a curve rather than over an area (the
+    /// covariance's eigenvalue ratio below [`CURVE_SCATTER`], the test
+    /// `components` tells curves from clutter with).
+    fn new(m: &[f64; 11]) -> Option<PlaneFit> {
+        let n = m[0];
+        if n < 4.0 {
+            return None;
+        }
+        let at = DVec2::new(m[1], m[2]) / n;
+        let mean = m[6] / n;
+        let cxx = m[3] - m[1] * at.x;
+        let cxy = m[4] - m[1] * at.y;
+        let cyy = m[5] - m[2] * at.y;
+        let cxh = m[8] - m[1] * mean;
+        let cyh = m[9] - m[2] * mean;
+        let chh = (m[7] - m[6] * mean).max(0.0);
+        // the points must cover an area: along a curve (a wall's band, one
+        // scan line) the heights say nothing of a slope across it, and a
+        // scan line crossing a wall obliquely rises along it like a slope
+        let det = cxx * cyy - cxy * cxy;
+        let half = 0.5 * (cxx + cyy);
+        let root = (0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy).sqrt();
+        let (big, small) = (half + root, half - root);
+        if big.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || small < CURVE_SCATTER * big
+        {
+            return None;
+        }
+        let gx = (cyy * cxh - cxy * cyh) / det;
+        let gy = (cxx * cyh - cxy * cxh) / det;
+        let (slope, dof) = (DVec2::new(gx, gy), 3.0);
+        let explained = (slope.x * cxh + slope.y * cyh).clamp(0.0, chh);
+        let variance = (chh - explained) / (n - dof);
+        Some(PlaneFit {
+            at,
+            mean,
+            slope,
+            significant: explained > 0.0 && explained > SLOPE_Z * SLOPE_Z * variance,
+            residual: variance.max(0.0).sqrt(),
+        })
+    }
+
+    /// The plane's height at offset `d` from the cell's centroid.
+    fn height(&self, d: DVec2) -> f64 {
+        self.mean + self.slope.dot(d - self.at)
+    }
+}
+
+/// Where a surface at a shallow angle meets a wall (the shoulder at the end
+/// of a cylinder seen near its silhouette), the neighbourhoods hold both,
+/// their heights are no plane, and [`filter`] keeps them whole: the
+/// surface's points there, far from its crossing, would widen the wall's
+/// band into a lump at the corner. Drop from every other cell within
+/// `radius` of a surface cell the kept points lying on that surface (height
+/// within three residual deviations of its plane) where the plane is
+/// farther than `radius` from its crossing, as [`filter`] does inside the
+/// surface. A wall's point lies on the plane only by chance, at a rate of
+/// about six residual deviations over the slab's height.
+fn drop_off_surfaces(
+    cells: &Cells,
+    centroid: &[DVec2],
+    surface: &[Option<PlaneFit>],
+    radius: f64,
+    keep: &mut [bool],
+    stats: &mut SlabFilter,
+) {
+    if surface.iter().all(Option::is_none) {
+        return;
+    }
+    let reach = (radius / cells.cell).ceil().min(1e6) as u64 + 1;
+    let r2 = radius * radius;
+    let mut near: Vec<usize> = Vec::new();
+    for ci in 0..cells.key.len() {
+        if surface[ci].is_some() {
+            continue;
+        }
+        let range = cells.start[ci] as usize..cells.start[ci + 1] as usize;
+        let members = &cells.index[range.clone()];
+        if !members.iter().any(|&i| keep[i as usize]) {
+            continue;
+        }
+        near.clear();
+        let (row, col) = cells.row_col(ci);
+        for r in row.saturating_sub(reach)..=row + reach {
+            let from = r << 32 | col.saturating_sub(reach);
+            let to = r << 32 | (col + reach).min(u32::MAX as u64);
+            let a = cells.key.partition_point(|&k| k < from);
+            for cj in a..cells.key.len() {
+                if cells.key[cj] > to {
+                    break;
+                }
+                if surface[cj].is_some() && centroid[cj].distance_squared(centroid[ci]) <= r2 {
+                    near.push(cj);
+                }
+            }
+        }
+        if near.is_empty() {
+            continue;
+        }
+        for (j, &i) in members.iter().enumerate() {
+            if !keep[i as usize] {
+                continue;
+            }
+            let p = DVec2::new(cells.x[range.start + j], cells.y[range.start + j]);
+            let h = cells.h[range.start + j];
+            let off = near.iter().any(|&cj| {
+                let Some(f) = &surface[cj] else {
+                    return false;
+                };
+                let on = f.height(p - centroid[cj]);
+                (h - on).abs() <= 3.0 * f.residual && on.abs() > f.slope.length() * radius
+            });
+            if off {
+                keep[i as usize] = false;
+                stats.shallow_points += 1;
+            }
+        }
+    }
 }
 
 /// Walls ending at a face beside the mid-plane (a leg's outer walls under a
@@ -433,5 +634,53 @@ mod tests {
         assert!(kept_short < 50, "{kept_short}");
         assert!(kept_face < 500, "{kept_face}");
         assert!(st.face_points > 19000);
+    }
+
+    /// A cylinder of radius 10 (axis along y) cut by a slab of thickness 1
+    /// at height 9.5 above its axis, where the surface meets the plane at
+    /// about 18°: the slab holds a band 2.4 wide on each side whose heights
+    /// are as concentrated as a face's in a small neighbourhood. The
+    /// section is the two lines x = ±√(100 − 9.5²) = ±3.12; the filter
+    /// keeps a strip along each instead of dropping the band as a face, and
+    /// drops the rest of the band.
+    #[test]
+    fn a_shallow_surface_keeps_its_mid_plane_crossing() {
+        let mut rng = Rng::new(21);
+        let (r, mid, t) = (10.0f64, 9.5f64, 1.0f64);
+        let cross = (r * r - mid * mid).sqrt();
+        let (mut pts, mut hs) = (Vec::new(), Vec::new());
+        while pts.len() < 30000 {
+            let x = (rng.uniform() * 2.0 - 1.0) * 4.5;
+            let z = (r * r - x * x).sqrt() + 0.01 * rng.normal();
+            let h = z - mid;
+            if h.abs() < t / 2.0 {
+                pts.push(DVec2::new(x, rng.uniform() * 40.0));
+                hs.push(h);
+            }
+        }
+        let radius = 0.3;
+        let (keep, st) = filter(&pts, &hs, 0.2, radius, 0.35, 0.05);
+        let near = |p: &DVec2| (p.x.abs() - cross).abs() < 0.5 * radius;
+        let near_total = pts.iter().filter(|p| near(p)).count();
+        let near_kept = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(p, k)| **k && near(p))
+            .count();
+        let far_kept = pts
+            .iter()
+            .zip(&keep)
+            .filter(|(p, k)| **k && (p.x.abs() - cross).abs() > 3.0 * radius)
+            .count();
+        assert!(
+            near_kept * 10 > near_total * 9,
+            "{near_kept} of {near_total}"
+        );
+        assert_eq!(far_kept, 0);
+        // the flat top (|x| < 1, heights within 0.05 of 0.5) is a face
+        assert!(
+            st.face_points > 0 && st.face_points < pts.len() / 5,
+            "{st:?}"
+        );
     }
 }
