@@ -823,10 +823,20 @@ fn split_closed_parts(
         let sub_h: Option<Vec<f64>> = heights.map(|h| m.iter().map(|&i| h[i]).collect());
         for step in 0..PART_SCALES {
             let chain = fine * std::f64::consts::FRAC_1_SQRT_2.powi(step as i32);
+            let first = found.loops.len();
             let taken = closed_parts_at(&sub, sub_h.as_deref(), chain, params, &mut found);
             if !taken.is_empty() {
-                for j in taken {
-                    keep[m[j]] = false;
+                let mut is_taken = vec![false; sub.len()];
+                for &j in &taken {
+                    is_taken[j] = true;
+                }
+                // the points the chain radius left beside a part's band (the
+                // tails of its spread across the band) are its points too
+                let tube = band_tube(&sub, &is_taken, &found.loops[first..], chain);
+                for (j, &t) in is_taken.iter().enumerate() {
+                    if t || tube.contains(sub[j]) {
+                        keep[m[j]] = false;
+                    }
                 }
                 any = true;
                 break;
@@ -834,6 +844,66 @@ fn split_closed_parts(
         }
     }
     (found, any.then_some(keep))
+}
+
+/// The band around loops taken out by [`split_closed_parts`]: within
+/// `TUBE_SPREADS` root-mean-square distances of the part's own points from
+/// its loops (plus half a chain radius, the sampling of the loops). A
+/// part's points spread across its band; the chain radius at which it came
+/// apart from the rest of its ε-component leaves the sparse tails of that
+/// spread behind (on a sphere's cap, where the band is as wide as ε, a few
+/// percent of it), and extracted alone they would trace loops of their
+/// own. A second curve the sampling separates (the other skin of a thin
+/// wall) lies farther out than the band's spread and stays.
+struct BandTube {
+    samples: SortedGrid,
+    radius: f64,
+}
+
+/// Root-mean-square distances of a taken part's points from its loops
+/// within which the rest of its ε-component belongs to it ([`BandTube`]).
+const TUBE_SPREADS: f64 = 3.0;
+
+impl BandTube {
+    fn contains(&self, p: DVec2) -> bool {
+        let mut hit = false;
+        self.samples
+            .for_each_within(p, self.radius, |_, _| hit = true);
+        hit
+    }
+}
+
+fn band_tube(sub: &[DVec2], taken: &[bool], loops: &[RawLoop], chain: f64) -> BandTube {
+    let step = 0.5 * chain;
+    let mut samples = Vec::new();
+    for l in loops {
+        let n = l.points.len();
+        for i in 0..n {
+            let (a, b) = (l.points[i], l.points[(i + 1) % n]);
+            let k = (a.distance(b) / step).ceil().clamp(1.0, 1e6) as usize;
+            samples.extend((0..k).map(|t| a.lerp(b, t as f64 / k as f64)));
+        }
+    }
+    let reach = 8.0 * chain;
+    let grid = SortedGrid::new(&samples, reach);
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (p, _) in sub.iter().zip(taken).filter(|x| *x.1) {
+        let mut best = f64::INFINITY;
+        grid.for_each_within(*p, reach, |_, d2| best = best.min(d2));
+        if best.is_finite() {
+            sum += best;
+            count += 1;
+        }
+    }
+    let rms = if count > 0 {
+        (sum / count as f64).sqrt()
+    } else {
+        0.0
+    };
+    BandTube {
+        samples: grid,
+        radius: (TUBE_SPREADS * rms + step).min(reach),
+    }
 }
 
 /// Chain radii [`split_closed_parts`] tries, from `fine` down by √2 each

@@ -593,3 +593,41 @@ fn an_open_band_says_it_is_open() {
         out.notes
     );
 }
+
+/// The slab of a sphere's cap (radius 50, noise σ 0.05 along the radius,
+/// 1600 points per unit², a slab 0.1 thick at 3 units above the pole, as in
+/// the 50M-point sphere of issue 21): the surface meets the plane at about
+/// 20°, so the slab holds a band about ε wide around a circle of radius
+/// 17.1. The section is that one circle. Taken out as a closed part at the
+/// sampling scale, the band used to leave the sparse tails of its spread
+/// behind, which traced loops of their own — a ring with a hole.
+#[test]
+fn a_sphere_caps_band_is_one_loop() {
+    let mut rng = Rng::new(50);
+    let (r, sigma, t) = (50.0f64, 0.05f64, 0.1f64);
+    let mid = -r + 3.05;
+    let zone = (mid - t / 2.0 - 4.0 * sigma, mid + t / 2.0 + 4.0 * sigma);
+    let count = (1600.0 * std::f64::consts::TAU * r * (zone.1 - zone.0)) as usize;
+    let (mut pts, mut hs) = (Vec::new(), Vec::new());
+    for _ in 0..count {
+        // uniform on the sphere's zone (Archimedes: uniform in z)
+        let z = zone.0 + rng.uniform() * (zone.1 - zone.0);
+        let a = rng.uniform() * std::f64::consts::TAU;
+        let rho = (r * r - z * z).max(0.0).sqrt();
+        let p = glam::DVec3::new(rho * a.cos(), rho * a.sin(), z);
+        let q = p * (1.0 + sigma * rng.normal() / r);
+        let h = q.z - mid;
+        if h.abs() < t / 2.0 {
+            pts.push(DVec2::new(q.x, q.y));
+            hs.push(h);
+        }
+    }
+    let out = extract_outline_slab(&pts, &hs, &ExtractParams::default());
+    let truth = std::f64::consts::PI * (r * r - mid * mid);
+    assert_eq!(out.loops.len(), 1, "{} points: {:?}", pts.len(), out.notes);
+    let area = hull::signed_area(&out.loops[0].feature_points).abs();
+    assert!(
+        (area / truth - 1.0).abs() < 0.02,
+        "area {area} against {truth}"
+    );
+}
