@@ -350,20 +350,11 @@ fn drop_off_surfaces(
             continue;
         }
         near.clear();
-        let (row, col) = cells.row_col(ci);
-        for r in row.saturating_sub(reach)..=row + reach {
-            let from = r << 32 | col.saturating_sub(reach);
-            let to = r << 32 | (col + reach).min(u32::MAX as u64);
-            let a = cells.key.partition_point(|&k| k < from);
-            for cj in a..cells.key.len() {
-                if cells.key[cj] > to {
-                    break;
-                }
-                if surface[cj].is_some() && centroid[cj].distance_squared(centroid[ci]) <= r2 {
-                    near.push(cj);
-                }
+        cells.for_each_near(ci, reach, |cj| {
+            if surface[cj].is_some() && centroid[cj].distance_squared(centroid[ci]) <= r2 {
+                near.push(cj);
             }
-        }
+        });
         if near.is_empty() {
             continue;
         }
@@ -464,27 +455,18 @@ fn drop_beyond_faces(
         }
         // the faces within `within`: the lowest below and the highest
         // above the mid-plane
-        let (row, col) = cells.row_col(ci);
         let (mut lo, mut hi): (Option<f64>, Option<f64>) = (None, None);
-        for r in row.saturating_sub(reach)..=row + reach {
-            let from = r << 32 | col.saturating_sub(reach);
-            let to = r << 32 | (col + reach).min(u32::MAX as u64);
-            let a = cells.key.partition_point(|&k| k < from);
-            for cj in a..cells.key.len() {
-                if cells.key[cj] > to {
-                    break;
-                }
-                let m = face_level[cj];
-                if m.is_nan() || centroid[cj].distance_squared(centroid[ci]) > w2 || !area(cj) {
-                    continue;
-                }
-                if m < 0.0 {
-                    lo = Some(lo.map_or(m, |l| l.min(m)));
-                } else {
-                    hi = Some(hi.map_or(m, |h| h.max(m)));
-                }
+        cells.for_each_near(ci, reach, |cj| {
+            let m = face_level[cj];
+            if m.is_nan() || centroid[cj].distance_squared(centroid[ci]) > w2 || !area(cj) {
+                return;
             }
-        }
+            if m < 0.0 {
+                lo = Some(lo.map_or(m, |l| l.min(m)));
+            } else {
+                hi = Some(hi.map_or(m, |h| h.max(m)));
+            }
+        });
         let beyond = |h: f64| lo.is_some_and(|l| h < l) || hi.is_some_and(|u| h > u);
         let out = members
             .iter()
@@ -586,13 +568,30 @@ impl Cells {
         c
     }
 
-    /// Column and row of the cell holding `p` (clamped to the grid's
-    /// quadrant and to 32 bits).
     /// The row and column of cell `ci` (its key is `row << 32 | col`).
     fn row_col(&self, ci: usize) -> (u64, u64) {
         (self.key[ci] >> 32, self.key[ci] & 0xffff_ffff)
     }
 
+    /// Calls `f` with every non-empty cell within `reach` rows and columns
+    /// of cell `ci` (itself included), row by row.
+    fn for_each_near(&self, ci: usize, reach: u64, mut f: impl FnMut(usize)) {
+        let (row, col) = self.row_col(ci);
+        for r in row.saturating_sub(reach)..=row + reach {
+            let from = r << 32 | col.saturating_sub(reach);
+            let to = r << 32 | (col + reach).min(u32::MAX as u64);
+            let a = self.key.partition_point(|&k| k < from);
+            for cj in a..self.key.len() {
+                if self.key[cj] > to {
+                    break;
+                }
+                f(cj);
+            }
+        }
+    }
+
+    /// Column and row of the cell holding `p` (clamped to the grid's
+    /// quadrant and to 32 bits).
     fn cell_xy(&self, p: DVec2) -> (u64, u64) {
         let q = (p - self.origin) / self.cell;
         let f = |v: f64| (v.max(0.0) as u64).min(u32::MAX as u64);
