@@ -57,8 +57,8 @@ fn adaptive_cuts_at_a_step_inside_a_slab() {
     write_raw_points(&input, &stepped(12_000)).unwrap();
     let run = |adaptive: bool, out: &str| {
         let mut j = Job::new(&input, &dir.path().join(out), Axis::Z, Some(4.0));
-        j.range = Some(AxisRange { lo: 0.0, hi: 12.0 });
-        j.adaptive = adaptive;
+        j.slicing.range = Some(AxisRange { lo: 0.0, hi: 12.0 });
+        j.slicing.adaptive = adaptive;
         j.threads = 2;
         j.run(&GeometryProcessor::default(), &Progress::hidden())
             .unwrap();

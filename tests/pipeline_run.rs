@@ -226,7 +226,7 @@ fn existing_runs_need_resume_or_force_and_changes_are_refused() {
 
     let mut j = job(&input, &out, 1 << 30);
     j.resume = true;
-    j.thickness = Some(0.5);
+    j.slicing.thickness = Some(0.5);
     let e = j.run(&pr, &p).unwrap_err().to_string();
     assert!(e.contains("--thickness changed: 1 → 0.5"), "{e}");
 

@@ -10,6 +10,7 @@ use crate::carry::CarryParams;
 use crate::geometry::ExtractParams;
 use crate::memory::{configure_allocator, default_budget, parse_size};
 use crate::output::{OutputFormat, OutputOptions};
+use crate::plan::Slicing;
 use crate::progress::{stderr_line, Progress, ProgressMode};
 use crate::run::GeometryProcessor;
 use crate::run::{
@@ -127,11 +128,13 @@ pub fn job_of(a: &RunArgs) -> Job {
     Job {
         input: a.input.clone(),
         outdir: a.out.clone(),
-        axis: a.axis,
-        thickness: a.thickness,
-        slices: a.slices,
-        adaptive: a.adaptive,
-        range: a.range,
+        slicing: Slicing {
+            axis: a.axis,
+            thickness: a.thickness,
+            slices: a.slices,
+            adaptive: a.adaptive,
+            range: a.range,
+        },
         threads: a.threads.unwrap_or_else(cores).clamp(1, max_threads()),
         memory: a.memory.unwrap_or_else(default_budget),
         resume: a.resume,

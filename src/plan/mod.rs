@@ -132,12 +132,10 @@ impl Plan {
     }
 }
 
-/// What a plan is made from: the run's slicing options and where it may
-/// keep the decoded points.
+/// A run's slicing options (`--axis`, `--thickness`, `--slices`,
+/// `--adaptive`, `--range`): what passes 0–1 plan the slabs from.
 #[derive(Debug, Clone)]
-pub struct Planner {
-    /// The input file (for messages, and to tell whether it is a cache).
-    pub input: PathBuf,
+pub struct Slicing {
     /// Slicing direction.
     pub axis: Axis,
     /// Thickness, if given.
@@ -148,6 +146,16 @@ pub struct Planner {
     pub adaptive: bool,
     /// Range along the axis.
     pub range: Option<AxisRange>,
+}
+
+/// What a plan is made from: the run's slicing options and where it may
+/// keep the decoded points.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    /// The input file (for messages, and to tell whether it is a cache).
+    pub input: PathBuf,
+    /// How to slice.
+    pub slicing: Slicing,
     /// Threads the passes may read on.
     pub threads: usize,
     /// The memory budget (the adaptive pass keeps within it).
@@ -240,9 +248,9 @@ impl Planner {
         };
         let mut reading = Reading::default();
         let random_access = source.details().random_access;
-        let default_thickness = self.thickness.is_none() && self.slices.is_none();
-        let need_stats = matches!(self.axis, Axis::Pca)
-            || (self.range.is_none() && info.bounds.is_none())
+        let default_thickness = self.slicing.thickness.is_none() && self.slicing.slices.is_none();
+        let need_stats = matches!(self.slicing.axis, Axis::Pca)
+            || (self.slicing.range.is_none() && info.bounds.is_none())
             || (default_thickness && !random_access);
         let mut stats: Option<CloudStats> = None;
         let mut skipped = 0;
@@ -268,7 +276,7 @@ impl Planner {
         let (mut tiling, mut note) = thickness.tiling(lo, hi)?;
         // pass 1: the histogram
         let t = Instant::now();
-        let clamp = self.range.is_none();
+        let clamp = self.slicing.range.is_none();
         let (mut st, mut h) = self.count_pass(
             source,
             &mut reading,
@@ -284,7 +292,7 @@ impl Planner {
         // The header's bounds planned the slabs: when the points reach beyond
         // them (more than the header's rounding), the plan is made again from
         // the extent pass 1 measured, and counted again.
-        let mut extent_from = match (self.range.is_some(), stats.is_some()) {
+        let mut extent_from = match (self.slicing.range.is_some(), stats.is_some()) {
             (true, _) => "range",
             (false, true) => "scanned",
             (false, false) => "header",
@@ -342,7 +350,7 @@ impl Planner {
     /// A LAS header whose bounds no point can match, when nothing else gives
     /// the extent: said, then scanned.
     fn unusable_bounds(&self, source: &dyn PointSource, info: &SourceInfo) -> Option<String> {
-        if self.range.is_some() || info.bounds.is_some() {
+        if self.slicing.range.is_some() || info.bounds.is_some() {
             return None;
         }
         source
@@ -354,7 +362,7 @@ impl Planner {
 
     /// The unit slicing direction: the given axis, or pass 0's principal axis.
     fn normal(&self, stats: Option<&CloudStats>) -> Result<DVec3> {
-        match self.axis.fixed_normal() {
+        match self.slicing.axis.fixed_normal() {
             Some(n) => Ok(n),
             None => stats
                 .and_then(|s| s.moments.principal_axis())
@@ -390,7 +398,7 @@ impl Planner {
                 "shift the coordinates towards the origin (subtract a common offset from every point) and run again; a double holds about 16 significant digits, so a cloud far from the origin must be stored relative to a nearby offset",
             ));
         }
-        match (self.range, bounds) {
+        match (self.slicing.range, bounds) {
             (Some(r), _) => Ok((r.lo, r.hi)),
             (None, Some(b)) if !b.is_empty() => {
                 let mut lo = f64::INFINITY;
@@ -440,7 +448,10 @@ impl Planner {
                 } else {
                     format!(
                         "no points fall inside --range {}",
-                        self.range.map(|r| r.to_string()).unwrap_or_default()
+                        self.slicing
+                            .range
+                            .map(|r| r.to_string())
+                            .unwrap_or_default()
                     )
                 },
                 "check the file and the --axis / --range",
@@ -470,10 +481,10 @@ impl Planner {
                     == counts[i]
             })
         });
-        if !consistent || self.adaptive {
+        if !consistent || self.slicing.adaptive {
             *part_counts = None;
         }
-        if !self.adaptive {
+        if !self.slicing.adaptive {
             return Ok((tiling, counts, note));
         }
         let src: &dyn PointSource = match reading.reread.as_ref() {
@@ -543,7 +554,7 @@ impl Thickness<'_> {
     /// under a top face).
     fn uniform(&self, lo: f64, hi: f64, th: f64) -> Result<Tiling> {
         let mut t = Tiling::uniform(lo, hi, th)?;
-        if self.planner.range.is_none() {
+        if self.planner.slicing.range.is_none() {
             let end = lo + t.len() as f64 * th;
             t.extend_to(lo, end);
         }
@@ -552,13 +563,13 @@ impl Thickness<'_> {
 
     /// The tiling of `[lo, hi]` and how its thickness was chosen.
     fn tiling(&mut self, lo: f64, hi: f64) -> Result<(Tiling, String)> {
-        if let Some(t) = self.planner.thickness {
+        if let Some(t) = self.planner.slicing.thickness {
             return Ok((
                 self.uniform(lo, hi, t)?,
                 format!("thickness {} (given)", num(t)),
             ));
         }
-        if let Some(n) = self.planner.slices {
+        if let Some(n) = self.planner.slicing.slices {
             let t = Tiling::with_count(lo, hi, n)?;
             let th = (hi - lo) / n as f64;
             return Ok((t, format!("thickness {} ({n} slices given)", num(th))));

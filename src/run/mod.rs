@@ -49,10 +49,11 @@ use crate::carry::CarryParams;
 use crate::geometry::ExtractParams;
 use crate::memory::{default_budget, peak_rss, AnonPeakSampler};
 use crate::output::{self, OutputFormat, OutputOptions};
+pub use crate::plan::Slicing;
 use crate::plan::{Plan, Planner};
 use crate::progress::Progress;
 use crate::slicing::array::SliceArray;
-use crate::slicing::{Axis, AxisRange, Tiling};
+use crate::slicing::{Axis, Tiling};
 use crate::source::cache::{open_input, RawPointFile};
 use crate::source::hash::content_hash;
 use crate::source::PointSource;
@@ -74,16 +75,8 @@ pub struct Job {
     pub input: PathBuf,
     /// Output directory.
     pub outdir: PathBuf,
-    /// Slicing direction.
-    pub axis: Axis,
-    /// Thickness, if given.
-    pub thickness: Option<f64>,
-    /// Slice count, if given.
-    pub slices: Option<u64>,
-    /// Adaptive thickness.
-    pub adaptive: bool,
-    /// Range along the axis.
-    pub range: Option<AxisRange>,
+    /// How to slice.
+    pub slicing: Slicing,
     /// Worker threads.
     pub threads: usize,
     /// Memory budget in bytes.
@@ -151,11 +144,7 @@ impl Job {
     fn planner(&self) -> Planner {
         Planner {
             input: self.input.clone(),
-            axis: self.axis,
-            thickness: self.thickness,
-            slices: self.slices,
-            adaptive: self.adaptive,
-            range: self.range,
+            slicing: self.slicing.clone(),
             threads: self.threads,
             memory: self.memory,
             tmp_dir: self.tmp_dir(),
@@ -168,11 +157,13 @@ impl Job {
         Job {
             input: input.to_path_buf(),
             outdir: outdir.to_path_buf(),
-            axis,
-            thickness,
-            slices: None,
-            adaptive: false,
-            range: None,
+            slicing: Slicing {
+                axis,
+                thickness,
+                slices: None,
+                adaptive: false,
+                range: None,
+            },
             threads: cores(),
             memory: default_budget(),
             resume: false,
@@ -197,11 +188,11 @@ impl Job {
     fn params(&self) -> JobParams {
         JobParams {
             input: self.input.display().to_string(),
-            axis: self.axis.to_string(),
-            thickness: self.thickness,
-            slices: self.slices,
-            range: self.range.map(|r| [r.lo, r.hi]),
-            adaptive: self.adaptive,
+            axis: self.slicing.axis.to_string(),
+            thickness: self.slicing.thickness,
+            slices: self.slicing.slices,
+            range: self.slicing.range.map(|r| [r.lo, r.hi]),
+            adaptive: self.slicing.adaptive,
             formats: self.formats.clone(),
             extract: serde_json::to_string(&self.extract).unwrap_or_default(),
             output: serde_json::to_string(&self.output).unwrap_or_default(),
